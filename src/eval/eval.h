@@ -1,0 +1,365 @@
+// Evaluation of 6D pose estimates on BOP-style datasets (Hodan et al. 2015,
+// Sec. V-A, and the BOP'19 challenge): pose errors, matching of estimates to
+// ground truth, recognition rate versus k_m, BOP recalls and AR, false
+// detections, reports, and the batch runner behind `cascade eval`.
+//
+// Errors (lengths in mm, angles in radians; the CSV and report columns named
+// *_deg hold degrees):
+// - ADD: mean distance between the model points under the estimated and the
+// true pose.
+// - ADI: mean distance from each point under the true pose to the closest point
+// under the
+//   estimated pose (for objects with declared symmetries, as the paper does for
+//   its symmetric objects). "Pose error" below is ADI for symmetric objects and
+//   ADD otherwise.
+// - MSSD / MSPD: maximum 3D / 2D (projected, px) point distance, minimised over
+// the
+//   object's symmetries (ObjectModel::symmetries, the BOP expansion).
+// - VSD: visible surface discrepancy at each tolerance tau, from depth renders
+// of the model
+//   at both poses and the scene depth, with BOP'19 visibility masks.
+//
+// Matching (as in the paper and the BOP toolkit): for a target (image, object,
+// inst_count n) the n best-scoring estimates of that object are taken, best
+// first, and each is matched to the not yet matched ground-truth instance of
+// the object with the lowest error. The matching is done per error type and
+// does not depend on the threshold (the BOP toolkit matches per threshold; the
+// two agree unless an estimate's closest instance is above the threshold while
+// a later estimate would have matched it). A target instance without an
+// estimate counts as an error of infinity.
+//
+// Recognition rate at k_m: the fraction of target instances whose pose error is
+// below k_m * diameter (the paper writes <=; the difference is of measure
+// zero). Per object, and on average over objects (the paper's Table I averages
+// over objects).
+//
+// False detections: every detection the detector returns for an image (after
+// its score threshold) is matched, best score first, to the not yet matched
+// ground-truth instance of its object with the lowest pose error. It is a true
+// positive when that error is below false_positive_km * diameter, otherwise (no
+// instance of its object in the image, every instance already taken, or all too
+// far) a false positive. Precision = TP / (TP + FP).
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <functional>
+#include <limits>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/frame.h"
+#include "core/object_model.h"
+#include "core/rigid3.h"
+#include "io/io.h"
+
+namespace cascade {
+
+class Renderer;
+class Config;
+struct TemplateDb;
+struct DetectorOptions;
+
+struct EvalOptions {
+  // Recognition rate thresholds k_m (fractions of the diameter) and the one
+  // shown as the paper's Table I.
+  std::vector<double> km = {0.05, 0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50};
+  double km_highlight = 0.10;
+  // Model points used by ADD, ADI, MSSD and MSPD: the mesh vertices, subsampled
+  // with a fixed stride to at most this many (the BOP toolkit uses decimated
+  // models).
+  int max_model_points = 8000;
+  // VSD (BOP'19): misalignment tolerances tau (mm), visibility tolerance delta
+  // (mm) and the correctness thresholds on the VSD error.
+  std::vector<double> vsd_taus = {5, 10, 15, 20, 25, 30, 35, 40, 45, 50};
+  double vsd_delta = 15.0;
+  std::vector<double> vsd_thresholds = {0.05, 0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50};
+  bool compute_vsd = true;  // needs the scene depth and two renders per pair
+  // MSSD thresholds (fractions of the diameter) and MSPD thresholds (px at 640
+  // px image width; scaled by width / 640).
+  std::vector<double> mssd_thresholds = {0.05, 0.10, 0.15, 0.20, 0.25,
+                                         0.30, 0.35, 0.40, 0.45, 0.50};
+  std::vector<double> mspd_thresholds = {5, 10, 15, 20, 25, 30, 35, 40, 45, 50};
+  // A detection farther than this fraction of the diameter (pose error) from
+  // every instance of its object is a false positive.
+  double false_positive_km = 0.10;
+
+  // Throws InputError naming the bad field.
+  void Check() const;
+};
+
+// Reads the `eval` section of a configuration (keys as the fields; lists as
+// YAML lists).
+void ApplyConfig(const Config &config, EvalOptions *options);
+
+// ---------------------------------------------------------------------------------------
+// Pose errors
+
+// An object prepared for error computation: subsampled points, symmetries and a
+// uniform grid over the points for closest-point queries.
+class EvalModel {
+ public:
+  EvalModel(const ObjectModel &model, int max_points);
+  ~EvalModel();
+  EvalModel(EvalModel &&) noexcept;
+  EvalModel &operator=(EvalModel &&) noexcept;
+
+  int id() const { return id_; }
+  double diameter() const { return diameter_; }
+  bool symmetric() const { return symmetric_; }
+  const std::vector<Eigen::Vector3d> &points() const { return points_; }
+  // model_from_model symmetry transforms, identity first.
+  const std::vector<Rigid3d> &symmetries() const { return symmetries_; }
+  // Distance from `query` (model frame, mm) to the closest of points() (exact).
+  double ClosestPointDistance(const Eigen::Vector3d &query) const;
+
+ private:
+  struct Grid;
+  int id_ = 0;
+  double diameter_ = 0.0;
+  bool symmetric_ = false;
+  std::vector<Eigen::Vector3d> points_;
+  std::vector<Rigid3d> symmetries_;
+  std::unique_ptr<Grid> grid_;
+};
+
+double AddError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth);
+double AdiError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth);
+// The paper's error: ADI for symmetric objects, ADD otherwise.
+double PoseError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth);
+double MssdError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth);
+double MspdError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth,
+                 const Camera &camera);
+
+// Rotation error (rad) and translation error (mm) to the symmetric copy of the
+// true pose (truth * S over the model's symmetries) closest in rotation; for an
+// asymmetric object the plain angle of R_e R_t^T and |t_e - t_t|.
+struct RtError {
+  double rotation = 0.0;     // rad
+  double translation = 0.0;  // mm
+};
+RtError RotationTranslationError(const EvalModel &model, const Rigid3d &estimate,
+                                 const Rigid3d &truth);
+
+// VSD at each of options.vsd_taus. `render_index`: the model in `renderer`
+// (`model` bounds the rendered region); `scene_depth`: CV_32F mm of the
+// camera's size (0 = unknown). Distances are along the viewing rays (the BOP
+// toolkit's distance images); visibility: a model pixel is visible when its
+// distance is at most delta behind the scene or the scene is unknown there, and
+// an estimate pixel also where the true pose's object is visible (BOP'19 mode).
+// 1 when neither pose is visible.
+std::vector<double> VsdErrors(const Renderer &renderer, int render_index, const EvalModel &model,
+                              const Rigid3d &estimate, const Rigid3d &truth,
+                              const cv::Mat &scene_depth, const Camera &camera,
+                              const EvalOptions &options);
+
+// The evaluated objects and the renderer VSD uses.
+class EvalModelSet {
+ public:
+  EvalModelSet(const std::vector<ObjectModel> &models, const EvalOptions &options);
+  ~EvalModelSet();
+  // nullptr when obj_id is not in the set.
+  const EvalModel *Find(int obj_id) const;
+  int RenderIndex(int obj_id) const;
+  const Renderer &renderer() const { return *renderer_; }
+
+ private:
+  std::vector<EvalModel> models_;
+  std::vector<int> render_index_;
+  std::unique_ptr<Renderer> renderer_;
+};
+
+// ---------------------------------------------------------------------------------------
+// Matching and per-image evaluation
+
+// errors[e][g]: error of estimate e (best score first) to ground truth g. Each
+// estimate in turn takes the unmatched ground truth with the lowest error;
+// entries above max_error never match. Returns the ground-truth index per
+// estimate (-1: none).
+std::vector<int> GreedyMatch(const std::vector<std::vector<double>> &errors,
+                             double max_error = std::numeric_limits<double>::infinity());
+
+inline constexpr double kNoError = std::numeric_limits<double>::infinity();
+
+// One target instance (a row of errors.csv). Errors of an undetected instance
+// are kNoError (empty in the CSV).
+struct TargetRecord {
+  int scene_id = 0;
+  int im_id = 0;
+  int obj_id = 0;
+  int instance = 0;           // 0 .. inst_count-1, best estimate first
+  int gt_index = -1;          // index into the image's scene_gt.json list (pose-error matching)
+  double visib_fract = -1.0;  // of that instance (-1 unknown)
+  double diameter = 0.0;      // mm
+  int image_width = 640;      // px, for the MSPD thresholds
+  bool symmetric = false;     // pose_error is ADI (else ADD)
+  bool detected = false;
+  double score = 0.0;
+  double pose_error = kNoError;         // mm, ADD or ADI
+  double rotation_error = kNoError;     // rad
+  double translation_error = kNoError;  // mm
+  double mssd = kNoError;               // mm
+  double mspd = kNoError;               // px
+  std::vector<double> vsd;              // per tau; empty when not computed
+  std::string failure;                  // why the image could not be evaluated
+};
+
+struct ImageEvaluation {
+  std::vector<TargetRecord> targets;
+  int detections = 0;
+  int true_positives = 0;
+  int false_positives = 0;
+};
+
+// Evaluates the estimates of one image (any objects, any order) against its
+// ground truth. `targets`: the image's targets; gt_info may be empty;
+// `scene_depth` (CV_32F mm) may be empty, then VSD is not computed. Targets
+// whose object is not in `models` are skipped.
+ImageEvaluation EvaluateImage(const std::vector<Target> &targets, const std::vector<GtInstance> &gt,
+                              const std::vector<GtInfo> &gt_info,
+                              const std::vector<PoseEstimate> &estimates,
+                              const cv::Mat &scene_depth, const Camera &camera,
+                              const EvalModelSet &models, const EvalOptions &options);
+
+// ---------------------------------------------------------------------------------------
+// Scores
+
+struct RecognitionRow {
+  int obj_id = 0;  // 0 for the average row
+  int targets = 0;
+  std::vector<int> correct;  // per k_m
+  std::vector<double> rate;  // per k_m, [0, 1]
+};
+
+struct RecognitionTable {
+  std::vector<double> km;
+  std::vector<RecognitionRow> objects;  // ascending obj_id
+  // Mean of the per-object rates (the paper's "Average"), and the pooled rate
+  // over all target instances.
+  std::vector<double> average;
+  RecognitionRow pooled;
+
+  // Index of k into km (nearest); -1 when km is empty.
+  int KmIndex(double k) const;
+};
+
+RecognitionTable ComputeRecognition(const std::vector<TargetRecord> &records,
+                                    const std::vector<double> &km);
+
+struct BopScores {
+  // NaN when not available (VSD without depth).
+  double recall_vsd = 0.0;
+  double recall_mssd = 0.0;
+  double recall_mspd = 0.0;
+  double ar = 0.0;  // mean of the three recalls (NaN when one is NaN)
+  int targets = 0;
+};
+
+BopScores ComputeBopScores(const std::vector<TargetRecord> &records, const EvalOptions &options);
+
+// ---------------------------------------------------------------------------------------
+// Per-image records (timing.csv) and CSV files
+
+struct ImageRecord {
+  int scene_id = 0;
+  int im_id = 0;
+  bool ok = true;  // false: the image failed (see errors.csv)
+  int targets = 0;
+  int detections = 0;
+  int true_positives = 0;
+  int false_positives = 0;
+  int scales = 0;
+  long long windows = 0, after_prefilter = 0, candidates = 0, verified = 0, after_nms = 0;
+  double load_ms = 0, features_ms = 0, prefilter_ms = 0, hashing_ms = 0, verify_ms = 0, nms_ms = 0,
+         refine_ms = 0, detect_ms = 0, eval_ms = 0;
+};
+
+// errors.csv: a header then one row per target instance; `taus` names the VSD
+// columns. Append writes the header when the file is new and flushes.
+void AppendErrorsCsv(const std::filesystem::path &path, const std::vector<TargetRecord> &rows,
+                     const std::vector<double> &taus);
+std::vector<TargetRecord> ReadErrorsCsv(const std::filesystem::path &path);
+void AppendTimingCsv(const std::filesystem::path &path, const std::vector<ImageRecord> &rows);
+std::vector<ImageRecord> ReadTimingCsv(const std::filesystem::path &path);
+
+// ---------------------------------------------------------------------------------------
+// Reports
+
+// recognition.csv: obj_id (0 = average of objects, -1 = pooled), targets, one
+// column per k_m (rate in %).
+void WriteRecognitionCsv(const std::filesystem::path &path, const RecognitionTable &table);
+// A Markdown table (objects x k_m, the highlighted k_m first and in bold) and
+// the Table I style column at km_highlight; `names` maps obj_id to a display
+// name (optional).
+std::string RecognitionMarkdown(const RecognitionTable &table, double km_highlight,
+                                const std::map<int, std::string> &names = {});
+// Fig. 6 (top) style plot: recognition rate (%) against k_m, one curve per
+// object and the average (thick, dashed), with axes, grid and a legend. BGR,
+// CV_8UC3.
+cv::Mat DrawRecognitionPlot(const RecognitionTable &table,
+                            const std::map<int, std::string> &names = {});
+
+// ---------------------------------------------------------------------------------------
+// Batch evaluation (`cascade eval`)
+
+struct BatchOptions {
+  std::filesystem::path dataset;  // BOP dataset folder
+  std::string split = "test";
+  std::optional<std::filesystem::path> targets;  // default: dataset/test_targets_bop19.json
+  std::vector<int> scenes;                       // empty = all scenes of the targets
+  std::vector<int> objects;                      // empty = every DB object that has targets
+  std::filesystem::path out;
+  std::string method = "cascade";  // results file name: METHOD_DATASET-SPLIT.csv
+  bool resume = false;
+  int max_images = 0;  // > 0: stop after this many images (testing)
+  bool progress = true;
+  // Recall and time per frame with this many objects' templates loaded (paper
+  // Fig. 6 bottom); empty = not run. Counts above the DB's object count are
+  // clipped.
+  std::vector<int> loaded_objects;
+  int loaded_objects_max_images = 20;  // images per count (0 = all)
+  EvalOptions eval;
+  std::string templates_name;  // for the report
+};
+
+struct BatchSummary {
+  int images = 0;          // evaluated in total (this run and resumed)
+  int images_run = 0;      // detected in this run
+  int images_skipped = 0;  // already present (--resume)
+  int images_failed = 0;
+  RecognitionTable recognition;
+  BopScores bop;
+  int detections = 0, true_positives = 0, false_positives = 0;
+  double precision = 0.0;  // NaN without detections
+  double false_positives_per_image = 0.0;
+  double mean_detect_ms = 0.0;
+  struct LoadedObjects {
+    int count = 0;
+    double recall = 0.0;  // at km_highlight, pooled over the targets evaluated
+    double mean_ms = 0.0;
+    int images = 0;
+  };
+  std::vector<LoadedObjects> loaded_objects;
+  std::filesystem::path results_csv, errors_csv, recognition_csv, recognition_md, plot_png,
+      timing_csv, report_md;
+};
+
+// The file name of the results CSV: METHOD_DATASET-SPLIT.csv, DATASET the
+// folder name.
+std::string ResultsFileName(const BatchOptions &options);
+
+// Runs detection on every target image (in scene, image order), evaluates, and
+// writes the outputs under options.out (see the module comment and
+// docs/ARCHITECTURE.md). `models`: the meshes of the DB objects (and of every
+// evaluated object). Throws InputError for a missing folder, bad ids or an
+// output folder that has results but no --resume. A failure on one image is
+// recorded and the run goes on.
+BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<const TemplateDb> db,
+                                std::vector<ObjectModel> models,
+                                const DetectorOptions &detector_options);
+
+}  // namespace cascade

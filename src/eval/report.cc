@@ -1,0 +1,179 @@
+// Recognition tables (CSV, Markdown) and the recognition-rate-versus-k_m plot.
+#include <cmath>
+#include <cstdio>
+#include <opencv2/imgproc.hpp>
+
+#include "eval/eval.h"
+
+namespace cascade {
+
+namespace {
+
+std::string Format(const char *format, double v) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), format, v);
+  return buffer;
+}
+
+std::string ObjectName(int obj_id, const std::map<int, std::string> &names) {
+  const auto it = names.find(obj_id);
+  std::string s = "obj " + std::to_string(obj_id);
+  if (it != names.end() && !it->second.empty()) s += std::string(" ") + it->second;
+  return s;
+}
+
+}  // namespace
+
+void WriteRecognitionCsv(const std::filesystem::path &path, const RecognitionTable &table) {
+  std::string text = "obj_id,targets";
+  for (double k : table.km) text += std::string(",") + Format("km_%.2f", k);
+  text += "\n";
+  const auto row = [&](int id, int targets, const std::vector<double> &rate) {
+    text += std::to_string(id) + "," + std::to_string(targets);
+    for (double r : rate) text += std::string(",") + Format("%.2f", 100.0 * r);
+    text += "\n";
+  };
+  for (const RecognitionRow &r : table.objects) row(r.obj_id, r.targets, r.rate);
+  row(0, table.pooled.targets, table.average);
+  row(-1, table.pooled.targets, table.pooled.rate);
+  WriteTextAtomic(path, text);
+}
+
+std::string RecognitionMarkdown(const RecognitionTable &table, double km_highlight,
+                                const std::map<int, std::string> &names) {
+  const int h = table.KmIndex(km_highlight);
+  std::string md;
+  md += "| object | targets |";
+  if (h >= 0) md += std::string(" **k_m = ") + Format("%.2f", table.km[h]) + "** |";
+  for (size_t i = 0; i < table.km.size(); ++i)
+    if (static_cast<int>(i) != h) md += std::string(" ") + Format("%.2f", table.km[i]) + " |";
+  md += "\n|---|---:|";
+  for (size_t i = 0; i < table.km.size(); ++i) md += "---:|";
+  md += "\n";
+  const auto row = [&](const std::string &name, int targets, const std::vector<double> &rate,
+                       bool bold) {
+    const std::string b = bold ? "**" : "";
+    md += std::string("| ") + b + name + b + " | " + std::to_string(targets) + " |";
+    if (h >= 0) md += std::string(" **") + Format("%.1f", 100.0 * rate[h]) + "** |";
+    for (size_t i = 0; i < rate.size(); ++i)
+      if (static_cast<int>(i) != h) md += std::string(" ") + Format("%.1f", 100.0 * rate[i]) + " |";
+    md += "\n";
+  };
+  for (const RecognitionRow &r : table.objects)
+    row(ObjectName(r.obj_id, names), r.targets, r.rate, false);
+  if (!table.km.empty()) {
+    row("Average (of objects)", table.pooled.targets, table.average, true);
+    row("All targets (pooled)", table.pooled.targets, table.pooled.rate, false);
+  }
+  return md;
+}
+
+cv::Mat DrawRecognitionPlot(const RecognitionTable &table,
+                            const std::map<int, std::string> &names) {
+  const int width = 900, height = 600;
+  const int left = 80, right = 230, top = 50, bottom = 70;
+  cv::Mat img(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
+  const int pw = width - left - right, ph = height - top - bottom;
+  const double x_max = table.km.empty() ? 0.5 : std::max(0.5, table.km.back());
+  const auto px = [&](double k, double rate) {
+    return cv::Point2d(left + k / x_max * pw, top + (1.0 - rate) * ph);
+  };
+  const cv::Scalar black(0, 0, 0), grey(215, 215, 215);
+  const int font = cv::FONT_HERSHEY_SIMPLEX;
+
+  // Grid, ticks and labels.
+  for (int i = 0; i <= 10; ++i) {
+    const double rate = i / 10.0;
+    const cv::Point2d a = px(0, rate), b = px(x_max, rate);
+    cv::line(img, a, b, grey, 1, cv::LINE_AA);
+    const std::string label = std::to_string(i * 10);
+    int base = 0;
+    const cv::Size s = cv::getTextSize(label, font, 0.45, 1, &base);
+    cv::putText(img, label, cv::Point(left - 8 - s.width, static_cast<int>(a.y) + s.height / 2),
+                font, 0.45, black, 1, cv::LINE_AA);
+  }
+  const int x_ticks = static_cast<int>(std::round(x_max / 0.05));
+  for (int i = 0; i <= x_ticks; ++i) {
+    const double k = i * 0.05;
+    const cv::Point2d a = px(k, 0), b = px(k, 1);
+    cv::line(img, a, b, grey, 1, cv::LINE_AA);
+    if (i % 2 == 0 || x_ticks <= 10) {
+      const std::string label = Format("%.2f", k);
+      int base = 0;
+      const cv::Size s = cv::getTextSize(label, font, 0.45, 1, &base);
+      cv::putText(
+          img, label,
+          cv::Point(static_cast<int>(a.x) - s.width / 2, static_cast<int>(a.y) + s.height + 8),
+          font, 0.45, black, 1, cv::LINE_AA);
+    }
+  }
+  cv::rectangle(img, cv::Point(left, top), cv::Point(left + pw, top + ph), black, 1);
+  cv::putText(img, "k_m (fraction of the object diameter)",
+              cv::Point(left + pw / 2 - 150, height - 20), font, 0.55, black, 1, cv::LINE_AA);
+  {
+    // Vertical axis label, drawn horizontally then rotated.
+    const std::string label = "recognition rate [%]";
+    int base = 0;
+    const cv::Size s = cv::getTextSize(label, font, 0.55, 1, &base);
+    cv::Mat text(s.height + base + 4, s.width + 4, CV_8UC3, cv::Scalar(255, 255, 255));
+    cv::putText(text, label, cv::Point(2, s.height + 1), font, 0.55, black, 1, cv::LINE_AA);
+    cv::Mat rotated;
+    cv::rotate(text, rotated, cv::ROTATE_90_COUNTERCLOCKWISE);
+    const int x = 12, y = top + ph / 2 - rotated.rows / 2;
+    if (y >= 0 && y + rotated.rows <= height)
+      rotated.copyTo(img(cv::Rect(x, y, rotated.cols, rotated.rows)));
+  }
+  cv::putText(img, "Recognition rate vs k_m", cv::Point(left, 32), font, 0.7, black, 2,
+              cv::LINE_AA);
+
+  // Curves: one colour per object, the average thick and dashed.
+  static const cv::Scalar kColors[] = {
+      {180, 119, 31}, {14, 127, 255},  {44, 160, 44},   {40, 39, 214},  {189, 103, 148},
+      {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23}};
+  const auto curve = [&](const std::vector<double> &rate, const cv::Scalar &color, int thickness,
+                         bool dashed) {
+    for (size_t i = 0; i + 1 < rate.size(); ++i) {
+      const cv::Point2d a = px(table.km[i], rate[i]), b = px(table.km[i + 1], rate[i + 1]);
+      if (!dashed) {
+        cv::line(img, a, b, color, thickness, cv::LINE_AA);
+        continue;
+      }
+      const double len = cv::norm(b - a);
+      const int dashes = std::max(1, static_cast<int>(len / 8));
+      for (int d = 0; d < dashes; d += 2) {
+        const cv::Point2d p = a + (b - a) * (static_cast<double>(d) / dashes);
+        const cv::Point2d q = a + (b - a) * (std::min(d + 1.0, 1.0 * dashes) / dashes);
+        cv::line(img, p, q, color, thickness, cv::LINE_AA);
+      }
+    }
+    for (size_t i = 0; i < rate.size(); ++i)
+      cv::circle(img, px(table.km[i], rate[i]), thickness + 1, color, cv::FILLED, cv::LINE_AA);
+  };
+  for (size_t i = 0; i < table.objects.size(); ++i)
+    curve(table.objects[i].rate, kColors[i % 10], 2, false);
+  if (!table.km.empty()) curve(table.average, black, 3, true);
+
+  // Legend on the right.
+  int y = top + 10;
+  const int lx = left + pw + 15;
+  const auto legend = [&](const std::string &label, const cv::Scalar &color, int thickness,
+                          bool dashed) {
+    if (dashed) {
+      cv::line(img, cv::Point(lx, y), cv::Point(lx + 10, y), color, thickness, cv::LINE_AA);
+      cv::line(img, cv::Point(lx + 18, y), cv::Point(lx + 28, y), color, thickness, cv::LINE_AA);
+    } else {
+      cv::line(img, cv::Point(lx, y), cv::Point(lx + 28, y), color, thickness, cv::LINE_AA);
+    }
+    cv::putText(img, label, cv::Point(lx + 36, y + 5), font, 0.45, black, 1, cv::LINE_AA);
+    y += 22;
+  };
+  for (size_t i = 0; i < table.objects.size(); ++i) {
+    std::string label = ObjectName(table.objects[i].obj_id, names);
+    if (label.size() > 22) label = label.substr(0, 22);
+    legend(label, kColors[i % 10], 2, false);
+  }
+  if (!table.km.empty()) legend("average", black, 3, true);
+  return img;
+}
+
+}  // namespace cascade
