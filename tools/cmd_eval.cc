@@ -1,6 +1,5 @@
-// cascade eval: detection (and refinement) on every target image of a BOP-style
-// split, pose errors, recognition rate vs k_m, BOP'19 recalls, false
-// detections, timing and a report.
+// cascade eval: detection (and refinement) on every target image of a BOP-style split, pose errors,
+// recognition rate vs k_m, BOP'19 recalls, false detections, timing and a report.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -40,9 +39,9 @@ struct EvalFlags {
   CommonFlags common;
 };
 
-// The options file: every section the other commands read, plus `eval`; unknown
-// keys are errors naming them.
-void LoadEvalOptionsFile(const std::string &path, DetectorOptions *detector, EvalOptions *eval) {
+// The options file: every section the other commands read, plus `eval`; unknown keys are errors
+// naming them.
+void LoadEvalOptionsFile(const std::string& path, DetectorOptions* detector, EvalOptions* eval) {
   const Config config = Config::Load(path);
   TrainingOptions training;
   HashingOptions hashing;
@@ -55,7 +54,7 @@ void LoadEvalOptionsFile(const std::string &path, DetectorOptions *detector, Eva
 }
 
 // Scene ids are >= 0 in BOP (object ids start at 1); "0,3" -> {0, 3}.
-std::vector<int> ParseSceneList(const std::string &text) {
+std::vector<int> ParseSceneList(const std::string& text) {
   std::vector<int> ids;
   std::stringstream ss(text);
   std::string item;
@@ -82,7 +81,7 @@ std::string Pct(double v) {
   return buffer;
 }
 
-void RunEval(const EvalFlags &f) {
+void RunEval(const EvalFlags& f) {
   ApplyCommonFlags(f.common);
   DetectorOptions options;
   BatchOptions batch;
@@ -115,12 +114,12 @@ void RunEval(const EvalFlags &f) {
                       models_dir.string() << ": models folder not found (give --models DIR)");
   auto db = std::make_shared<TemplateDb>(LoadTemplateDb(f.templates, /*with_masks=*/false));
   std::vector<int> ids;
-  for (const ObjectEntry &o : db->objects) ids.push_back(o.obj_id);
+  for (const ObjectEntry& o : db->objects) ids.push_back(o.obj_id);
   std::vector<ObjectModel> models = LoadObjectModels(models_dir, ids);
 
   const BatchSummary s = RunBatchEvaluation(batch, db, std::move(models), options);
   if (f.common.quiet) return;
-  const RecognitionTable &t = s.recognition;
+  const RecognitionTable& t = s.recognition;
   const int h = t.KmIndex(batch.eval.km_highlight);
   std::printf(
       "eval %s (%s): %d images (%d run now, %d resumed, %d failed), %d "
@@ -129,7 +128,7 @@ void RunEval(const EvalFlags &f) {
       t.pooled.targets);
   std::printf("  recognition rate at k_m = %.2f (ADD, ADI for symmetric objects):\n",
               batch.eval.km_highlight);
-  for (const RecognitionRow &r : t.objects)
+  for (const RecognitionRow& r : t.objects)
     std::printf("    obj %-4d %6.1f %%  (%d of %d)\n", r.obj_id, 100.0 * r.rate[h], r.correct[h],
                 r.targets);
   std::printf("    average  %6.1f %%  (pooled %.1f %%)\n", 100.0 * t.average[h],
@@ -140,7 +139,7 @@ void RunEval(const EvalFlags &f) {
   std::printf("  detections %d: precision %s, %.2f false positives per image\n", s.detections,
               Pct(s.precision).c_str(), s.false_positives_per_image);
   std::printf("  mean detection time %.0f ms per image\n", s.mean_detect_ms);
-  for (const auto &e : s.loaded_objects)
+  for (const auto& e : s.loaded_objects)
     std::printf("  %d objects loaded: recall %s, %.0f ms per frame (%d images)\n", e.count,
                 Pct(e.recall).c_str(), e.mean_ms, e.images);
   std::printf("wrote %s\n", s.report_md.c_str());
@@ -150,7 +149,7 @@ void RunEval(const EvalFlags &f) {
 
 CASCADE_REGISTER_COMMAND(eval, 30) {
   auto flags = std::make_shared<EvalFlags>();
-  CLI::App *sub = app.add_subcommand("eval",
+  CLI::App* sub = app.add_subcommand("eval",
                                      "Evaluate detection and 6D pose on a BOP-style dataset: "
                                      "recognition rate vs k_m, "
                                      "BOP'19 recalls, false detections, timing, report");

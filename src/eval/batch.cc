@@ -1,13 +1,11 @@
-// The batch runner behind `cascade eval`: detection on every target image of a
-// BOP split, evaluation, resumable per-image outputs, and the final tables,
-// plot and report.
+// The batch runner behind `cascade eval`: detection on every target image of a BOP split,
+// evaluation, resumable per-image outputs, and the final tables, plot and report.
 //
-// Resumability: each image's rows go to the results CSV, then errors.csv, then
-// timing.csv, each appended and flushed. An image counts as done when its
-// timing.csv row exists. With
-// --resume the three files are first cut back to the rows of done images (rows
-// of an image interrupted half-way and a last line cut short are dropped), so a
-// resumed run ends with exactly the rows of an uninterrupted one.
+// Resumability: each image's rows go to the results CSV, then errors.csv, then timing.csv, each
+// appended and flushed. An image counts as done when its timing.csv row exists. With --resume the
+// three files are first cut back to the rows of done images (rows of an image interrupted half-way
+// and a last line cut short are dropped), so a resumed run ends with exactly the rows of an
+// uninterrupted one.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -25,7 +23,7 @@ namespace cascade {
 
 namespace fs = std::filesystem;
 
-std::string ResultsFileName(const BatchOptions &options) {
+std::string ResultsFileName(const BatchOptions& options) {
   fs::path root = options.dataset;
   if (root.filename().empty()) root = root.parent_path();
   std::string name = root.filename().string();
@@ -38,10 +36,9 @@ namespace {
 
 using ImageKey = std::pair<int, int>;  // scene_id, im_id
 
-// Keeps the header and the complete lines (ending in a newline) whose first two
-// fields are a done image; rewrites the file through a temporary file. Missing
-// files stay missing.
-void CutToDoneImages(const fs::path &path, const std::set<ImageKey> &done) {
+// Keeps the header and the complete lines (ending in a newline) whose first two fields are a done
+// image; rewrites the file through a temporary file. Missing files stay missing.
+void CutToDoneImages(const fs::path& path, const std::set<ImageKey>& done) {
   std::error_code ec;
   if (!fs::exists(path, ec)) return;
   std::ifstream in(path, std::ios::binary);
@@ -69,7 +66,7 @@ void CutToDoneImages(const fs::path &path, const std::set<ImageKey> &done) {
 }
 
 // Image keys of the complete rows (ending in a newline) of timing.csv.
-std::set<ImageKey> DoneImages(const fs::path &timing) {
+std::set<ImageKey> DoneImages(const fs::path& timing) {
   std::set<ImageKey> done;
   std::ifstream in(timing, std::ios::binary);
   std::stringstream buffer;
@@ -100,7 +97,7 @@ std::string Fixed(double v, int digits = 1) {
   return buffer;
 }
 
-PoseEstimate ToEstimate(int scene_id, int im_id, const Detection &d, double time_s) {
+PoseEstimate ToEstimate(int scene_id, int im_id, const Detection& d, double time_s) {
   PoseEstimate e;
   e.scene_id = scene_id;
   e.im_id = im_id;
@@ -117,13 +114,12 @@ struct ImageJob {
   std::vector<Target> targets;
 };
 
-// Rows of a target whose image could not be evaluated: undetected, with the
-// reason.
-std::vector<TargetRecord> FailedRows(const ImageJob &job, const EvalModelSet &models,
-                                     const std::string &message) {
+// Rows of a target whose image could not be evaluated: undetected, with the reason.
+std::vector<TargetRecord> FailedRows(const ImageJob& job, const EvalModelSet& models,
+                                     const std::string& message) {
   std::vector<TargetRecord> rows;
-  for (const Target &t : job.targets) {
-    const EvalModel *m = models.Find(t.obj_id);
+  for (const Target& t : job.targets) {
+    const EvalModel* m = models.Find(t.obj_id);
     if (!m) continue;
     for (int k = 0; k < t.inst_count; ++k) {
       TargetRecord r;
@@ -140,17 +136,16 @@ std::vector<TargetRecord> FailedRows(const ImageJob &job, const EvalModelSet &mo
   return rows;
 }
 
-// The scenes of a split, read once each (a scene that cannot be read fails its
-// images).
+// The scenes of a split, read once each (a scene that cannot be read fails its images).
 class SceneCache {
  public:
-  explicit SceneCache(const BopDataset &dataset) : dataset_(dataset) {}
-  const SceneData &Get(int scene_id) {
+  explicit SceneCache(const BopDataset& dataset) : dataset_(dataset) {}
+  const SceneData& Get(int scene_id) {
     auto it = scenes_.find(scene_id);
     if (it == scenes_.end()) {
       try {
         it = scenes_.emplace(scene_id, dataset_.ReadScene(scene_id)).first;
-      } catch (const std::exception &e) {
+      } catch (const std::exception& e) {
         errors_[scene_id] = e.what();
         throw;
       }
@@ -159,9 +154,8 @@ class SceneCache {
   }
 
  private:
-  const BopDataset &dataset_;
+  const BopDataset& dataset_;
   std::map<int, SceneData> scenes_;
-  std::map<int, std::string> errors_;
 };
 
 struct ImageResult {
@@ -171,24 +165,24 @@ struct ImageResult {
   std::string failure;
 };
 
-ImageResult RunImage(const ImageJob &job, const BopDataset &dataset, SceneCache &scenes,
-                     const Detector &detector, const EvalModelSet &models,
-                     const EvalOptions &eval_options) {
+ImageResult RunImage(const ImageJob& job, const BopDataset& dataset, SceneCache& scenes,
+                     const Detector& detector, const EvalModelSet& models,
+                     const EvalOptions& eval_options) {
   ImageResult r;
   r.record.scene_id = job.scene_id;
   r.record.im_id = job.im_id;
-  for (const Target &t : job.targets)
+  for (const Target& t : job.targets)
     if (models.Find(t.obj_id)) r.record.targets += t.inst_count;
   try {
     Timer timer;
-    const SceneData &scene = scenes.Get(job.scene_id);
+    const SceneData& scene = scenes.Get(job.scene_id);
     const RgbdFrame frame = dataset.LoadFrame(job.scene_id, job.im_id, scene);
     CASCADE_INPUT_CHECK(frame.HasDepth(), frame.name << ": no depth image (the detector needs "
                                                         "depth; the split has no depth/ folder)");
     r.record.load_ms = timer.ElapsedMs();
     const DetectionOutput out = detector.Detect(frame);
-    const StageStats &s = out.stats;
-    for (const Detection &d : out.detections)
+    const StageStats& s = out.stats;
+    for (const Detection& d : out.detections)
       r.estimates.push_back(ToEstimate(job.scene_id, job.im_id, d, s.total_ms / 1000.0));
     timer.Restart();
     static const std::vector<GtInstance> kNoGt;
@@ -198,7 +192,7 @@ ImageResult RunImage(const ImageJob &job, const BopDataset &dataset, SceneCache 
     r.evaluation = EvaluateImage(job.targets, gt == scene.gt.end() ? kNoGt : gt->second,
                                  info == scene.gt_info.end() ? kNoInfo : info->second, r.estimates,
                                  frame.depth, frame.camera, models, eval_options);
-    ImageRecord &rec = r.record;
+    ImageRecord& rec = r.record;
     rec.detections = r.evaluation.detections;
     rec.true_positives = r.evaluation.true_positives;
     rec.false_positives = r.evaluation.false_positives;
@@ -216,7 +210,7 @@ ImageResult RunImage(const ImageJob &job, const BopDataset &dataset, SceneCache 
     rec.refine_ms = s.refine_ms;
     rec.detect_ms = s.total_ms;
     rec.eval_ms = timer.ElapsedMs();
-  } catch (const std::exception &e) {
+  } catch (const std::exception& e) {
     r.failure = e.what();
     r.estimates.clear();
     r.evaluation = ImageEvaluation();
@@ -231,7 +225,7 @@ ImageResult RunImage(const ImageJob &job, const BopDataset &dataset, SceneCache 
   return r;
 }
 
-std::string JoinIds(const std::vector<int> &ids) {
+std::string JoinIds(const std::vector<int>& ids) {
   std::string s;
   for (int id : ids) {
     if (!s.empty()) s += ',';
@@ -242,9 +236,9 @@ std::string JoinIds(const std::vector<int> &ids) {
 
 }  // namespace
 
-BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<const TemplateDb> db,
+BatchSummary RunBatchEvaluation(const BatchOptions& options, std::shared_ptr<const TemplateDb> db,
                                 std::vector<ObjectModel> models,
-                                const DetectorOptions &detector_options) {
+                                const DetectorOptions& detector_options) {
   options.eval.Check();
   CASCADE_INPUT_CHECK(db != nullptr, "eval: no template DB");
   std::error_code ec;
@@ -259,7 +253,7 @@ BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<con
 
   // Objects: the requested ones (each must be in the DB), else every DB object.
   std::vector<int> db_ids;
-  for (const ObjectEntry &o : db->objects) db_ids.push_back(o.obj_id);
+  for (const ObjectEntry& o : db->objects) db_ids.push_back(o.obj_id);
   std::vector<int> objects = options.objects.empty() ? db_ids : options.objects;
   for (int id : objects)
     CASCADE_INPUT_CHECK(std::find(db_ids.begin(), db_ids.end(), id) != db_ids.end(),
@@ -267,7 +261,7 @@ BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<con
                                              << JoinIds(db_ids) << ")");
   for (int id : objects) {
     bool found = false;
-    for (const ObjectModel &m : models) found = found || m.id == id;
+    for (const ObjectModel& m : models) found = found || m.id == id;
     CASCADE_INPUT_CHECK(found, "eval: no model of object " << id << " (give --models DIR)");
   }
 
@@ -277,18 +271,18 @@ BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<con
                                        ? options.targets->string()
                                        : (options.dataset / "test_targets_bop19.json").string();
   std::set<int> target_scenes;
-  for (const Target &t : all_targets) target_scenes.insert(t.scene_id);
+  for (const Target& t : all_targets) target_scenes.insert(t.scene_id);
   for (int s : options.scenes)
     CASCADE_INPUT_CHECK(target_scenes.count(s),
                         "--scenes: scene " << s << " has no targets in " << targets_name
                                            << " (folder " << dataset.SceneDir(s).string() << ")");
   std::map<ImageKey, ImageJob> jobs_by_key;
-  for (const Target &t : all_targets) {
+  for (const Target& t : all_targets) {
     if (!options.scenes.empty() &&
         std::find(options.scenes.begin(), options.scenes.end(), t.scene_id) == options.scenes.end())
       continue;
     if (std::find(objects.begin(), objects.end(), t.obj_id) == objects.end()) continue;
-    ImageJob &job = jobs_by_key[{t.scene_id, t.im_id}];
+    ImageJob& job = jobs_by_key[{t.scene_id, t.im_id}];
     job.scene_id = t.scene_id;
     job.im_id = t.im_id;
     job.targets.push_back(t);
@@ -297,7 +291,7 @@ BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<con
                                                          << JoinIds(objects)
                                                          << " in the chosen scenes");
   std::vector<ImageJob> jobs;
-  for (auto &[key, job] : jobs_by_key) jobs.push_back(std::move(job));
+  for (auto& [key, job] : jobs_by_key) jobs.push_back(std::move(job));
 
   // Outputs.
   fs::create_directories(options.out, ec);
@@ -315,10 +309,10 @@ BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<con
   std::set<ImageKey> done;
   if (options.resume && fs::exists(summary.timing_csv, ec)) {
     done = DoneImages(summary.timing_csv);
-    for (const fs::path &p : {summary.results_csv, summary.errors_csv, summary.timing_csv})
+    for (const fs::path& p : {summary.results_csv, summary.errors_csv, summary.timing_csv})
       CutToDoneImages(p, done);
   } else {
-    for (const fs::path &p : {summary.results_csv, summary.errors_csv, summary.timing_csv})
+    for (const fs::path& p : {summary.results_csv, summary.errors_csv, summary.timing_csv})
       fs::remove(p, ec);
   }
 
@@ -327,30 +321,29 @@ BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<con
   det_options.objects = objects;
   const std::vector<ObjectModel> eval_models = [&] {
     std::vector<ObjectModel> chosen;
-    for (const ObjectModel &m : models)
+    for (const ObjectModel& m : models)
       if (std::find(objects.begin(), objects.end(), m.id) != objects.end()) chosen.push_back(m);
     return chosen;
   }();
   const EvalModelSet eval_set(eval_models, options.eval);
   std::map<int, std::string> names;
-  for (const ObjectModel &m : eval_models)
+  for (const ObjectModel& m : eval_models)
     if (!m.name.empty() && m.name.rfind("obj_", 0) != 0) names[m.id] = m.name;
   const Detector detector(db, models, det_options);
 
-  // Running recall at the highlighted k_m over the images done so far (resumed
-  // included).
+  // Running recall at the highlighted k_m over the images done so far (resumed included).
   const double km = options.eval.km_highlight;
   int correct = 0, instances = 0;
-  const auto count = [&](const std::vector<TargetRecord> &rows) {
-    for (const TargetRecord &r : rows) {
+  const auto count = [&](const std::vector<TargetRecord>& rows) {
+    for (const TargetRecord& r : rows) {
       ++instances;
       correct += r.detected && r.pose_error < km * r.diameter;
     }
   };
   if (!done.empty() && fs::exists(summary.errors_csv, ec)) count(ReadErrorsCsv(summary.errors_csv));
 
-  std::vector<const ImageJob *> todo;
-  for (const ImageJob &job : jobs) {
+  std::vector<const ImageJob*> todo;
+  for (const ImageJob& job : jobs) {
     if (done.count({job.scene_id, job.im_id})) {
       ++summary.images_skipped;
       continue;
@@ -363,7 +356,7 @@ BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<con
   SceneCache scenes(dataset);
   {
     ProgressBar bar("eval", todo.size(), options.progress);
-    for (const ImageJob *job : todo) {
+    for (const ImageJob* job : todo) {
       const ImageResult r = RunImage(*job, dataset, scenes, detector, eval_set, options.eval);
       AppendResultsCsv(summary.results_csv, r.estimates);
       AppendErrorsCsv(summary.errors_csv, r.evaluation.targets, options.eval.vsd_taus);
@@ -390,7 +383,7 @@ BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<con
   summary.bop = ComputeBopScores(rows, options.eval);
   int ok_images = 0;
   ImageRecord mean;
-  for (const ImageRecord &im : images) {
+  for (const ImageRecord& im : images) {
     if (!im.ok) {
       ++summary.images_failed;
       continue;
@@ -437,13 +430,13 @@ BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<con
       o.objects = loaded;
       const Detector study(db, models, o);
       size_t templates = 0;
-      for (const Template &t : db->templates)
+      for (const Template& t : db->templates)
         templates += std::find(loaded.begin(), loaded.end(), t.obj_id) != loaded.end();
       std::vector<ImageJob> study_jobs;
-      for (const ImageJob &job : jobs) {
+      for (const ImageJob& job : jobs) {
         ImageJob j = job;
         j.targets.clear();
-        for (const Target &t : job.targets)
+        for (const Target& t : job.targets)
           if (std::find(loaded.begin(), loaded.end(), t.obj_id) != loaded.end())
             j.targets.push_back(t);
         if (j.targets.empty()) continue;
@@ -457,13 +450,13 @@ BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<con
       int hits = 0, total = 0;
       double ms = 0;
       ProgressBar bar("loaded " + std::to_string(c), study_jobs.size(), options.progress);
-      for (const ImageJob &job : study_jobs) {
+      for (const ImageJob& job : study_jobs) {
         const ImageResult r = RunImage(job, dataset, scenes, study, eval_set, quick);
         bar.Advance();
         if (!r.failure.empty()) continue;
         ++entry.images;
         ms += r.record.detect_ms;
-        for (const TargetRecord &t : r.evaluation.targets) {
+        for (const TargetRecord& t : r.evaluation.targets) {
           ++total;
           hits += t.detected && t.pose_error < km * t.diameter;
         }
@@ -544,7 +537,7 @@ BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<con
         "objects loaded | "
         "images | recall at k_m = " +
         Fixed(km, 2) + " | time per frame [ms] |\n|---:|---:|---:|---:|\n";
-    for (const auto &e : summary.loaded_objects)
+    for (const auto& e : summary.loaded_objects)
       md += std::string("| ") + std::to_string(e.count) + " | " + std::to_string(e.images) + " | " +
             Percent(e.recall) + " | " + Fixed(e.mean_ms) + " |\n";
     md += "\nSee [loaded_objects.csv](loaded_objects.csv).\n\n";

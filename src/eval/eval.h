@@ -1,44 +1,33 @@
-// Evaluation of 6D pose estimates on BOP-style datasets (Hodan et al. 2015,
-// Sec. V-A, and the BOP'19 challenge): pose errors, matching of estimates to
-// ground truth, recognition rate versus k_m, BOP recalls and AR, false
-// detections, reports, and the batch runner behind `cascade eval`.
+// Evaluation of 6D pose estimates on BOP-style datasets (Hodan et al. 2015, Sec. V-A, and the
+// BOP'19 challenge): pose errors, matching of estimates to ground truth, recognition rate versus
+// k_m, BOP recalls and AR, false detections, reports, and the batch runner behind `cascade eval`.
 //
-// Errors (lengths in mm, angles in radians; the CSV and report columns named
-// *_deg hold degrees):
-// - ADD: mean distance between the model points under the estimated and the
-// true pose.
-// - ADI: mean distance from each point under the true pose to the closest point
-// under the
-//   estimated pose (for objects with declared symmetries, as the paper does for
-//   its symmetric objects). "Pose error" below is ADI for symmetric objects and
-//   ADD otherwise.
-// - MSSD / MSPD: maximum 3D / 2D (projected, px) point distance, minimised over
-// the
-//   object's symmetries (ObjectModel::symmetries, the BOP expansion).
-// - VSD: visible surface discrepancy at each tolerance tau, from depth renders
-// of the model
-//   at both poses and the scene depth, with BOP'19 visibility masks.
+// Errors (lengths in mm, angles in radians; the CSV and report columns named *_deg hold degrees):
+// - ADD: mean distance between the model points under the estimated and the true pose.
+// - ADI: mean distance from each point under the true pose to the closest point under the estimated
+//   pose (for objects with declared symmetries, as the paper does for its symmetric objects). "Pose
+//   error" below is ADI for symmetric objects and ADD otherwise.
+// - MSSD / MSPD: maximum 3D / 2D (projected, px) point distance, minimised over the object's
+//   symmetries (ObjectModel::symmetries, the BOP expansion).
+// - VSD: visible surface discrepancy at each tolerance tau, from depth renders of the model at both
+//   poses and the scene depth, with BOP'19 visibility masks.
 //
-// Matching (as in the paper and the BOP toolkit): for a target (image, object,
-// inst_count n) the n best-scoring estimates of that object are taken, best
-// first, and each is matched to the not yet matched ground-truth instance of
-// the object with the lowest error. The matching is done per error type and
-// does not depend on the threshold (the BOP toolkit matches per threshold; the
-// two agree unless an estimate's closest instance is above the threshold while
-// a later estimate would have matched it). A target instance without an
-// estimate counts as an error of infinity.
+// Matching (as in the paper and the BOP toolkit): for a target (image, object, inst_count n) the n
+// best-scoring estimates of that object are taken, best first, and each is matched to the not yet
+// matched ground-truth instance of the object with the lowest error. The matching is done per error
+// type and does not depend on the threshold (the BOP toolkit matches per threshold; the two agree
+// unless an estimate's closest instance is above the threshold while a later estimate would have
+// matched it). A target instance without an estimate counts as an error of infinity.
 //
-// Recognition rate at k_m: the fraction of target instances whose pose error is
-// below k_m * diameter (the paper writes <=; the difference is of measure
-// zero). Per object, and on average over objects (the paper's Table I averages
-// over objects).
+// Recognition rate at k_m: the fraction of target instances whose pose error is below k_m *
+// diameter (the paper writes <=; the difference is of measure zero). Per object, and on average
+// over objects (the paper's Table I averages over objects).
 //
-// False detections: every detection the detector returns for an image (after
-// its score threshold) is matched, best score first, to the not yet matched
-// ground-truth instance of its object with the lowest pose error. It is a true
-// positive when that error is below false_positive_km * diameter, otherwise (no
-// instance of its object in the image, every instance already taken, or all too
-// far) a false positive. Precision = TP / (TP + FP).
+// False detections: every detection the detector returns for an image (after its score threshold)
+// is matched, best score first, to the not yet matched ground-truth instance of its object with the
+// lowest pose error. It is a true positive when that error is below false_positive_km * diameter,
+// otherwise (no instance of its object in the image, every instance already taken, or all too far)
+// a false positive. Precision = TP / (TP + FP).
 #pragma once
 
 #include <Eigen/Core>
@@ -65,57 +54,55 @@ struct TemplateDb;
 struct DetectorOptions;
 
 struct EvalOptions {
-  // Recognition rate thresholds k_m (fractions of the diameter) and the one
-  // shown as the paper's Table I.
+  // Recognition rate thresholds k_m (fractions of the diameter) and the one shown as the paper's
+  // Table I.
   std::vector<double> km = {0.05, 0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50};
   double km_highlight = 0.10;
-  // Model points used by ADD, ADI, MSSD and MSPD: the mesh vertices, subsampled
-  // with a fixed stride to at most this many (the BOP toolkit uses decimated
-  // models).
+  // Model points used by ADD, ADI, MSSD and MSPD: the mesh vertices, subsampled with a fixed stride
+  // to at most this many (the BOP toolkit uses decimated models).
   int max_model_points = 8000;
-  // VSD (BOP'19): misalignment tolerances tau (mm), visibility tolerance delta
-  // (mm) and the correctness thresholds on the VSD error.
+  // VSD (BOP'19): misalignment tolerances tau (mm), visibility tolerance delta (mm) and the
+  // correctness thresholds on the VSD error.
   std::vector<double> vsd_taus = {5, 10, 15, 20, 25, 30, 35, 40, 45, 50};
   double vsd_delta = 15.0;
   std::vector<double> vsd_thresholds = {0.05, 0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50};
   bool compute_vsd = true;  // needs the scene depth and two renders per pair
-  // MSSD thresholds (fractions of the diameter) and MSPD thresholds (px at 640
-  // px image width; scaled by width / 640).
+  // MSSD thresholds (fractions of the diameter) and MSPD thresholds (px at 640 px image width;
+  // scaled by width / 640).
   std::vector<double> mssd_thresholds = {0.05, 0.10, 0.15, 0.20, 0.25,
                                          0.30, 0.35, 0.40, 0.45, 0.50};
   std::vector<double> mspd_thresholds = {5, 10, 15, 20, 25, 30, 35, 40, 45, 50};
-  // A detection farther than this fraction of the diameter (pose error) from
-  // every instance of its object is a false positive.
+  // A detection farther than this fraction of the diameter (pose error) from every instance of its
+  // object is a false positive.
   double false_positive_km = 0.10;
 
   // Throws InputError naming the bad field.
   void Check() const;
 };
 
-// Reads the `eval` section of a configuration (keys as the fields; lists as
-// YAML lists).
-void ApplyConfig(const Config &config, EvalOptions *options);
+// Reads the `eval` section of a configuration (keys as the fields; lists as YAML lists).
+void ApplyConfig(const Config& config, EvalOptions* options);
 
-// ---------------------------------------------------------------------------------------
-// Pose errors
+// --------------------------------------------------------------------------------------- Pose
+// errors
 
-// An object prepared for error computation: subsampled points, symmetries and a
-// uniform grid over the points for closest-point queries.
+// An object prepared for error computation: subsampled points, symmetries and a uniform grid over
+// the points for closest-point queries.
 class EvalModel {
  public:
-  EvalModel(const ObjectModel &model, int max_points);
+  EvalModel(const ObjectModel& model, int max_points);
   ~EvalModel();
-  EvalModel(EvalModel &&) noexcept;
-  EvalModel &operator=(EvalModel &&) noexcept;
+  EvalModel(EvalModel&&) noexcept;
+  EvalModel& operator=(EvalModel&&) noexcept;
 
   int id() const { return id_; }
   double diameter() const { return diameter_; }
   bool symmetric() const { return symmetric_; }
-  const std::vector<Eigen::Vector3d> &points() const { return points_; }
+  const std::vector<Eigen::Vector3d>& points() const { return points_; }
   // model_from_model symmetry transforms, identity first.
-  const std::vector<Rigid3d> &symmetries() const { return symmetries_; }
+  const std::vector<Rigid3d>& symmetries() const { return symmetries_; }
   // Distance from `query` (model frame, mm) to the closest of points() (exact).
-  double ClosestPointDistance(const Eigen::Vector3d &query) const;
+  double ClosestPointDistance(const Eigen::Vector3d& query) const;
 
  private:
   struct Grid;
@@ -127,45 +114,44 @@ class EvalModel {
   std::unique_ptr<Grid> grid_;
 };
 
-double AddError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth);
-double AdiError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth);
+double AddError(const EvalModel& model, const Rigid3d& estimate, const Rigid3d& truth);
+double AdiError(const EvalModel& model, const Rigid3d& estimate, const Rigid3d& truth);
 // The paper's error: ADI for symmetric objects, ADD otherwise.
-double PoseError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth);
-double MssdError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth);
-double MspdError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth,
-                 const Camera &camera);
+double PoseError(const EvalModel& model, const Rigid3d& estimate, const Rigid3d& truth);
+double MssdError(const EvalModel& model, const Rigid3d& estimate, const Rigid3d& truth);
+double MspdError(const EvalModel& model, const Rigid3d& estimate, const Rigid3d& truth,
+                 const Camera& camera);
 
-// Rotation error (rad) and translation error (mm) to the symmetric copy of the
-// true pose (truth * S over the model's symmetries) closest in rotation; for an
-// asymmetric object the plain angle of R_e R_t^T and |t_e - t_t|.
+// Rotation error (rad) and translation error (mm) to the symmetric copy of the true pose (truth * S
+// over the model's symmetries) closest in rotation; for an asymmetric object the plain angle of R_e
+// R_t^T and |t_e - t_t|.
 struct RtError {
   double rotation = 0.0;     // rad
   double translation = 0.0;  // mm
 };
-RtError RotationTranslationError(const EvalModel &model, const Rigid3d &estimate,
-                                 const Rigid3d &truth);
+RtError RotationTranslationError(const EvalModel& model, const Rigid3d& estimate,
+                                 const Rigid3d& truth);
 
-// VSD at each of options.vsd_taus. `render_index`: the model in `renderer`
-// (`model` bounds the rendered region); `scene_depth`: CV_32F mm of the
-// camera's size (0 = unknown). Distances are along the viewing rays (the BOP
-// toolkit's distance images); visibility: a model pixel is visible when its
-// distance is at most delta behind the scene or the scene is unknown there, and
-// an estimate pixel also where the true pose's object is visible (BOP'19 mode).
-// 1 when neither pose is visible.
-std::vector<double> VsdErrors(const Renderer &renderer, int render_index, const EvalModel &model,
-                              const Rigid3d &estimate, const Rigid3d &truth,
-                              const cv::Mat &scene_depth, const Camera &camera,
-                              const EvalOptions &options);
+// VSD at each of options.vsd_taus. `render_index`: the model in `renderer` (`model` bounds the
+// rendered region); `scene_depth`: CV_32F mm of the camera's size (0 = unknown). Distances are
+// along the viewing rays (the BOP toolkit's distance images); visibility: a model pixel is visible
+// when its distance is at most delta behind the scene or the scene is unknown there, and an
+// estimate pixel also where the true pose's object is visible (BOP'19 mode). 1 when neither pose is
+// visible.
+std::vector<double> VsdErrors(const Renderer& renderer, int render_index, const EvalModel& model,
+                              const Rigid3d& estimate, const Rigid3d& truth,
+                              const cv::Mat& scene_depth, const Camera& camera,
+                              const EvalOptions& options);
 
 // The evaluated objects and the renderer VSD uses.
 class EvalModelSet {
  public:
-  EvalModelSet(const std::vector<ObjectModel> &models, const EvalOptions &options);
+  EvalModelSet(const std::vector<ObjectModel>& models, const EvalOptions& options);
   ~EvalModelSet();
   // nullptr when obj_id is not in the set.
-  const EvalModel *Find(int obj_id) const;
+  const EvalModel* Find(int obj_id) const;
   int RenderIndex(int obj_id) const;
-  const Renderer &renderer() const { return *renderer_; }
+  const Renderer& renderer() const { return *renderer_; }
 
  private:
   std::vector<EvalModel> models_;
@@ -173,20 +159,19 @@ class EvalModelSet {
   std::unique_ptr<Renderer> renderer_;
 };
 
-// ---------------------------------------------------------------------------------------
-// Matching and per-image evaluation
+// --------------------------------------------------------------------------------------- Matching
+// and per-image evaluation
 
-// errors[e][g]: error of estimate e (best score first) to ground truth g. Each
-// estimate in turn takes the unmatched ground truth with the lowest error;
-// entries above max_error never match. Returns the ground-truth index per
-// estimate (-1: none).
-std::vector<int> GreedyMatch(const std::vector<std::vector<double>> &errors,
+// errors[e][g]: error of estimate e (best score first) to ground truth g. Each estimate in turn
+// takes the unmatched ground truth with the lowest error; entries above max_error never match.
+// Returns the ground-truth index per estimate (-1: none).
+std::vector<int> GreedyMatch(const std::vector<std::vector<double>>& errors,
                              double max_error = std::numeric_limits<double>::infinity());
 
 inline constexpr double kNoError = std::numeric_limits<double>::infinity();
 
-// One target instance (a row of errors.csv). Errors of an undetected instance
-// are kNoError (empty in the CSV).
+// One target instance (a row of errors.csv). Errors of an undetected instance are kNoError (empty
+// in the CSV).
 struct TargetRecord {
   int scene_id = 0;
   int im_id = 0;
@@ -215,18 +200,16 @@ struct ImageEvaluation {
   int false_positives = 0;
 };
 
-// Evaluates the estimates of one image (any objects, any order) against its
-// ground truth. `targets`: the image's targets; gt_info may be empty;
-// `scene_depth` (CV_32F mm) may be empty, then VSD is not computed. Targets
-// whose object is not in `models` are skipped.
-ImageEvaluation EvaluateImage(const std::vector<Target> &targets, const std::vector<GtInstance> &gt,
-                              const std::vector<GtInfo> &gt_info,
-                              const std::vector<PoseEstimate> &estimates,
-                              const cv::Mat &scene_depth, const Camera &camera,
-                              const EvalModelSet &models, const EvalOptions &options);
+// Evaluates the estimates of one image (any objects, any order) against its ground truth.
+// `targets`: the image's targets; gt_info may be empty; `scene_depth` (CV_32F mm) may be empty,
+// then VSD is not computed. Targets whose object is not in `models` are skipped.
+ImageEvaluation EvaluateImage(const std::vector<Target>& targets, const std::vector<GtInstance>& gt,
+                              const std::vector<GtInfo>& gt_info,
+                              const std::vector<PoseEstimate>& estimates,
+                              const cv::Mat& scene_depth, const Camera& camera,
+                              const EvalModelSet& models, const EvalOptions& options);
 
-// ---------------------------------------------------------------------------------------
-// Scores
+// --------------------------------------------------------------------------------------- Scores
 
 struct RecognitionRow {
   int obj_id = 0;  // 0 for the average row
@@ -238,8 +221,8 @@ struct RecognitionRow {
 struct RecognitionTable {
   std::vector<double> km;
   std::vector<RecognitionRow> objects;  // ascending obj_id
-  // Mean of the per-object rates (the paper's "Average"), and the pooled rate
-  // over all target instances.
+  // Mean of the per-object rates (the paper's "Average"), and the pooled rate over all target
+  // instances.
   std::vector<double> average;
   RecognitionRow pooled;
 
@@ -247,8 +230,8 @@ struct RecognitionTable {
   int KmIndex(double k) const;
 };
 
-RecognitionTable ComputeRecognition(const std::vector<TargetRecord> &records,
-                                    const std::vector<double> &km);
+RecognitionTable ComputeRecognition(const std::vector<TargetRecord>& records,
+                                    const std::vector<double>& km);
 
 struct BopScores {
   // NaN when not available (VSD without depth).
@@ -259,10 +242,10 @@ struct BopScores {
   int targets = 0;
 };
 
-BopScores ComputeBopScores(const std::vector<TargetRecord> &records, const EvalOptions &options);
+BopScores ComputeBopScores(const std::vector<TargetRecord>& records, const EvalOptions& options);
 
-// ---------------------------------------------------------------------------------------
-// Per-image records (timing.csv) and CSV files
+// --------------------------------------------------------------------------------------- Per-image
+// records (timing.csv) and CSV files
 
 struct ImageRecord {
   int scene_id = 0;
@@ -278,33 +261,30 @@ struct ImageRecord {
          refine_ms = 0, detect_ms = 0, eval_ms = 0;
 };
 
-// errors.csv: a header then one row per target instance; `taus` names the VSD
-// columns. Append writes the header when the file is new and flushes.
-void AppendErrorsCsv(const std::filesystem::path &path, const std::vector<TargetRecord> &rows,
-                     const std::vector<double> &taus);
-std::vector<TargetRecord> ReadErrorsCsv(const std::filesystem::path &path);
-void AppendTimingCsv(const std::filesystem::path &path, const std::vector<ImageRecord> &rows);
-std::vector<ImageRecord> ReadTimingCsv(const std::filesystem::path &path);
+// errors.csv: a header then one row per target instance; `taus` names the VSD columns. Append
+// writes the header when the file is new and flushes.
+void AppendErrorsCsv(const std::filesystem::path& path, const std::vector<TargetRecord>& rows,
+                     const std::vector<double>& taus);
+std::vector<TargetRecord> ReadErrorsCsv(const std::filesystem::path& path);
+void AppendTimingCsv(const std::filesystem::path& path, const std::vector<ImageRecord>& rows);
+std::vector<ImageRecord> ReadTimingCsv(const std::filesystem::path& path);
 
-// ---------------------------------------------------------------------------------------
-// Reports
+// --------------------------------------------------------------------------------------- Reports
 
-// recognition.csv: obj_id (0 = average of objects, -1 = pooled), targets, one
-// column per k_m (rate in %).
-void WriteRecognitionCsv(const std::filesystem::path &path, const RecognitionTable &table);
-// A Markdown table (objects x k_m, the highlighted k_m first and in bold) and
-// the Table I style column at km_highlight; `names` maps obj_id to a display
-// name (optional).
-std::string RecognitionMarkdown(const RecognitionTable &table, double km_highlight,
-                                const std::map<int, std::string> &names = {});
-// Fig. 6 (top) style plot: recognition rate (%) against k_m, one curve per
-// object and the average (thick, dashed), with axes, grid and a legend. BGR,
-// CV_8UC3.
-cv::Mat DrawRecognitionPlot(const RecognitionTable &table,
-                            const std::map<int, std::string> &names = {});
+// recognition.csv: obj_id (0 = average of objects, -1 = pooled), targets, one column per k_m (rate
+// in %).
+void WriteRecognitionCsv(const std::filesystem::path& path, const RecognitionTable& table);
+// A Markdown table (objects x k_m, the highlighted k_m first and in bold) and the Table I style
+// column at km_highlight; `names` maps obj_id to a display name (optional).
+std::string RecognitionMarkdown(const RecognitionTable& table, double km_highlight,
+                                const std::map<int, std::string>& names = {});
+// Fig. 6 (top) style plot: recognition rate (%) against k_m, one curve per object and the average
+// (thick, dashed), with axes, grid and a legend. BGR, CV_8UC3.
+cv::Mat DrawRecognitionPlot(const RecognitionTable& table,
+                            const std::map<int, std::string>& names = {});
 
-// ---------------------------------------------------------------------------------------
-// Batch evaluation (`cascade eval`)
+// --------------------------------------------------------------------------------------- Batch
+// evaluation (`cascade eval`)
 
 struct BatchOptions {
   std::filesystem::path dataset;  // BOP dataset folder
@@ -317,9 +297,8 @@ struct BatchOptions {
   bool resume = false;
   int max_images = 0;  // > 0: stop after this many images (testing)
   bool progress = true;
-  // Recall and time per frame with this many objects' templates loaded (paper
-  // Fig. 6 bottom); empty = not run. Counts above the DB's object count are
-  // clipped.
+  // Recall and time per frame with this many objects' templates loaded (paper Fig. 6 bottom); empty
+  // = not run. Counts above the DB's object count are clipped.
   std::vector<int> loaded_objects;
   int loaded_objects_max_images = 20;  // images per count (0 = all)
   EvalOptions eval;
@@ -348,18 +327,16 @@ struct BatchSummary {
       timing_csv, report_md;
 };
 
-// The file name of the results CSV: METHOD_DATASET-SPLIT.csv, DATASET the
-// folder name.
-std::string ResultsFileName(const BatchOptions &options);
+// The file name of the results CSV: METHOD_DATASET-SPLIT.csv, DATASET the folder name.
+std::string ResultsFileName(const BatchOptions& options);
 
-// Runs detection on every target image (in scene, image order), evaluates, and
-// writes the outputs under options.out (see the module comment and
-// docs/ARCHITECTURE.md). `models`: the meshes of the DB objects (and of every
-// evaluated object). Throws InputError for a missing folder, bad ids or an
-// output folder that has results but no --resume. A failure on one image is
-// recorded and the run goes on.
-BatchSummary RunBatchEvaluation(const BatchOptions &options, std::shared_ptr<const TemplateDb> db,
+// Runs detection on every target image (in scene, image order), evaluates, and writes the outputs
+// under options.out (see the module comment and docs/ARCHITECTURE.md). `models`: the meshes of the
+// DB objects. Without `resume` earlier outputs in options.out are replaced; with it the images
+// already in timing.csv are kept and skipped. Throws InputError for a missing folder or bad ids; a
+// failure on one image is recorded and the run goes on.
+BatchSummary RunBatchEvaluation(const BatchOptions& options, std::shared_ptr<const TemplateDb> db,
                                 std::vector<ObjectModel> models,
-                                const DetectorOptions &detector_options);
+                                const DetectorOptions& detector_options);
 
 }  // namespace cascade

@@ -1,5 +1,5 @@
-// Pose errors: ADD, ADI (closest points through a uniform grid), MSSD, MSPD,
-// rotation and translation errors, VSD on Embree depth renders.
+// Pose errors: ADD, ADI (closest points through a uniform grid), MSSD, MSPD, rotation and
+// translation errors, VSD on Embree depth renders.
 #include <algorithm>
 #include <cmath>
 
@@ -12,7 +12,7 @@ namespace cascade {
 
 namespace {
 
-void CheckSteps(const std::vector<double> &values, const char *field, bool positive) {
+void CheckSteps(const std::vector<double>& values, const char* field, bool positive) {
   CASCADE_INPUT_CHECK(!values.empty(), "eval." << field << ": give at least one value");
   for (double v : values)
     CASCADE_INPUT_CHECK(
@@ -36,7 +36,7 @@ void EvalOptions::Check() const {
                       "eval.false_positive_km must be > 0, got " << false_positive_km);
 }
 
-void ApplyConfig(const Config &config, EvalOptions *o) {
+void ApplyConfig(const Config& config, EvalOptions* o) {
   const ConfigSection s = config.Section("eval");
   s.Get("km", &o->km);
   s.Get("km_highlight", &o->km_highlight);
@@ -53,10 +53,9 @@ void ApplyConfig(const Config &config, EvalOptions *o) {
 // ---------------------------------------------------------------------------------------
 // Closest-point grid
 
-// Points bucketed into cubic cells over their bounding box. A query visits the
-// cells in growing Chebyshev shells around its (clamped) cell and stops when
-// the best distance found is no larger than the distance to the part of the
-// grid not yet visited.
+// Points bucketed into cubic cells over their bounding box. A query visits the cells in growing
+// Chebyshev shells around its (clamped) cell and stops when the best distance found is no larger
+// than the distance to the part of the grid not yet visited.
 struct EvalModel::Grid {
   Eigen::Vector3d origin;
   double cell = 1.0;
@@ -65,7 +64,7 @@ struct EvalModel::Grid {
   std::vector<int> order;  // point indices, grouped by cell
 
   int Index(int x, int y, int z) const { return (z * dims.y() + y) * dims.x() + x; }
-  Eigen::Vector3i CellOf(const Eigen::Vector3d &p) const {
+  Eigen::Vector3i CellOf(const Eigen::Vector3d& p) const {
     Eigen::Vector3i c;
     for (int a = 0; a < 3; ++a) {
       const int i = static_cast<int>(std::floor((p[a] - origin[a]) / cell));
@@ -74,9 +73,9 @@ struct EvalModel::Grid {
     return c;
   }
 
-  void Build(const std::vector<Eigen::Vector3d> &points) {
+  void Build(const std::vector<Eigen::Vector3d>& points) {
     Eigen::Vector3d lo = points[0], hi = points[0];
-    for (const auto &p : points) {
+    for (const auto& p : points) {
       lo = lo.cwiseMin(p);
       hi = hi.cwiseMax(p);
     }
@@ -102,7 +101,7 @@ struct EvalModel::Grid {
     for (size_t i = 0; i < points.size(); ++i) order[fill[cell_of[i]]++] = static_cast<int>(i);
   }
 
-  double Closest(const std::vector<Eigen::Vector3d> &points, const Eigen::Vector3d &q) const {
+  double Closest(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& q) const {
     const Eigen::Vector3i c = CellOf(q);
     double best2 = std::numeric_limits<double>::infinity();
     const int max_r = dims.maxCoeff();
@@ -113,8 +112,7 @@ struct EvalModel::Grid {
         for (int y = lo.y(); y <= hi.y(); ++y) {
           const bool inner_zy = std::abs(z - c.z()) < r && std::abs(y - c.y()) < r;
           for (int x = lo.x(); x <= hi.x(); ++x) {
-            // Only the shell at Chebyshev distance r (inner cells were visited
-            // before).
+            // Only the shell at Chebyshev distance r (inner cells were visited before).
             if (inner_zy && std::abs(x - c.x()) < r) {
               x = std::min(hi.x(), c.x() + r - 1);
               continue;
@@ -125,8 +123,8 @@ struct EvalModel::Grid {
           }
         }
       }
-      // Distance from q to the unvisited cells: beyond each face of the visited
-      // block that is not the grid's own border.
+      // Distance from q to the unvisited cells: beyond each face of the visited block that is not
+      // the grid's own border.
       double bound = std::numeric_limits<double>::infinity();
       for (int a = 0; a < 3; ++a) {
         if (lo[a] > 0) bound = std::min(bound, q[a] - (origin[a] + lo[a] * cell));
@@ -139,13 +137,13 @@ struct EvalModel::Grid {
   }
 };
 
-EvalModel::EvalModel(const ObjectModel &model, int max_points)
+EvalModel::EvalModel(const ObjectModel& model, int max_points)
     : id_(model.id),
       diameter_(model.diameter),
       symmetric_(model.IsSymmetric()),
       symmetries_(model.symmetries),
       grid_(std::make_unique<Grid>()) {
-  const auto &v = model.mesh.vertices;
+  const auto& v = model.mesh.vertices;
   CASCADE_INPUT_CHECK(!v.empty(), "object " << model.id << ": empty mesh");
   const size_t stride = (v.size() + max_points - 1) / std::max(1, max_points);
   for (size_t i = 0; i < v.size(); i += std::max<size_t>(1, stride))
@@ -156,47 +154,46 @@ EvalModel::EvalModel(const ObjectModel &model, int max_points)
 }
 
 EvalModel::~EvalModel() = default;
-EvalModel::EvalModel(EvalModel &&) noexcept = default;
-EvalModel &EvalModel::operator=(EvalModel &&) noexcept = default;
+EvalModel::EvalModel(EvalModel&&) noexcept = default;
+EvalModel& EvalModel::operator=(EvalModel&&) noexcept = default;
 
-double EvalModel::ClosestPointDistance(const Eigen::Vector3d &query) const {
+double EvalModel::ClosestPointDistance(const Eigen::Vector3d& query) const {
   return grid_->Closest(points_, query);
 }
 
 // ---------------------------------------------------------------------------------------
 // Point-based errors
 
-double AddError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth) {
+double AddError(const EvalModel& model, const Rigid3d& estimate, const Rigid3d& truth) {
   // |R_e x + t_e - R_t x - t_t| = |(R_e - R_t) x + (t_e - t_t)|.
   const Eigen::Matrix3d dr = estimate.rotation - truth.rotation;
   const Eigen::Vector3d dt = estimate.translation - truth.translation;
   double sum = 0;
-  for (const auto &x : model.points()) sum += (dr * x + dt).norm();
+  for (const auto& x : model.points()) sum += (dr * x + dt).norm();
   return sum / model.points().size();
 }
 
-double AdiError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth) {
-  // min_j |T_t x_i - T_e x_j| = min_j |T_e^-1 T_t x_i - x_j|: query the model's
-  // own grid.
+double AdiError(const EvalModel& model, const Rigid3d& estimate, const Rigid3d& truth) {
+  // min_j |T_t x_i - T_e x_j| = min_j |T_e^-1 T_t x_i - x_j|: query the model's own grid.
   const Rigid3d est_from_truth = estimate.Inverse() * truth;
   double sum = 0;
-  for (const auto &x : model.points()) sum += model.ClosestPointDistance(est_from_truth * x);
+  for (const auto& x : model.points()) sum += model.ClosestPointDistance(est_from_truth * x);
   return sum / model.points().size();
 }
 
-double PoseError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth) {
+double PoseError(const EvalModel& model, const Rigid3d& estimate, const Rigid3d& truth) {
   return model.symmetric() ? AdiError(model, estimate, truth) : AddError(model, estimate, truth);
 }
 
-double MssdError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth) {
+double MssdError(const EvalModel& model, const Rigid3d& estimate, const Rigid3d& truth) {
   double best = std::numeric_limits<double>::infinity();
-  for (const Rigid3d &s : model.symmetries()) {
+  for (const Rigid3d& s : model.symmetries()) {
     const Rigid3d t = truth * s;
     const Eigen::Matrix3d dr = estimate.rotation - t.rotation;
     const Eigen::Vector3d dt = estimate.translation - t.translation;
     const double best2 = best * best;
     double worst2 = 0;
-    for (const auto &x : model.points()) {
+    for (const auto& x : model.points()) {
       worst2 = std::max(worst2, (dr * x + dt).squaredNorm());
       if (worst2 >= best2) break;  // cannot beat the best symmetry any more
     }
@@ -205,13 +202,13 @@ double MssdError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d 
   return best;
 }
 
-double MspdError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d &truth,
-                 const Camera &camera) {
+double MspdError(const EvalModel& model, const Rigid3d& estimate, const Rigid3d& truth,
+                 const Camera& camera) {
   std::vector<Eigen::Vector2d> projected;
   projected.reserve(model.points().size());
-  for (const auto &x : model.points()) projected.push_back(camera.Project(estimate * x));
+  for (const auto& x : model.points()) projected.push_back(camera.Project(estimate * x));
   double best = std::numeric_limits<double>::infinity();
-  for (const Rigid3d &s : model.symmetries()) {
+  for (const Rigid3d& s : model.symmetries()) {
     const Rigid3d t = truth * s;
     const double best2 = best * best;
     double worst2 = 0;
@@ -225,10 +222,10 @@ double MspdError(const EvalModel &model, const Rigid3d &estimate, const Rigid3d 
   return best;
 }
 
-RtError RotationTranslationError(const EvalModel &model, const Rigid3d &estimate,
-                                 const Rigid3d &truth) {
+RtError RotationTranslationError(const EvalModel& model, const Rigid3d& estimate,
+                                 const Rigid3d& truth) {
   RtError best{std::numeric_limits<double>::infinity(), 0};
-  for (const Rigid3d &s : model.symmetries()) {
+  for (const Rigid3d& s : model.symmetries()) {
     const Rigid3d t = truth * s;
     const double angle = RotationAngleBetween(estimate.rotation, t.rotation);
     if (angle < best.rotation) best = {angle, (estimate.translation - t.translation).norm()};
@@ -236,19 +233,17 @@ RtError RotationTranslationError(const EvalModel &model, const Rigid3d &estimate
   return best;
 }
 
-// ---------------------------------------------------------------------------------------
-// VSD
+// --------------------------------------------------------------------------------------- VSD
 
 namespace {
 
-// Distance from the camera centre of the pixels of `depth` (CV_32F z in mm)
-// inside `roi`.
-cv::Mat DistanceImage(const cv::Mat &depth, const cv::Rect &roi, const Camera &camera) {
+// Distance from the camera centre of the pixels of `depth` (CV_32F z in mm) inside `roi`.
+cv::Mat DistanceImage(const cv::Mat& depth, const cv::Rect& roi, const Camera& camera) {
   cv::Mat dist(depth.size(), CV_32F);
   for (int y = 0; y < depth.rows; ++y) {
     const double dy = (roi.y + y - camera.cy()) / camera.fy();
-    const float *d = depth.ptr<float>(y);
-    float *out = dist.ptr<float>(y);
+    const float* d = depth.ptr<float>(y);
+    float* out = dist.ptr<float>(y);
     for (int x = 0; x < depth.cols; ++x) {
       const double dx = (roi.x + x - camera.cx()) / camera.fx();
       out[x] = static_cast<float>(d[x] * std::sqrt(dx * dx + dy * dy + 1.0));
@@ -257,15 +252,15 @@ cv::Mat DistanceImage(const cv::Mat &depth, const cv::Rect &roi, const Camera &c
   return dist;
 }
 
-// The image region covered by the model points at any of `poses`, grown by a
-// few pixels (the points are a subsample of the vertices); the whole image when
-// a point is behind the camera; empty when nothing projects into the image.
-cv::Rect ProjectedRegion(const EvalModel &model, const std::vector<Rigid3d> &poses,
-                         const Camera &camera) {
+// The image region covered by the model points at any of `poses`, grown by a few pixels (the points
+// are a subsample of the vertices); the whole image when a point is behind the camera; empty when
+// nothing projects into the image.
+cv::Rect ProjectedRegion(const EvalModel& model, const std::vector<Rigid3d>& poses,
+                         const Camera& camera) {
   const cv::Rect image(0, 0, camera.width, camera.height);
   double u0 = 1e30, v0 = 1e30, u1 = -1e30, v1 = -1e30;
-  for (const Rigid3d &pose : poses) {
-    for (const auto &x : model.points()) {
+  for (const Rigid3d& pose : poses) {
+    for (const auto& x : model.points()) {
       const Eigen::Vector3d p = pose * x;
       if (p.z() <= 1e-3) return image;
       const Eigen::Vector2d uv = camera.Project(p);
@@ -285,10 +280,10 @@ cv::Rect ProjectedRegion(const EvalModel &model, const std::vector<Rigid3d> &pos
 
 }  // namespace
 
-std::vector<double> VsdErrors(const Renderer &renderer, int render_index, const EvalModel &model,
-                              const Rigid3d &estimate, const Rigid3d &truth,
-                              const cv::Mat &scene_depth, const Camera &camera,
-                              const EvalOptions &options) {
+std::vector<double> VsdErrors(const Renderer& renderer, int render_index, const EvalModel& model,
+                              const Rigid3d& estimate, const Rigid3d& truth,
+                              const cv::Mat& scene_depth, const Camera& camera,
+                              const EvalOptions& options) {
   CASCADE_CHECK(scene_depth.type() == CV_32F && scene_depth.cols == camera.width &&
                     scene_depth.rows == camera.height,
                 "VSD needs a CV_32F scene depth of the camera's size");
@@ -308,9 +303,9 @@ std::vector<double> VsdErrors(const Renderer &renderer, int render_index, const 
   std::vector<float> dists;
   const float delta = static_cast<float>(options.vsd_delta);
   for (int y = 0; y < r.height; ++y) {
-    const float *ds = dist_test.ptr<float>(y);
-    const float *de = dist_est.ptr<float>(y);
-    const float *dg = dist_gt.ptr<float>(y);
+    const float* ds = dist_test.ptr<float>(y);
+    const float* de = dist_est.ptr<float>(y);
+    const float* dg = dist_gt.ptr<float>(y);
     for (int x = 0; x < r.width; ++x) {
       const bool gt_visible = dg[x] > 0 && (ds[x] == 0 || dg[x] - ds[x] <= delta);
       const bool est_visible =
@@ -332,12 +327,11 @@ std::vector<double> VsdErrors(const Renderer &renderer, int render_index, const 
   return errors;
 }
 
-// ---------------------------------------------------------------------------------------
-// Model set
+// --------------------------------------------------------------------------------------- Model set
 
-EvalModelSet::EvalModelSet(const std::vector<ObjectModel> &models, const EvalOptions &options)
+EvalModelSet::EvalModelSet(const std::vector<ObjectModel>& models, const EvalOptions& options)
     : renderer_(std::make_unique<Renderer>()) {
-  for (const ObjectModel &m : models) {
+  for (const ObjectModel& m : models) {
     if (Find(m.id)) continue;
     models_.emplace_back(m, options.max_model_points);
     render_index_.push_back(renderer_->AddModel(m));
@@ -346,8 +340,8 @@ EvalModelSet::EvalModelSet(const std::vector<ObjectModel> &models, const EvalOpt
 
 EvalModelSet::~EvalModelSet() = default;
 
-const EvalModel *EvalModelSet::Find(int obj_id) const {
-  for (const EvalModel &m : models_)
+const EvalModel* EvalModelSet::Find(int obj_id) const {
+  for (const EvalModel& m : models_)
     if (m.id() == obj_id) return &m;
   return nullptr;
 }

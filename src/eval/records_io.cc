@@ -1,6 +1,5 @@
-// errors.csv and timing.csv: written row by row (appended and flushed per
-// image) and read back by column name, so a resumed run can aggregate every
-// image.
+// errors.csv and timing.csv: written row by row (appended and flushed per image) and read back by
+// column name, so a resumed run can aggregate every image.
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -18,8 +17,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Seven significant digits (errors, fractions); infinity and NaN as an empty
-// field.
+// Seven significant digits (errors, fractions); infinity and NaN as an empty field.
 std::string Num(double v) {
   if (!std::isfinite(v)) return "";
   char buffer[40];
@@ -35,9 +33,9 @@ std::string Ms(double v) {
 }
 
 // Free text in one CSV field: no commas or line breaks.
-std::string Field(const std::string &text) {
+std::string Field(const std::string& text) {
   std::string out = text;
-  for (char &c : out)
+  for (char& c : out)
     if (c == ',' || c == '\n' || c == '\r') c = c == ',' ? ';' : ' ';
   return out;
 }
@@ -48,7 +46,7 @@ std::string TauName(double tau) {
   return buffer;
 }
 
-void AppendText(const fs::path &path, const std::string &header, const std::string &rows) {
+void AppendText(const fs::path& path, const std::string& header, const std::string& rows) {
   std::error_code ec;
   if (path.has_parent_path()) fs::create_directories(path.parent_path(), ec);
   const bool fresh = !fs::exists(path, ec) || fs::file_size(path, ec) == 0;
@@ -61,7 +59,7 @@ void AppendText(const fs::path &path, const std::string &header, const std::stri
   CASCADE_INPUT_CHECK(out.good(), path.string() << ": write failed");
 }
 
-std::vector<std::string> SplitCsv(const std::string &line) {
+std::vector<std::string> SplitCsv(const std::string& line) {
   std::vector<std::string> parts;
   std::string part;
   std::istringstream in(line);
@@ -78,7 +76,7 @@ struct CsvTable {
   std::vector<std::vector<std::string>> rows;
   std::vector<int> line_numbers;
 
-  static CsvTable Read(const fs::path &path) {
+  static CsvTable Read(const fs::path& path) {
     CsvTable t;
     t.path = path;
     std::ifstream in(path, std::ios::binary);
@@ -105,30 +103,30 @@ struct CsvTable {
     return t;
   }
 
-  std::string Where(size_t row, const std::string &column) const {
+  std::string Where(size_t row, const std::string& column) const {
     return path.string() + ": line " + std::to_string(line_numbers[row]) + ": column '" + column +
            "'";
   }
-  int Column(const std::string &name) const {
+  int Column(const std::string& name) const {
     const auto it = columns.find(name);
     CASCADE_INPUT_CHECK(it != columns.end(), path.string() << ": column '" << name << "' missing");
     return it->second;
   }
-  const std::string &Text(size_t row, const std::string &column) const {
+  const std::string& Text(size_t row, const std::string& column) const {
     return rows[row][Column(column)];
   }
-  double Double(size_t row, const std::string &column, bool empty_is_inf = false) const {
-    const std::string &text = Text(row, column);
+  double Double(size_t row, const std::string& column, bool empty_is_inf = false) const {
+    const std::string& text = Text(row, column);
     if (text.empty() && empty_is_inf) return kNoError;
-    const char *begin = text.c_str();
-    char *end = nullptr;
+    const char* begin = text.c_str();
+    char* end = nullptr;
     errno = 0;
     const double v = std::strtod(begin, &end);
     CASCADE_INPUT_CHECK(end != begin && *end == '\0' && errno != ERANGE,
                         Where(row, column) << ": expected a number, got '" << text << "'");
     return v;
   }
-  long long Int(size_t row, const std::string &column) const {
+  long long Int(size_t row, const std::string& column) const {
     const double v = Double(row, column);
     CASCADE_INPUT_CHECK(v == std::floor(v), Where(row, column) << ": expected an integer, got '"
                                                                << Text(row, column) << "'");
@@ -140,8 +138,8 @@ constexpr double kRadToDeg = 180.0 / M_PI;
 
 }  // namespace
 
-void AppendErrorsCsv(const fs::path &path, const std::vector<TargetRecord> &rows,
-                     const std::vector<double> &taus) {
+void AppendErrorsCsv(const fs::path& path, const std::vector<TargetRecord>& rows,
+                     const std::vector<double>& taus) {
   std::string header =
       "scene_id,im_id,obj_id,instance,gt_index,visib_fract,diameter_mm,image_"
       "width,metric,"
@@ -149,7 +147,7 @@ void AppendErrorsCsv(const fs::path &path, const std::vector<TargetRecord> &rows
   for (double tau : taus) header += std::string(",") + TauName(tau);
   header += ",failure";
   std::string text;
-  for (const TargetRecord &r : rows) {
+  for (const TargetRecord& r : rows) {
     text += std::to_string(r.scene_id) + "," + std::to_string(r.im_id) + "," +
             std::to_string(r.obj_id) + "," + std::to_string(r.instance) + "," +
             std::to_string(r.gt_index) + "," + Num(r.visib_fract) + "," + Num(r.diameter) + "," +
@@ -164,10 +162,10 @@ void AppendErrorsCsv(const fs::path &path, const std::vector<TargetRecord> &rows
   AppendText(path, header, text);
 }
 
-std::vector<TargetRecord> ReadErrorsCsv(const fs::path &path) {
+std::vector<TargetRecord> ReadErrorsCsv(const fs::path& path) {
   const CsvTable t = CsvTable::Read(path);
   std::vector<std::string> tau_columns;
-  for (const std::string &name : t.names)
+  for (const std::string& name : t.names)
     if (name.rfind("vsd_tau_", 0) == 0) tau_columns.push_back(name);
   std::vector<TargetRecord> out;
   for (size_t i = 0; i < t.rows.size(); ++i) {
@@ -180,7 +178,7 @@ std::vector<TargetRecord> ReadErrorsCsv(const fs::path &path) {
     r.visib_fract = t.Text(i, "visib_fract").empty() ? -1.0 : t.Double(i, "visib_fract");
     r.diameter = t.Double(i, "diameter_mm");
     r.image_width = static_cast<int>(t.Int(i, "image_width"));
-    const std::string &metric = t.Text(i, "metric");
+    const std::string& metric = t.Text(i, "metric");
     CASCADE_INPUT_CHECK(metric == "ADD" || metric == "ADI",
                         t.Where(i, "metric") << ": expected ADD or ADI, got '" << metric << "'");
     r.symmetric = metric == "ADI";
@@ -192,11 +190,10 @@ std::vector<TargetRecord> ReadErrorsCsv(const fs::path &path) {
     r.mssd = t.Double(i, "mssd_mm", true);
     r.mspd = t.Double(i, "mspd_px", true);
     bool any_vsd = false;
-    for (const std::string &c : tau_columns) any_vsd = any_vsd || !t.Text(i, c).empty();
-    // A row without any VSD value: VSD was not computed, unless the target is
-    // undetected.
+    for (const std::string& c : tau_columns) any_vsd = any_vsd || !t.Text(i, c).empty();
+    // A row without any VSD value: VSD was not computed, unless the target is undetected.
     if (any_vsd || !r.detected)
-      for (const std::string &c : tau_columns) r.vsd.push_back(t.Double(i, c, true));
+      for (const std::string& c : tau_columns) r.vsd.push_back(t.Double(i, c, true));
     r.failure = t.Text(i, "failure");
     out.push_back(r);
   }
@@ -204,7 +201,7 @@ std::vector<TargetRecord> ReadErrorsCsv(const fs::path &path) {
 }
 
 namespace {
-constexpr const char *kTimingHeader =
+constexpr const char* kTimingHeader =
     "scene_id,im_id,status,targets,detections,true_positives,false_positives,"
     "scales,windows,"
     "after_prefilter,candidates,verified,after_nms,load_ms,features_ms,"
@@ -212,9 +209,9 @@ constexpr const char *kTimingHeader =
     "verify_ms,nms_ms,refine_ms,detect_ms,eval_ms";
 }  // namespace
 
-void AppendTimingCsv(const fs::path &path, const std::vector<ImageRecord> &rows) {
+void AppendTimingCsv(const fs::path& path, const std::vector<ImageRecord>& rows) {
   std::string text;
-  for (const ImageRecord &r : rows) {
+  for (const ImageRecord& r : rows) {
     text += std::to_string(r.scene_id) + "," + std::to_string(r.im_id) + "," +
             (r.ok ? "ok" : "failed") + "," + std::to_string(r.targets) + "," +
             std::to_string(r.detections) + "," + std::to_string(r.true_positives) + "," +
@@ -229,14 +226,14 @@ void AppendTimingCsv(const fs::path &path, const std::vector<ImageRecord> &rows)
   AppendText(path, kTimingHeader, text);
 }
 
-std::vector<ImageRecord> ReadTimingCsv(const fs::path &path) {
+std::vector<ImageRecord> ReadTimingCsv(const fs::path& path) {
   const CsvTable t = CsvTable::Read(path);
   std::vector<ImageRecord> out;
   for (size_t i = 0; i < t.rows.size(); ++i) {
     ImageRecord r;
     r.scene_id = static_cast<int>(t.Int(i, "scene_id"));
     r.im_id = static_cast<int>(t.Int(i, "im_id"));
-    const std::string &status = t.Text(i, "status");
+    const std::string& status = t.Text(i, "status");
     CASCADE_INPUT_CHECK(status == "ok" || status == "failed",
                         t.Where(i, "status") << ": expected ok or failed, got '" << status << "'");
     r.ok = status == "ok";
@@ -250,7 +247,7 @@ std::vector<ImageRecord> ReadTimingCsv(const fs::path &path) {
     r.candidates = t.Int(i, "candidates");
     r.verified = t.Int(i, "verified");
     r.after_nms = t.Int(i, "after_nms");
-    const auto ms = [&](const char *c) { return t.Text(i, c).empty() ? 0.0 : t.Double(i, c); };
+    const auto ms = [&](const char* c) { return t.Text(i, c).empty() ? 0.0 : t.Double(i, c); };
     r.load_ms = ms("load_ms");
     r.features_ms = ms("features_ms");
     r.prefilter_ms = ms("prefilter_ms");

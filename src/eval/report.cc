@@ -9,13 +9,13 @@ namespace cascade {
 
 namespace {
 
-std::string Format(const char *format, double v) {
+std::string Format(const char* format, double v) {
   char buffer[64];
   std::snprintf(buffer, sizeof(buffer), format, v);
   return buffer;
 }
 
-std::string ObjectName(int obj_id, const std::map<int, std::string> &names) {
+std::string ObjectName(int obj_id, const std::map<int, std::string>& names) {
   const auto it = names.find(obj_id);
   std::string s = "obj " + std::to_string(obj_id);
   if (it != names.end() && !it->second.empty()) s += std::string(" ") + it->second;
@@ -24,23 +24,23 @@ std::string ObjectName(int obj_id, const std::map<int, std::string> &names) {
 
 }  // namespace
 
-void WriteRecognitionCsv(const std::filesystem::path &path, const RecognitionTable &table) {
+void WriteRecognitionCsv(const std::filesystem::path& path, const RecognitionTable& table) {
   std::string text = "obj_id,targets";
   for (double k : table.km) text += std::string(",") + Format("km_%.2f", k);
   text += "\n";
-  const auto row = [&](int id, int targets, const std::vector<double> &rate) {
+  const auto row = [&](int id, int targets, const std::vector<double>& rate) {
     text += std::to_string(id) + "," + std::to_string(targets);
     for (double r : rate) text += std::string(",") + Format("%.2f", 100.0 * r);
     text += "\n";
   };
-  for (const RecognitionRow &r : table.objects) row(r.obj_id, r.targets, r.rate);
+  for (const RecognitionRow& r : table.objects) row(r.obj_id, r.targets, r.rate);
   row(0, table.pooled.targets, table.average);
   row(-1, table.pooled.targets, table.pooled.rate);
   WriteTextAtomic(path, text);
 }
 
-std::string RecognitionMarkdown(const RecognitionTable &table, double km_highlight,
-                                const std::map<int, std::string> &names) {
+std::string RecognitionMarkdown(const RecognitionTable& table, double km_highlight,
+                                const std::map<int, std::string>& names) {
   const int h = table.KmIndex(km_highlight);
   std::string md;
   md += "| object | targets |";
@@ -50,7 +50,7 @@ std::string RecognitionMarkdown(const RecognitionTable &table, double km_highlig
   md += "\n|---|---:|";
   for (size_t i = 0; i < table.km.size(); ++i) md += "---:|";
   md += "\n";
-  const auto row = [&](const std::string &name, int targets, const std::vector<double> &rate,
+  const auto row = [&](const std::string& name, int targets, const std::vector<double>& rate,
                        bool bold) {
     const std::string b = bold ? "**" : "";
     md += std::string("| ") + b + name + b + " | " + std::to_string(targets) + " |";
@@ -59,7 +59,7 @@ std::string RecognitionMarkdown(const RecognitionTable &table, double km_highlig
       if (static_cast<int>(i) != h) md += std::string(" ") + Format("%.1f", 100.0 * rate[i]) + " |";
     md += "\n";
   };
-  for (const RecognitionRow &r : table.objects)
+  for (const RecognitionRow& r : table.objects)
     row(ObjectName(r.obj_id, names), r.targets, r.rate, false);
   if (!table.km.empty()) {
     row("Average (of objects)", table.pooled.targets, table.average, true);
@@ -68,8 +68,8 @@ std::string RecognitionMarkdown(const RecognitionTable &table, double km_highlig
   return md;
 }
 
-cv::Mat DrawRecognitionPlot(const RecognitionTable &table,
-                            const std::map<int, std::string> &names) {
+cv::Mat DrawRecognitionPlot(const RecognitionTable& table,
+                            const std::map<int, std::string>& names) {
   const int width = 900, height = 600;
   const int left = 80, right = 230, top = 50, bottom = 70;
   cv::Mat img(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
@@ -130,7 +130,7 @@ cv::Mat DrawRecognitionPlot(const RecognitionTable &table,
   static const cv::Scalar kColors[] = {
       {180, 119, 31}, {14, 127, 255},  {44, 160, 44},   {40, 39, 214},  {189, 103, 148},
       {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23}};
-  const auto curve = [&](const std::vector<double> &rate, const cv::Scalar &color, int thickness,
+  const auto curve = [&](const std::vector<double>& rate, const cv::Scalar& color, int thickness,
                          bool dashed) {
     for (size_t i = 0; i + 1 < rate.size(); ++i) {
       const cv::Point2d a = px(table.km[i], rate[i]), b = px(table.km[i + 1], rate[i + 1]);
@@ -156,7 +156,7 @@ cv::Mat DrawRecognitionPlot(const RecognitionTable &table,
   // Legend on the right.
   int y = top + 10;
   const int lx = left + pw + 15;
-  const auto legend = [&](const std::string &label, const cv::Scalar &color, int thickness,
+  const auto legend = [&](const std::string& label, const cv::Scalar& color, int thickness,
                           bool dashed) {
     if (dashed) {
       cv::line(img, cv::Point(lx, y), cv::Point(lx + 10, y), color, thickness, cv::LINE_AA);

@@ -1,5 +1,4 @@
-// Matching of estimates to ground truth, per-image evaluation, recognition
-// rates and BOP recalls.
+// Matching of estimates to ground truth, per-image evaluation, recognition rates and BOP recalls.
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -9,7 +8,7 @@
 
 namespace cascade {
 
-std::vector<int> GreedyMatch(const std::vector<std::vector<double>> &errors, double max_error) {
+std::vector<int> GreedyMatch(const std::vector<std::vector<double>>& errors, double max_error) {
   std::vector<int> match(errors.size(), -1);
   std::vector<bool> taken;
   for (size_t e = 0; e < errors.size(); ++e) {
@@ -35,7 +34,7 @@ std::vector<int> GreedyMatch(const std::vector<std::vector<double>> &errors, dou
 
 namespace {
 
-std::vector<size_t> ByScore(const std::vector<PoseEstimate> &estimates) {
+std::vector<size_t> ByScore(const std::vector<PoseEstimate>& estimates) {
   std::vector<size_t> order(estimates.size());
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(),
@@ -43,7 +42,7 @@ std::vector<size_t> ByScore(const std::vector<PoseEstimate> &estimates) {
   return order;
 }
 
-double Mean(const std::vector<double> &v) {
+double Mean(const std::vector<double>& v) {
   if (v.empty()) return kNoError;
   double s = 0;
   for (double x : v) s += x;
@@ -52,27 +51,26 @@ double Mean(const std::vector<double> &v) {
 
 }  // namespace
 
-ImageEvaluation EvaluateImage(const std::vector<Target> &targets, const std::vector<GtInstance> &gt,
-                              const std::vector<GtInfo> &gt_info,
-                              const std::vector<PoseEstimate> &estimates,
-                              const cv::Mat &scene_depth, const Camera &camera,
-                              const EvalModelSet &models, const EvalOptions &options) {
+ImageEvaluation EvaluateImage(const std::vector<Target>& targets, const std::vector<GtInstance>& gt,
+                              const std::vector<GtInfo>& gt_info,
+                              const std::vector<PoseEstimate>& estimates,
+                              const cv::Mat& scene_depth, const Camera& camera,
+                              const EvalModelSet& models, const EvalOptions& options) {
   ImageEvaluation out;
   const std::vector<size_t> order = ByScore(estimates);
   const bool with_vsd = options.compute_vsd && !scene_depth.empty();
 
-  // False detections: every estimate, best first, against the instances of its
-  // object.
+  // False detections: every estimate, best first, against the instances of its object.
   {
     std::map<int, std::vector<bool>> taken;  // obj_id -> per gt entry
     for (size_t i : order) {
-      const PoseEstimate &e = estimates[i];
+      const PoseEstimate& e = estimates[i];
       ++out.detections;
-      const EvalModel *model = models.Find(e.obj_id);
+      const EvalModel* model = models.Find(e.obj_id);
       int best_g = -1;
       double best = kNoError;
       if (model) {
-        std::vector<bool> &used = taken[e.obj_id];
+        std::vector<bool>& used = taken[e.obj_id];
         used.resize(gt.size(), false);
         for (size_t g = 0; g < gt.size(); ++g) {
           if (gt[g].obj_id != e.obj_id || used[g]) continue;
@@ -92,8 +90,8 @@ ImageEvaluation EvaluateImage(const std::vector<Target> &targets, const std::vec
     }
   }
 
-  for (const Target &target : targets) {
-    const EvalModel *model = models.Find(target.obj_id);
+  for (const Target& target : targets) {
+    const EvalModel* model = models.Find(target.obj_id);
     if (!model) continue;
     std::vector<int> gts;
     for (size_t g = 0; g < gt.size(); ++g)
@@ -109,9 +107,9 @@ ImageEvaluation EvaluateImage(const std::vector<Target> &targets, const std::vec
         e_mssd = e_pose, e_mspd = e_pose, e_vsd = e_pose;
     std::vector<std::vector<std::vector<double>>> vsd(ne, std::vector<std::vector<double>>(ng));
     for (size_t a = 0; a < ne; ++a) {
-      const Rigid3d &est = estimates[ests[a]].cam_from_model;
+      const Rigid3d& est = estimates[ests[a]].cam_from_model;
       for (size_t b = 0; b < ng; ++b) {
-        const Rigid3d &truth = gt[gts[b]].cam_from_model;
+        const Rigid3d& truth = gt[gts[b]].cam_from_model;
         e_pose[a][b] = PoseError(*model, est, truth);
         e_mssd[a][b] = MssdError(*model, est, truth);
         e_mspd[a][b] = MspdError(*model, est, truth, camera);
@@ -143,7 +141,7 @@ ImageEvaluation EvaluateImage(const std::vector<Target> &targets, const std::vec
       r.symmetric = model->symmetric();
       int b = -1;
       if (k < static_cast<int>(ne) && m_pose[k] >= 0) {
-        const PoseEstimate &e = estimates[ests[k]];
+        const PoseEstimate& e = estimates[ests[k]];
         b = m_pose[k];
         r.detected = true;
         r.score = e.score;
@@ -173,8 +171,7 @@ ImageEvaluation EvaluateImage(const std::vector<Target> &targets, const std::vec
   return out;
 }
 
-// ---------------------------------------------------------------------------------------
-// Scores
+// --------------------------------------------------------------------------------------- Scores
 
 int RecognitionTable::KmIndex(double k) const {
   int best = -1;
@@ -183,16 +180,16 @@ int RecognitionTable::KmIndex(double k) const {
   return best;
 }
 
-RecognitionTable ComputeRecognition(const std::vector<TargetRecord> &records,
-                                    const std::vector<double> &km) {
+RecognitionTable ComputeRecognition(const std::vector<TargetRecord>& records,
+                                    const std::vector<double>& km) {
   RecognitionTable table;
   table.km = km;
   std::map<int, RecognitionRow> rows;
   RecognitionRow pooled;
   pooled.obj_id = -1;
   pooled.correct.assign(km.size(), 0);
-  for (const TargetRecord &r : records) {
-    RecognitionRow &row = rows[r.obj_id];
+  for (const TargetRecord& r : records) {
+    RecognitionRow& row = rows[r.obj_id];
     row.obj_id = r.obj_id;
     row.correct.resize(km.size(), 0);
     ++row.targets;
@@ -205,13 +202,13 @@ RecognitionTable ComputeRecognition(const std::vector<TargetRecord> &records,
       }
     }
   }
-  const auto rates = [&](RecognitionRow &row) {
+  const auto rates = [&](RecognitionRow& row) {
     row.rate.assign(km.size(), 0.0);
     for (size_t i = 0; i < km.size(); ++i)
       row.rate[i] = row.targets ? static_cast<double>(row.correct[i]) / row.targets : 0.0;
   };
   table.average.assign(km.size(), 0.0);
-  for (auto &[id, row] : rows) {
+  for (auto& [id, row] : rows) {
     rates(row);
     for (size_t i = 0; i < km.size(); ++i) table.average[i] += row.rate[i] / rows.size();
     table.objects.push_back(row);
@@ -221,7 +218,7 @@ RecognitionTable ComputeRecognition(const std::vector<TargetRecord> &records,
   return table;
 }
 
-BopScores ComputeBopScores(const std::vector<TargetRecord> &records, const EvalOptions &o) {
+BopScores ComputeBopScores(const std::vector<TargetRecord>& records, const EvalOptions& o) {
   BopScores s;
   s.targets = static_cast<int>(records.size());
   const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -231,7 +228,7 @@ BopScores ComputeBopScores(const std::vector<TargetRecord> &records, const EvalO
   }
   double mssd = 0, mspd = 0, vsd = 0;
   bool vsd_available = true;
-  for (const TargetRecord &r : records) {
+  for (const TargetRecord& r : records) {
     for (double th : o.mssd_thresholds) mssd += r.mssd < th * r.diameter;
     for (double th : o.mspd_thresholds) mspd += r.mspd < th * r.image_width / 640.0;
     if (r.vsd.size() != o.vsd_taus.size()) {

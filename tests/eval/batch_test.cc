@@ -1,6 +1,6 @@
 // Batch evaluation end to end on tiny synthetic BOP datasets of the default parts (coarse
-// templates, a few frames), `cascade eval` as a user runs it, --resume after an
-// interruption, a broken image, a T-LESS-like camera, and the LM-O sample's real models.
+// templates, a few frames), `cascade eval` as a user runs it, --resume after an interruption, a
+// broken image, a T-LESS-like camera, and the LM-O sample's real models.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -61,8 +61,8 @@ std::vector<std::string> Lines(const fs::path& path) {
 // A results CSV line without its last column (time, which differs between runs).
 std::string WithoutTime(const std::string& line) { return line.substr(0, line.rfind(',')); }
 
-// A tiny dataset (Kinect camera unless given) and a coarse DB (20 deg steps: 450 templates
-// per object), trained for the dataset's camera.
+// A tiny dataset (Kinect camera unless given) and a coarse DB (20 deg steps: 450 templates per
+// object), trained for the dataset's camera.
 struct TinySet {
   fs::path dataset;
   std::shared_ptr<TemplateDb> db;
@@ -180,8 +180,8 @@ TEST(EvalBatch, ResumeAfterInterruptionGivesExactlyTheRowsOfOneRun) {
       RunBatchEvaluation(Options(set, dir / "full"), set.db, set.models, detector);
   ASSERT_EQ(full.images, 4);
 
-  // Interrupted after two images, then killed half-way through the third: its results and
-  // errors rows are there, its timing row is not, and the last line is cut short.
+  // Interrupted after two images, then killed half-way through the third: its results and errors
+  // rows are there, its timing row is not, and the last line is cut short.
   BatchOptions part = Options(set, dir / "part");
   part.max_images = 2;
   RunBatchEvaluation(part, set.db, set.models, detector);

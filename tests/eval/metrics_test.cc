@@ -125,9 +125,9 @@ TEST(PoseErrors, SymmetricModelRotatedBySymmetryHasZeroAdiButNonzeroAdd) {
     EXPECT_NEAR(RotationTranslationError(nut, est, truth).rotation, 0.0, 1e-6);
     EXPECT_NEAR(PoseError(nut, est, truth), AdiError(nut, est, truth), 1e-12);
   }
-  // Continuous symmetry: any angle about the axis, up to the tessellation (64 segments: a
-  // vertex is up to half a segment, about 1.7 mm on the rim, from the closest vertex of the
-  // turned model; measured ADI 0.9 mm) and the BOP discretisation (0.01 rad steps).
+  // Continuous symmetry: any angle about the axis, up to the tessellation (64 segments: a vertex is
+  // up to half a segment, about 1.7 mm on the rim, from the closest vertex of the turned model;
+  // measured ADI 0.9 mm) and the BOP discretisation (0.01 rad steps).
   const EvalModel& bushing = Eval(kBushing);
   const ContinuousSymmetry axis = Part(kBushing).symmetries_continuous.at(0);
   const Rigid3d spin(Eigen::AngleAxisd(1.234, axis.axis.normalized()).toRotationMatrix(),
@@ -169,8 +169,8 @@ TEST(PoseErrors, VsdIsZeroForIdenticalPosesAndGrowsWithDepthOffset) {
   ASSERT_EQ(same.size(), o.vsd_taus.size());
   for (double e : same) EXPECT_NEAR(e, 0.0, 1e-9);
 
-  // 30 mm farther: every overlapping pixel differs by about 30 mm (> tau for tau <= 25), so
-  // the error is about 1 there and much smaller for tau >= 35.
+  // 30 mm farther: every overlapping pixel differs by about 30 mm (> tau for tau <= 25), so the
+  // error is about 1 there and much smaller for tau >= 35.
   Rigid3d far = truth;
   far.translation *= (truth.translation.norm() + 30.0) / truth.translation.norm();
   const std::vector<double> e =
@@ -189,8 +189,8 @@ TEST(PoseErrors, VsdIsZeroForIdenticalPosesAndGrowsWithDepthOffset) {
 }
 
 TEST(Matching, GreedyByScoreTakesTheLowestErrorLeft) {
-  // Estimate 0 (best score) takes gt 1; estimate 1 would prefer gt 1 too and gets gt 0;
-  // estimate 2 finds nothing left.
+  // Estimate 0 (best score) takes gt 1; estimate 1 would prefer gt 1 too and gets gt 0; estimate 2
+  // finds nothing left.
   const std::vector<std::vector<double>> errors = {{5, 1, 9}, {3, 2, 9}, {1, 1, 9}};
   const std::vector<int> m = GreedyMatch({{5, 1}, {3, 2}, {1, 1}});
   EXPECT_EQ(m, (std::vector<int>{1, 0, -1}));
@@ -238,8 +238,8 @@ TEST(Matching, ImageWithTwoInstancesAndFalseDetections) {
   EXPECT_EQ(r.targets[1].gt_index, 0);
   EXPECT_NEAR(r.targets[1].pose_error, 0.3 * d, 1e-6);
   EXPECT_TRUE(r.targets[1].vsd.empty());  // no depth
-  // False detections, best score first: the nut (not in the image) is false, near1 takes
-  // gt 1, far0 is too far from gt 0 (false), the exact one takes gt 0.
+  // False detections, best score first: the nut (not in the image) is false, near1 takes gt 1, far0
+  // is too far from gt 0 (false), the exact one takes gt 0.
   EXPECT_EQ(r.detections, 4);
   EXPECT_EQ(r.true_positives, 2);
   EXPECT_EQ(r.false_positives, 2);
