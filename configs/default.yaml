@@ -44,6 +44,8 @@ hashing:                       # hashing/hashing.h HashingOptions (paper Sec. II
   max_candidates: 100          # N (paper: 100)
   normal_probe_margin_deg: 8   # multi-probe: normals this close to a bin boundary probe both
   depth_probe_margin: 3.0      # mm, multi-probe for relative depths near a bin boundary
+  depth_gate: 1.0              # window votes for an object only if its central depth is within
+                               # test I's band widened by depth_gate x bounding radius (0 = off)
 
 scales:                        # pipeline/pipeline.h ScaleOptions (paper Sec. V-A)
   num_larger: 4                # fixed set (auto_range false): 4 larger, 4 smaller

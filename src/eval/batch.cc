@@ -143,12 +143,7 @@ class SceneCache {
   const SceneData& Get(int scene_id) {
     auto it = scenes_.find(scene_id);
     if (it == scenes_.end()) {
-      try {
-        it = scenes_.emplace(scene_id, dataset_.ReadScene(scene_id)).first;
-      } catch (const std::exception& e) {
-        errors_[scene_id] = e.what();
-        throw;
-      }
+      it = scenes_.emplace(scene_id, dataset_.ReadScene(scene_id)).first;
     }
     return it->second;
   }

@@ -86,22 +86,21 @@ struct Groups {
 }  // namespace
 
 void HashingOptions::Check() const {
-  CASCADE_INPUT_CHECK(num_tables >= 1, "hashing.num_tables must be >= 1 (got " << num_tables << ")");
+  CASCADE_INPUT_CHECK(num_tables >= 1,
+                      "hashing.num_tables must be >= 1 (got " << num_tables << ")");
   CASCADE_INPUT_CHECK(num_candidates >= num_tables,
                       "hashing.num_candidates must be >= hashing.num_tables (got "
                           << num_candidates << " < " << num_tables << ")");
   CASCADE_INPUT_CHECK(depth_bins >= 1 && depth_bins <= 15,
                       "hashing.depth_bins must be in [1, 15] (got " << depth_bins << ")");
-  CASCADE_INPUT_CHECK(selection_templates >= 16,
-                      "hashing.selection_templates must be >= 16 (got " << selection_templates
-                                                                        << ")");
+  CASCADE_INPUT_CHECK(selection_templates >= 16, "hashing.selection_templates must be >= 16 (got "
+                                                     << selection_templates << ")");
   CASCADE_INPUT_CHECK(saturation_bits >= 0, "hashing.saturation_bits must be >= 0");
   CASCADE_INPUT_CHECK(min_votes >= 1, "hashing.min_votes must be >= 1 (got " << min_votes << ")");
   CASCADE_INPUT_CHECK(max_candidates >= 1,
                       "hashing.max_candidates must be >= 1 (got " << max_candidates << ")");
-  CASCADE_INPUT_CHECK(depth_probe_margin >= 0,
-                      "hashing.depth_probe_margin must be >= 0 mm (got " << depth_probe_margin
-                                                                        << ")");
+  CASCADE_INPUT_CHECK(depth_probe_margin >= 0, "hashing.depth_probe_margin must be >= 0 mm (got "
+                                                   << depth_probe_margin << ")");
 }
 
 HashTables::HashTables(int grid_size, int depth_bins, std::vector<HashTable> tables,
@@ -137,8 +136,10 @@ uint16_t HashKey(const TableSpec& spec, int depth_bins, const GridSample* grid) 
   if (!a.valid || !b.valid || !c.valid) return kInvalidKey;
   const int q2 = DepthBin(spec.bounds2, b.depth - a.depth);
   const int q3 = DepthBin(spec.bounds3, c.depth - a.depth);
-  const int key = (((q2 * depth_bins + q3) * kHashNormalBins + a.normal_bin) * kHashNormalBins +
-                   b.normal_bin) * kHashNormalBins + c.normal_bin;
+  const int key =
+      (((q2 * depth_bins + q3) * kHashNormalBins + a.normal_bin) * kHashNormalBins + b.normal_bin) *
+          kHashNormalBins +
+      c.normal_bin;
   return static_cast<uint16_t>(key);
 }
 
@@ -462,7 +463,8 @@ HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size
 }
 
 std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<GridSample>& grid,
-                                const HashingOptions& options, VoteScratch* scratch) {
+                                const HashingOptions& options, VoteScratch* scratch,
+                                const VoteFilter* filter) {
   CASCADE_CHECK(static_cast<int>(grid.size()) == tables.grid_size() * tables.grid_size(),
                 "Vote: grid has " << grid.size() << " samples");
   VoteScratch local;
@@ -501,8 +503,11 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
         for (int ia = 0; ia < ka; ++ia)
           for (int ib = 0; ib < kb; ++ib)
             for (int ic = 0; ic < kc; ++ic) {
-              const int key = (((q2[i2] * depth_bins + q3[i3]) * kHashNormalBins + na[ia]) *
-                                   kHashNormalBins + nb[ib]) * kHashNormalBins + nc[ic];
+              const int key =
+                  (((q2[i2] * depth_bins + q3[i3]) * kHashNormalBins + na[ia]) * kHashNormalBins +
+                   nb[ib]) *
+                      kHashNormalBins +
+                  nc[ic];
               for (uint32_t i = table.offsets[key]; i < table.offsets[key + 1]; ++i) {
                 const uint32_t id = table.ids[i];
                 if (s.counts[id]++ == 0) s.touched.push_back(id);
@@ -510,8 +515,11 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
             }
   }
   std::vector<VoteCandidate> out;
+  const bool filtered = filter != nullptr && filter->template_object && filter->object_allowed;
   for (uint32_t id : s.touched) {
-    if (s.counts[id] >= options.min_votes) out.push_back({id, s.counts[id]});
+    if (s.counts[id] >= options.min_votes &&
+        (!filtered || filter->object_allowed[filter->template_object[id]]))
+      out.push_back({id, s.counts[id]});
     s.counts[id] = 0;
   }
   auto better = [](const VoteCandidate& a, const VoteCandidate& b) {

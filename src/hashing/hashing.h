@@ -34,9 +34,9 @@
 namespace cascade {
 
 struct HashingOptions {
-  int num_candidates = 5000;     // m, random triplets generated
-  int num_tables = 100;          // |H|, tables kept
-  int depth_bins = 5;            // equal-frequency bins per relative depth
+  int num_candidates = 5000;       // m, random triplets generated
+  int num_tables = 100;            // |H|, tables kept
+  int depth_bins = 5;              // equal-frequency bins per relative depth
   int selection_templates = 4096;  // templates the selection's entropies are computed on
   double saturation_bits = 1e-3;   // joint-entropy gain below which a new group starts
   unsigned seed = 1;
@@ -77,8 +77,9 @@ class HashTables {
 
   int grid_size() const { return grid_size_; }
   int depth_bins() const { return depth_bins_; }
-  int NumBins() const { return depth_bins_ * depth_bins_ * kHashNormalBins * kHashNormalBins *
-                               kHashNormalBins; }
+  int NumBins() const {
+    return depth_bins_ * depth_bins_ * kHashNormalBins * kHashNormalBins * kHashNormalBins;
+  }
   uint32_t num_templates() const { return num_templates_; }
   const std::vector<HashTable>& tables() const { return tables_; }
   size_t size() const { return tables_.size(); }
@@ -131,8 +132,8 @@ struct HashingStats {
   double mean_valid_fraction = 0.0;  // templates entered per table / templates
   double mean_bin_length = 0.0;      // over non-empty bins, all tables
   uint32_t max_bin_length = 0;
-  double mean_nonempty_bins = 0.0;   // per table
-  double mean_table_entropy = 0.0;   // bits, selection subsample
+  double mean_nonempty_bins = 0.0;     // per table
+  double mean_table_entropy = 0.0;     // bits, selection subsample
   double grouped_joint_entropy = 0.0;  // bits, selection subsample
   double selection_ms = 0.0;
   double fill_ms = 0.0;
@@ -144,8 +145,8 @@ struct HashingStats {
 HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size,
                            const HashingOptions& options, HashingStats* stats = nullptr);
 // Fills tables for given specs.
-HashTables FillHashTables(const std::vector<TableSpec>& specs, const std::vector<Template>& templates,
-                          int grid_size, int depth_bins);
+HashTables FillHashTables(const std::vector<TableSpec>& specs,
+                          const std::vector<Template>& templates, int grid_size, int depth_bins);
 
 // ---------------------------------------------------------------------------------------
 // Voting
@@ -161,11 +162,19 @@ struct VoteScratch {
   std::vector<uint32_t> touched;
 };
 
+// Restricts the candidates of a vote to some objects: template t may be returned only when
+// object_allowed[template_object[t]] is non-zero. Both arrays are owned by the caller.
+struct VoteFilter {
+  const uint16_t* template_object = nullptr;  // per template: its object's index
+  const uint8_t* object_allowed = nullptr;    // per object index
+};
+
 // Hashes a window's grid samples (grid_size^2, row-major) into every table and returns up to
-// options.max_candidates templates with at least options.min_votes votes, most votes first
-// (ties: lower id first).
+// options.max_candidates templates with at least options.min_votes votes, most votes first (ties:
+// lower id first); with a filter, only templates of allowed objects compete.
 std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<GridSample>& grid,
-                                const HashingOptions& options, VoteScratch* scratch = nullptr);
+                                const HashingOptions& options, VoteScratch* scratch = nullptr,
+                                const VoteFilter* filter = nullptr);
 
 // ---------------------------------------------------------------------------------------
 // Template DB: one binary file.
@@ -180,9 +189,9 @@ constexpr uint32_t kTemplateDbVersion = 1;
 struct ObjectEntry {
   int obj_id = 0;
   std::string name;
-  double diameter = 0.0;        // mm
-  double z_t = 0.0;             // training distance, mm
-  double bounding_radius = 0.0;  // mm, around the bounding-box centre
+  double diameter = 0.0;                             // mm
+  double z_t = 0.0;                                  // training distance, mm
+  double bounding_radius = 0.0;                      // mm, around the bounding-box centre
   Eigen::Vector3d center = Eigen::Vector3d::Zero();  // bounding-box centre, model frame, mm
   bool symmetric = false;
   uint32_t first_template = 0;  // templates [first, first + count) in TemplateDb::templates

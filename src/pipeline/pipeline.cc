@@ -24,19 +24,22 @@ void ScaleOptions::Check() const {
   CASCADE_INPUT_CHECK(min_depth > 0 && max_depth > min_depth,
                       "scales.min_depth and scales.max_depth must satisfy 0 < min < max (got "
                           << min_depth << ", " << max_depth << ")");
-  CASCADE_INPUT_CHECK(min_window >= 8, "scales.min_window must be >= 8 px (got " << min_window
-                                                                                 << ")");
-  CASCADE_INPUT_CHECK(step >= 1 && step <= 54, "scales.step must be in [1, 54] px (got " << step
-                                                                                      << ")");
+  CASCADE_INPUT_CHECK(min_window >= 8,
+                      "scales.min_window must be >= 8 px (got " << min_window << ")");
+  CASCADE_INPUT_CHECK(step >= 1 && step <= 54,
+                      "scales.step must be in [1, 54] px (got " << step << ")");
   CASCADE_INPUT_CHECK(min_step >= 1 && min_step <= 54,
                       "scales.min_step must be in [1, 54] px (got " << min_step << ")");
 }
 
 std::string ToString(RefineMode mode) {
   switch (mode) {
-    case RefineMode::kNone: return "none";
-    case RefineMode::kPso: return "pso";
-    case RefineMode::kPsoCeres: return "pso+ceres";
+    case RefineMode::kNone:
+      return "none";
+    case RefineMode::kPso:
+      return "pso";
+    case RefineMode::kPsoCeres:
+      return "pso+ceres";
   }
   return "none";
 }
@@ -59,9 +62,10 @@ void DetectorOptions::Check() const {
                       "hashing.max_candidates must be >= 1 (got " << max_candidates << ")");
   CASCADE_INPUT_CHECK(normal_probe_margin >= 0 && normal_probe_margin < M_PI / 8,
                       "hashing.normal_probe_margin_deg must be in [0, 22.5) degrees");
-  CASCADE_INPUT_CHECK(depth_probe_margin >= 0,
-                      "hashing.depth_probe_margin must be >= 0 mm (got " << depth_probe_margin
-                                                                        << ")");
+  CASCADE_INPUT_CHECK(depth_probe_margin >= 0, "hashing.depth_probe_margin must be >= 0 mm (got "
+                                                   << depth_probe_margin << ")");
+  CASCADE_INPUT_CHECK(depth_gate >= 0 && depth_gate <= 3,
+                      "hashing.depth_gate must be in [0, 3] (got " << depth_gate << ")");
   CASCADE_INPUT_CHECK(min_score >= 0 && min_score <= 1,
                       "detect.min_score must be in [0, 1] (got " << min_score << ")");
   CASCADE_INPUT_CHECK(max_detections >= 0,
@@ -86,6 +90,7 @@ void ApplyConfig(const Config& config, DetectorOptions* o) {
   hashing.Get("max_candidates", &o->max_candidates);
   hashing.GetDegrees("normal_probe_margin_deg", &o->normal_probe_margin);
   hashing.Get("depth_probe_margin", &o->depth_probe_margin);
+  hashing.Get("depth_gate", &o->depth_gate);
   const ConfigSection verify = config.Section("verify");
   verify.Get("theta_c", &o->verify.theta_c);
   verify.Get("neighbourhood", &o->verify.neighbourhood);
@@ -156,13 +161,14 @@ Detector::Detector(std::shared_ptr<const TemplateDb> db, std::vector<ObjectModel
     }
     CASCADE_INPUT_CHECK(found, "object " << id << " is not in the template DB");
   }
-  template_object_.assign(db_->templates.size(), -1);
+  CASCADE_INPUT_CHECK(db_->objects.size() < 65535, "the template DB holds too many objects");
+  template_object_.assign(db_->templates.size(), 0);
   min_template_edges_ = 0;
   bool first = true;
   for (size_t k = 0; k < db_->objects.size(); ++k) {
     const ObjectEntry& e = db_->objects[k];
     for (uint32_t i = e.first_template; i < e.first_template + e.num_templates; ++i) {
-      template_object_[i] = static_cast<int>(k);
+      template_object_[i] = static_cast<uint16_t>(k);
       if (!object_enabled_[k]) continue;
       const int edges = db_->templates[i].depth_edge_count;
       if (first || edges < min_template_edges_) min_template_edges_ = edges;
@@ -174,9 +180,9 @@ Detector::Detector(std::shared_ptr<const TemplateDb> db, std::vector<ObjectModel
   if (options_.refine != RefineMode::kNone) {
     for (size_t k = 0; k < db_->objects.size(); ++k) {
       if (!object_enabled_[k]) continue;
-      CASCADE_INPUT_CHECK(Model(db_->objects[k].obj_id) != nullptr,
-                          "refinement needs the mesh of object " << db_->objects[k].obj_id
-                                                                 << " (give --models)");
+      CASCADE_INPUT_CHECK(
+          Model(db_->objects[k].obj_id) != nullptr,
+          "refinement needs the mesh of object " << db_->objects[k].obj_id << " (give --models)");
     }
   }
 }
@@ -308,16 +314,14 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
   for (double s : out.scales) spreads.push_back(SpreadFor(s));
 
   Timer timer;
-  const SceneFeatures scene =
-      ComputeSceneFeatures(frame, db.training.normals, db.training.gradients, spreads,
-                           options_.normal_probe_margin);
+  const SceneFeatures scene = ComputeSceneFeatures(
+      frame, db.training.normals, db.training.gradients, spreads, options_.normal_probe_margin);
   // Depth edges on the median-filtered, hole-filled depth; per scale only the edge pixels at a
   // distance where some loaded object of that scale can be (its Z_e band widened by the
   // object's diameter) count, each scale with its own integral image.
   cv::Mat edge_depth;
   cv::medianBlur(FillSmallHoles(scene.depth), edge_depth, 5);
-  const cv::Mat edges =
-      DepthEdges(edge_depth, db.theta_e, options_.prefilter.reference_depth);
+  const cv::Mat edges = DepthEdges(edge_depth, db.theta_e, options_.prefilter.reference_depth);
   const double ratio = FocalRatio(frame.camera, db.camera);
   std::vector<EdgeCounter> counters(out.scales.size());
 #pragma omp parallel for schedule(dynamic)
@@ -354,21 +358,43 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
   out.stats.after_prefilter = static_cast<long long>(windows.size());
   out.stats.prefilter_ms = timer.ElapsedMs();
 
-  // Hashing votes per window.
+  // Depth gate and hashing votes per window.
   timer.Restart();
   const std::vector<cv::Point> grid_points = GridPoints(tsize, grid_size);
   HashingOptions vote_options = db.hashing;
   vote_options.min_votes = options_.min_votes;
+  vote_options.max_candidates = options_.max_candidates;
   vote_options.depth_probe_margin = options_.depth_probe_margin;
-  // Ask for more when some objects are filtered out, then keep the enabled ones.
-  const bool filtered = !options_.objects.empty();
-  vote_options.max_candidates = filtered ? options_.max_candidates * 4 : options_.max_candidates;
+  // Per scale and enabled object: the depth band of the gate.
+  struct GateBand {
+    int object;
+    float lo, hi;
+  };
+  std::vector<std::vector<GateBand>> bands(out.scales.size());
+  for (size_t si = 0; si < out.scales.size(); ++si) {
+    const double sqrt_f = std::sqrt(options_.scales.factor);
+    for (size_t k = 0; k < db.objects.size(); ++k) {
+      if (!object_enabled_[k]) continue;
+      const ObjectEntry& e = db.objects[k];
+      const double z_e = ratio * e.z_t / out.scales[si];
+      const double slack = options_.depth_gate * e.bounding_radius;
+      bands[si].push_back({static_cast<int>(k), static_cast<float>(z_e / sqrt_f - slack),
+                           static_cast<float>(z_e * sqrt_f + slack)});
+    }
+  }
+  // The central grid points: the middle half of the grid in each direction.
+  std::vector<int> central;
+  for (int r = grid_size / 4; r < grid_size - grid_size / 4; ++r)
+    for (int c = grid_size / 4; c < grid_size - grid_size / 4; ++c)
+      central.push_back(r * grid_size + c);
   std::vector<std::vector<VoteCandidate>> votes(windows.size());
-  long long candidate_count = 0;
-#pragma omp parallel reduction(+ : candidate_count)
+  long long candidate_count = 0, gated = 0;
+#pragma omp parallel reduction(+ : candidate_count, gated)
   {
     VoteScratch scratch;
     std::vector<GridSample> grid(grid_points.size());
+    std::vector<uint8_t> allowed(db.objects.size(), 0);
+    VoteFilter filter{template_object_.data(), allowed.data()};
 #pragma omp for schedule(dynamic, 16)
     for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
       const Window& win = windows[w];
@@ -385,26 +411,40 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
         sample.valid = sample.depth > 0 && sample.normal_bin != kInvalidBin;
         if (!sample.valid) sample.depth = 0;
       }
-      std::vector<VoteCandidate> c = Vote(db.tables, grid, vote_options, &scratch);
-      if (filtered) {
-        c.erase(std::remove_if(c.begin(), c.end(),
-                               [&](const VoteCandidate& v) {
-                                 return !object_enabled_[template_object_[v.template_id]];
-                               }),
-                c.end());
-        if (static_cast<int>(c.size()) > options_.max_candidates) c.resize(options_.max_candidates);
+      bool any = false;
+      if (options_.depth_gate > 0) {
+        float depths[144];
+        int n = 0;
+        for (int g : central)
+          if (grid[g].valid && n < 144) depths[n++] = grid[g].depth;
+        const float mid =
+            n > 0 ? (std::nth_element(depths, depths + n / 2, depths + n), depths[n / 2]) : 0.0f;
+        for (const GateBand& band : bands[win.scale_index]) {
+          allowed[band.object] = n > 0 && mid >= band.lo && mid <= band.hi;
+          any |= allowed[band.object] != 0;
+        }
+      } else {
+        for (const GateBand& band : bands[win.scale_index]) {
+          allowed[band.object] = 1;
+          any = true;
+        }
       }
+      if (!any) continue;
+      ++gated;
+      std::vector<VoteCandidate> c = Vote(db.tables, grid, vote_options, &scratch, &filter);
       candidate_count += static_cast<long long>(c.size());
       votes[w] = std::move(c);
     }
   }
+  out.stats.after_depth_gate = gated;
   out.stats.candidates = candidate_count;
   out.stats.hashing_ms = timer.ElapsedMs();
 
   // Verification.
   timer.Restart();
   std::vector<std::vector<Candidate>> verified(windows.size());
-#pragma omp parallel for schedule(dynamic, 8)
+  long long f1 = 0, f2 = 0, f3 = 0, f4 = 0, f5 = 0;
+#pragma omp parallel for schedule(dynamic, 8) reduction(+ : f1, f2, f3, f4, f5)
   for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
     const Window& win = windows[w];
     const double s = out.scales[win.scale_index];
@@ -413,14 +453,21 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
       const Template& t = db.templates[vc.template_id];
       const ObjectEntry& object = db.objects[template_object_[vc.template_id]];
       const VerifyResult r = VerifyCandidate(scene, t, object.diameter, placement, options_.verify);
-      if (!r.passed) continue;
+      if (!r.passed) {
+        f1 += r.failed_test == 1;
+        f2 += r.failed_test == 2;
+        f3 += r.failed_test == 3;
+        f4 += r.failed_test == 4;
+        f5 += r.failed_test == 5;
+        continue;
+      }
       Candidate c;
       c.obj_id = object.obj_id;
       c.template_id = vc.template_id;
       c.placement = placement;
       const cv::Point2d tl = placement.Map(t.mask_box.x - 0.5, t.mask_box.y - 0.5);
-      const cv::Point2d br =
-          placement.Map(t.mask_box.x + t.mask_box.width - 0.5, t.mask_box.y + t.mask_box.height - 0.5);
+      const cv::Point2d br = placement.Map(t.mask_box.x + t.mask_box.width - 0.5,
+                                           t.mask_box.y + t.mask_box.height - 0.5);
       c.bbox = cv::Rect(cv::Point(static_cast<int>(std::lround(tl.x + 0.5)),
                                   static_cast<int>(std::lround(tl.y + 0.5))),
                         cv::Point(static_cast<int>(std::lround(br.x + 0.5)),
@@ -434,6 +481,8 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
   std::vector<Candidate> all;
   for (auto& v : verified) all.insert(all.end(), v.begin(), v.end());
   out.stats.verified = static_cast<long long>(all.size());
+  const long long failed[5] = {f1, f2, f3, f4, f5};
+  std::copy(failed, failed + 5, out.stats.failed);
   out.stats.verify_ms = timer.ElapsedMs();
 
   // NMS (deterministic: candidates are in window order, ties broken by template id).

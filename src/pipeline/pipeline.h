@@ -27,14 +27,14 @@ class Config;
 // [Z_t / s / sqrt(f), Z_t / s * sqrt(f)] meets the depth range of the frame (its valid
 // depths, 1st to 99th percentile, within [min_depth, max_depth]) for some loaded object.
 struct ScaleOptions {
-  int num_larger = 4;       // fixed set: scales factor^1 .. factor^num_larger
-  int num_smaller = 4;      // fixed set: scales factor^-1 .. factor^-num_smaller
-  double factor = 1.2;      // f, ratio of neighbouring scales (paper: 1.2)
-  bool auto_range = true;   // derive the scales from Z_t and the frame's depths
+  int num_larger = 4;         // fixed set: scales factor^1 .. factor^num_larger
+  int num_smaller = 4;        // fixed set: scales factor^-1 .. factor^-num_smaller
+  double factor = 1.2;        // f, ratio of neighbouring scales (paper: 1.2)
+  bool auto_range = true;     // derive the scales from Z_t and the frame's depths
   double min_depth = 300.0;   // mm, nearest distance considered (auto_range)
   double max_depth = 2500.0;  // mm, farthest distance considered (auto_range)
   double min_window = 24.0;   // px, smallest window side scanned
-  int step = 5;             // px in template pixels between windows (paper: 5 px)
+  int step = 5;               // px in template pixels between windows (paper: 5 px)
   // Windows are at least this many frame px apart at small scales; the tolerance
   // neighbourhood of the tests then grows to cover the step.
   int min_step = 2;
@@ -59,6 +59,13 @@ struct DetectorOptions {
   // depth-bin boundary the neighbouring depth bin. 0 and 0 = the paper's single probe.
   double normal_probe_margin = 8.0 * M_PI / 180;  // rad
   double depth_probe_margin = 3.0;                // mm
+  // Depth gate before voting (test I moved to the window; not in the paper): at scale s an object
+  // centred in the window lies at Z_e = Z_t / s within the factor sqrt f of test I, so its surface
+  // at the window's centre is within its bounding radius R of that band. A window votes only for
+  // the objects for which the median depth of the central grid points (the middle half of the grid
+  // in each direction) lies in [Z_e / sqrt f - g R, Z_e sqrt f + g R], g = depth_gate; windows with
+  // no such object are skipped. 0 = off (every window votes).
+  double depth_gate = 1.0;
   VerifyOptions verify;
   NmsOptions nms;
   // Detections after NMS below this normalised score (m / 4) are dropped. Verification
@@ -66,8 +73,8 @@ struct DetectorOptions {
   // detections score 0.83-0.97 and most false ones 0.67-0.80, hence 0.8 (the paper gives no
   // value).
   double min_score = 0.8;
-  int max_detections = 0;       // 0 = all; else the best ones after NMS
-  std::vector<int> objects;     // obj_ids to detect (empty = all in the DB)
+  int max_detections = 0;    // 0 = all; else the best ones after NMS
+  std::vector<int> objects;  // obj_ids to detect (empty = all in the DB)
   RefineMode refine = RefineMode::kNone;
   PsoOptions pso = PsoOptions::Fast();
 
@@ -80,9 +87,9 @@ void ApplyConfig(const Config& config, DetectorOptions* options);
 
 struct Detection {
   int obj_id = 0;
-  double score = 0.0;   // m / 4 of the verification, [0, 1]
+  double score = 0.0;  // m / 4 of the verification, [0, 1]
   double nms_score = 0.0;
-  cv::Rect bbox;        // frame px
+  cv::Rect bbox;  // frame px
   uint32_t template_id = 0;
   double scale = 1.0;
   Rigid3d initial_cam_from_model;  // from the template (Sec. III-D)
@@ -93,7 +100,9 @@ struct Detection {
 struct StageStats {
   long long windows = 0;
   long long after_prefilter = 0;
-  long long candidates = 0;  // (window, template) pairs voted
+  long long after_depth_gate = 0;         // windows that vote for at least one object
+  long long candidates = 0;               // (window, template) pairs voted
+  long long failed[5] = {0, 0, 0, 0, 0};  // candidates rejected by test I .. V
   long long verified = 0;
   long long after_nms = 0;
   int scales = 0;
@@ -107,8 +116,8 @@ struct StageStats {
 struct DetectionOutput {
   std::vector<Detection> detections;  // best first
   StageStats stats;
-  std::vector<double> scales;          // the scales scanned
-  std::vector<std::string> warnings;   // e.g. a frame without valid depth
+  std::vector<double> scales;         // the scales scanned
+  std::vector<std::string> warnings;  // e.g. a frame without valid depth
 };
 
 class Detector {
@@ -142,9 +151,9 @@ class Detector {
   std::vector<ObjectModel> models_;
   DetectorOptions options_;
   std::unique_ptr<Renderer> renderer_;
-  std::vector<int> render_index_;       // per models_ entry
-  std::vector<bool> object_enabled_;    // per db object
-  std::vector<int> template_object_;    // db object index per template
+  std::vector<int> render_index_;          // per models_ entry
+  std::vector<bool> object_enabled_;       // per db object
+  std::vector<uint16_t> template_object_;  // db object index per template
   int min_template_edges_ = 0;
 };
 

@@ -17,8 +17,8 @@ void VerifyOptions::Check() const {
                           << neighbourhood << ")");
   CASCADE_INPUT_CHECK(depth_k > 0 && depth_k < 1,
                       "verify.depth_k must be in (0, 1) (got " << depth_k << ")");
-  CASCADE_INPUT_CHECK(scale_factor > 1, "verify.scale_factor must be > 1 (got " << scale_factor
-                                                                                << ")");
+  CASCADE_INPUT_CHECK(scale_factor > 1,
+                      "verify.scale_factor must be > 1 (got " << scale_factor << ")");
   CASCADE_INPUT_CHECK(hue_tolerance > 0 && hue_tolerance <= 90,
                       "verify.hue_tolerance must be in (0, 90] (got " << hue_tolerance << ")");
   CASCADE_INPUT_CHECK(min_saturation >= 0 && min_saturation <= 255,
@@ -97,9 +97,8 @@ SceneFeatures ComputeSceneFeatures(const RgbdFrame& frame, const NormalEstimatio
   f.depth = frame.depth.empty() ? cv::Mat(frame.rgb.size(), CV_32F, cv::Scalar(0)) : frame.depth;
   const cv::Mat n = EstimateNormals(f.depth, frame.camera, normals);
   f.normal_bins = QuantizeNormals(n);
-  f.normal_alt_bins = normal_probe_margin > 0
-                          ? NeighbourNormalBins(n, normal_probe_margin)
-                          : cv::Mat(n.size(), CV_8U, cv::Scalar(kInvalidBin));
+  f.normal_alt_bins = normal_probe_margin > 0 ? NeighbourNormalBins(n, normal_probe_margin)
+                                              : cv::Mat(n.size(), CV_8U, cv::Scalar(kInvalidBin));
   f.gradient_bins = ComputeColorGradients(frame.rgb, gradients).orientation;
   f.hsv = BgrToHsv(frame.rgb);
   std::vector<int> sizes = spread_sizes;
@@ -136,8 +135,39 @@ inline MappedPoint MapPoint(const WindowPlacement& p, int tx, int ty, int cols, 
   return {u, v, u >= 0 && v >= 0 && u < cols && v < rows};
 }
 
-// Offsets of the neighbourhood probes of tests IV and V: the centre first, then a 3x3
-// pattern spanning the neighbourhood.
+// MapPoint through per-axis tables: the candidates of one window share its placement, so the
+// rounding is done once per window (for template coordinates below kLutSize) instead of twice per
+// feature point. Same results as MapPoint.
+class PlacementLut {
+ public:
+  static constexpr int kLutSize = 256;
+  void Update(const WindowPlacement& p, int cols, int rows) {
+    if (valid_ && p.x0 == x0_ && p.y0 == y0_ && p.scale == scale_ && cols == cols_ && rows == rows_)
+      return;
+    for (int i = 0; i < kLutSize; ++i) {
+      const cv::Point2d q = p.Map(i, i);
+      u_[i] = static_cast<int>(std::lround(q.x));
+      v_[i] = static_cast<int>(std::lround(q.y));
+    }
+    x0_ = p.x0, y0_ = p.y0, scale_ = p.scale, cols_ = cols, rows_ = rows;
+    valid_ = true;
+  }
+  MappedPoint Map(const WindowPlacement& p, int tx, int ty) const {
+    if (tx < 0 || ty < 0 || tx >= kLutSize || ty >= kLutSize)
+      return MapPoint(p, tx, ty, cols_, rows_);
+    const int u = u_[tx], v = v_[ty];
+    return {u, v, u >= 0 && v >= 0 && u < cols_ && v < rows_};
+  }
+
+ private:
+  bool valid_ = false;
+  int x0_ = 0, y0_ = 0, cols_ = 0, rows_ = 0;
+  double scale_ = 0;
+  int u_[kLutSize], v_[kLutSize];
+};
+
+// Offsets of the neighbourhood probes of tests IV and V: the centre first, then a 3x3 pattern
+// spanning the neighbourhood.
 std::vector<cv::Point> ProbeOffsets(int t) {
   const int r = t / 2;
   std::vector<cv::Point> probes = {{0, 0}};
@@ -162,6 +192,18 @@ double Median(std::vector<float>& values) {
 
 }  // namespace
 
+bool MedianWithin(const std::vector<float>& values, float lo, float hi) {
+  const int n = static_cast<int>(values.size());
+  if (n == 0) return false;
+  int below = 0, above = 0;
+  for (float d : values) {
+    below += d < lo;
+    above += d > hi;
+  }
+  // The median is element n / 2 of the sorted values (as Median() picks it).
+  return below <= n / 2 && above <= n - 1 - n / 2;
+}
+
 VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, double diameter,
                              const WindowPlacement& placement, const VerifyOptions& options) {
   VerifyResult result;
@@ -177,13 +219,18 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
   }
 
   // Frame positions of the normal features (used by tests I, II, IV, V).
+  thread_local PlacementLut lut;
+  lut.Update(placement, cols, rows);
   thread_local std::vector<MappedPoint> mapped;
   mapped.resize(n_normals);
   for (int i = 0; i < n_normals; ++i)
-    mapped[i] = MapPoint(placement, t.normal_features[i].x, t.normal_features[i].y, cols, rows);
+    mapped[i] = lut.Map(placement, t.normal_features[i].x, t.normal_features[i].y);
 
-  // I: the distance of the object centre, measured as the median over the normal features
-  // of the scene depth minus the template's relief (d_t - Z_t), against Z_e = Z_t / s.
+  // I: the distance of the object centre, measured as the median over the normal features of the
+  // scene depth minus the template's relief (d_t - Z_t), against Z_e = Z_t / s. The band test needs
+  // no median: the median lies in [lo, hi] exactly when fewer than half of the values lie below lo
+  // and fewer than half above hi. The median itself (the measured distance, and test IV's d_m) is
+  // computed only for candidates that reach test IV.
   thread_local std::vector<float> distances;
   distances.clear();
   for (int i = 0; i < n_normals; ++i) {
@@ -192,19 +239,28 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
     if (d > 0) distances.push_back(d - (t.normal_features[i].depth - static_cast<float>(t.z_t)));
   }
   const int needed_normals = static_cast<int>(std::ceil(options.theta_c * n_normals));
-  if (static_cast<int>(distances.size()) < std::max(3, needed_normals / 2)) {
+  const int n_distances = static_cast<int>(distances.size());
+  if (n_distances < std::max(3, needed_normals / 2)) {
     result.failed_test = 1;
     return result;
   }
-  result.measured_distance = Median(distances);
   if (options.test_size) {
     const double z_e = placement.ExpectedDistance(t.z_t);
     const double sqrt_f = std::sqrt(options.scale_factor);
-    if (result.measured_distance < z_e / sqrt_f || result.measured_distance > z_e * sqrt_f) {
+    if (!MedianWithin(distances, static_cast<float>(z_e / sqrt_f),
+                      static_cast<float>(z_e * sqrt_f))) {
       result.failed_test = 1;
       return result;
     }
   }
+  bool have_median = false;
+  auto measured = [&]() {
+    if (!have_median) {
+      result.measured_distance = Median(distances);
+      have_median = true;
+    }
+    return result.measured_distance;
+  };
 
   double sum = 0.0;
   int tests_run = 0;
@@ -238,7 +294,7 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
     int matched = 0, missed = 0;
     for (int i = 0; i < n_gradients && missed <= allowed_misses; ++i) {
       const FeaturePoint& g = t.gradient_features[i];
-      const MappedPoint m = MapPoint(placement, g.x, g.y, cols, rows);
+      const MappedPoint m = lut.Map(placement, g.x, g.y);
       if (m.inside && g.bin < 8 && (spread_g.at<uint8_t>(m.v, m.u) & (1u << g.bin))) {
         ++matched;
       } else {
@@ -257,18 +313,9 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
   // IV: depth. d_i = scene depth - template depth; matched when some probe of the
   // neighbourhood has |d - d_m| < k D, d_m the median of the d_i.
   if (options.test_depth) {
-    thread_local std::vector<float> diffs;
-    diffs.clear();
-    for (int i = 0; i < n_normals; ++i) {
-      if (!mapped[i].inside) continue;
-      const float d = scene.depth.at<float>(mapped[i].v, mapped[i].u);
-      if (d > 0) diffs.push_back(d - t.normal_features[i].depth);
-    }
-    if (diffs.empty()) {
-      result.failed_test = 4;
-      return result;
-    }
-    const double d_m = Median(diffs);
+    // d_i = (scene depth - relief) - Z_t over the same points as test I, so d_m is the measured
+    // distance minus Z_t.
+    const double d_m = measured() - t.z_t;
     const double tolerance = options.depth_k * diameter;
     const int allowed_misses = n_normals - needed_normals;
     int matched = 0, missed = 0;
@@ -322,6 +369,7 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
     sum += result.fractions[3];
     ++tests_run;
   }
+  measured();
   result.passed = true;
   result.score = tests_run > 0 ? sum / tests_run : 0.0;
   return result;
@@ -338,10 +386,11 @@ double BoxIoU(const cv::Rect& a, const cv::Rect& b) {
 
 std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
                                             const NmsOptions& options) {
-  std::stable_sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
-    if (a.nms_score != b.nms_score) return a.nms_score > b.nms_score;
-    return a.template_id < b.template_id;
-  });
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const Candidate& a, const Candidate& b) {
+                     if (a.nms_score != b.nms_score) return a.nms_score > b.nms_score;
+                     return a.template_id < b.template_id;
+                   });
   std::vector<Candidate> kept;
   std::vector<bool> removed(candidates.size(), false);
   for (size_t i = 0; i < candidates.size(); ++i) {
@@ -361,12 +410,15 @@ Rigid3d InitialPose(const Template& t, const Eigen::Vector3d& model_center,
                     const WindowPlacement& placement, double measured_distance,
                     const Camera& camera) {
   const cv::Point2d c = placement.Map(t.center.x, t.center.y);
-  const Eigen::Vector3d ray = camera.Backproject(c.x, c.y, 1.0).normalized();
+  // The measured distance is a depth (camera z): the scene depths minus the template's relief along
+  // the optical axis. The centre is the point of that depth on the ray.
+  const Eigen::Vector3d center = camera.Backproject(c.x, c.y, measured_distance);
   const Eigen::Matrix3d ray_from_axis =
-      Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ray).toRotationMatrix();
+      Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), center.normalized())
+          .toRotationMatrix();
   Rigid3d pose;
   pose.rotation = ray_from_axis * t.cam_from_model.rotation;
-  pose.translation = ray * measured_distance - pose.rotation * model_center;
+  pose.translation = center - pose.rotation * model_center;
   return pose;
 }
 

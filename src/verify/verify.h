@@ -29,9 +29,9 @@
 namespace cascade {
 
 struct VerifyOptions {
-  double theta_c = 0.6;          // fraction of feature points that must match (paper: 60 %)
-  int neighbourhood = 5;         // px in template pixels, odd (paper: 5x5)
-  double depth_k = 0.05;         // test IV: |d - d_m| < k D, D the object diameter (paper: 0.05)
+  double theta_c = 0.6;   // fraction of feature points that must match (paper: 60 %)
+  int neighbourhood = 5;  // px in template pixels, odd (paper: 5x5)
+  double depth_k = 0.05;  // test IV: |d - d_m| < k D, D the object diameter (paper: 0.05)
   // Test I: the measured distance must lie in [Z_e / sqrt(f), Z_e sqrt(f)], f the scale
   // factor of the scan (paper: 1.2); the pipeline sets it from its scale options.
   double scale_factor = 1.2;
@@ -55,11 +55,11 @@ struct VerifyOptions {
 // Scene features of one frame, shared by all windows and scales.
 struct SceneFeatures {
   Camera camera;
-  cv::Mat depth;         // CV_32F mm, 0 unknown
-  cv::Mat normal_bins;   // CV_8U, QuantizeNormals of EstimateNormals(depth)
+  cv::Mat depth;            // CV_32F mm, 0 unknown
+  cv::Mat normal_bins;      // CV_8U, QuantizeNormals of EstimateNormals(depth)
   cv::Mat normal_alt_bins;  // CV_8U, NeighbourNormalBins (multi-probe hashing)
-  cv::Mat gradient_bins; // CV_8U, ComputeColorGradients orientation
-  cv::Mat hsv;           // CV_8UC3
+  cv::Mat gradient_bins;    // CV_8U, ComputeColorGradients orientation
+  cv::Mat hsv;              // CV_8UC3
   // Orientation bits (1 << bin) OR-ed over a T x T neighbourhood, for each odd T used.
   std::vector<int> spread_sizes;
   std::vector<cv::Mat> spread_normals;    // CV_8U each
@@ -101,11 +101,16 @@ struct WindowPlacement {
 
 struct VerifyResult {
   bool passed = false;
-  int failed_test = 0;        // 1..5 = I..V when not passed, 0 when passed
+  int failed_test = 0;                 // 1..5 = I..V when not passed, 0 when passed
   double fractions[4] = {0, 0, 0, 0};  // c_II .. c_V (of the tests run)
-  double score = 0.0;         // m / 4 in [0, 1]
-  double measured_distance = 0.0;  // Z_w, mm: distance of the object centre
+  double score = 0.0;                  // m / 4 in [0, 1]
+  double measured_distance = 0.0;      // Z_w, mm: distance of the object centre
 };
+
+// Whether the median of `values` (element n / 2 of the sorted values, n > 0) lies in [lo, hi],
+// without sorting: fewer than n / 2 + 1 values lie below lo and fewer than n - n / 2 above hi. Test
+// I's band check.
+bool MedianWithin(const std::vector<float>& values, float lo, float hi);
 
 // Runs tests I-V for template `t` (of an object of `diameter` mm) at `placement`.
 VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, double diameter,
@@ -116,9 +121,9 @@ struct Candidate {
   int obj_id = 0;
   uint32_t template_id = 0;
   WindowPlacement placement;
-  cv::Rect bbox;          // the template's mask box mapped into the frame
-  double score = 0.0;     // m / 4
-  double nms_score = 0.0; // r = m a s (a: template mask area)
+  cv::Rect bbox;           // the template's mask box mapped into the frame
+  double score = 0.0;      // m / 4
+  double nms_score = 0.0;  // r = m a s (a: template mask area)
   double measured_distance = 0.0;
 };
 
@@ -136,8 +141,8 @@ std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
                                             const NmsOptions& options);
 
 // Initial 6D pose of a verified candidate (Sec. III-D): the template's rotation turned by the
-// rotation that takes the optical axis onto the viewing ray of the object centre, and the
-// centre placed on that ray at the measured distance.
+// rotation that takes the optical axis onto the viewing ray of the object centre, and the centre
+// placed on that ray at the measured distance (a depth: camera z).
 Rigid3d InitialPose(const Template& t, const Eigen::Vector3d& model_center,
                     const WindowPlacement& placement, double measured_distance,
                     const Camera& camera);

@@ -1,0 +1,290 @@
+// Detection benchmark (Hodan et al. 2015, Sec. III; the scalability claim of
+// Fig. 6 bottom): the same synthetic VGA frames detected with the templates of
+// one object (2,916 templates) and of eight objects (23,328 templates), per
+// stage.
+//
+//   bench_detect [--frames N] [--objects 9,5,8,1,2,3,6,7] [--models DIR]
+//   [--cache DIR]
+//                [--threads T] [--seed S] [--config FILE] [--quiet]
+//
+// Objects: the embedded default parts (or the meshes of a BOP models folder
+// given with
+// --models); the first id is the one-object DB, all ids the multi-object DB.
+// Frames: the first three ids as targets on a support plane with box and
+// cylinder clutter, camera at 500-1100 mm, 30-70 deg elevation, Kinect-like
+// noise (seeded). Template DBs are cached under --cache (default bench_cache/)
+// and retrained when absent. Prints per-stage wall time (ms/frame), the counts
+// of the paper's Fig. 2, the recall of the target instances of the loaded
+// objects (a detection of the right object within 0.1 d of the true centre) and
+// the false detections per frame, then the ratio of the multi-object time to
+// the one-object time, measured in the same run. Run with
+// OMP_WAIT_POLICY=passive on a shared machine.
+#include <omp.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/errors.h"
+#include "core/progress.h"
+#include "hashing/hashing.h"
+#include "io/config.h"
+#include "io/io.h"
+#include "pipeline/pipeline.h"
+#include "synth/synth.h"
+
+using namespace cascade;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<int> ParseIds(const std::string& text) {
+  std::vector<int> ids;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) ids.push_back(std::stoi(item));
+  return ids;
+}
+
+struct Totals {
+  std::string name;
+  int frames = 0;
+  StageStats sum;
+  int instances = 0, found = 0, false_detections = 0;
+};
+
+void Add(StageStats* a, const StageStats& b) {
+  a->windows += b.windows;
+  a->after_prefilter += b.after_prefilter;
+  a->after_depth_gate += b.after_depth_gate;
+  a->candidates += b.candidates;
+  for (int i = 0; i < 5; ++i) a->failed[i] += b.failed[i];
+  a->verified += b.verified;
+  a->after_nms += b.after_nms;
+  a->features_ms += b.features_ms;
+  a->prefilter_ms += b.prefilter_ms;
+  a->hashing_ms += b.hashing_ms;
+  a->verify_ms += b.verify_ms;
+  a->nms_ms += b.nms_ms;
+  a->total_ms += b.total_ms;
+}
+
+void Print(const Totals& t) {
+  const double n = std::max(1, t.frames);
+  const StageStats& s = t.sum;
+  std::printf(
+      "%-26s total %8.1f ms/frame | features %6.1f  prefilter %5.1f  "
+      "hashing %7.1f  verify %7.1f"
+      "  nms %5.1f\n",
+      t.name.c_str(), s.total_ms / n, s.features_ms / n, s.prefilter_ms / n, s.hashing_ms / n,
+      s.verify_ms / n, s.nms_ms / n);
+  std::printf(
+      "%-26s windows %9.0f -> prefilter %8.0f (rejected %.1f %%) -> "
+      "depth gate %8.0f -> candidates %10.0f"
+      " (%.1f/window) -> verified %7.0f -> NMS %5.1f\n",
+      "", s.windows / n, s.after_prefilter / n, 100.0 * s.RejectedFraction(),
+      s.after_depth_gate / n, s.candidates / n,
+      s.after_depth_gate ? static_cast<double>(s.candidates) / s.after_depth_gate : 0.0,
+      s.verified / n, s.after_nms / n);
+  std::printf(
+      "%-26s rejected by test I %.0f  II %.0f  III %.0f  IV %.0f  V "
+      "%.0f (per frame)\n",
+      "", s.failed[0] / n, s.failed[1] / n, s.failed[2] / n, s.failed[3] / n, s.failed[4] / n);
+  std::printf("%-26s recall %d/%d (%.1f %%), false detections %.2f/frame\n", "", t.found,
+              t.instances, t.instances ? 100.0 * t.found / t.instances : 0.0,
+              t.false_detections / n);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int frames = 10;
+  std::string objects_text = "9,5,8,1,2,3,6,7";
+  fs::path models_dir, cache = "bench_cache", config_path;
+  int threads = 2;
+  uint64_t seed = 7;
+  bool quiet = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "bench_detect: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--frames")
+      frames = std::stoi(next());
+    else if (a == "--objects")
+      objects_text = next();
+    else if (a == "--models")
+      models_dir = next();
+    else if (a == "--cache")
+      cache = next();
+    else if (a == "--threads")
+      threads = std::stoi(next());
+    else if (a == "--seed")
+      seed = std::stoull(next());
+    else if (a == "--config")
+      config_path = next();
+    else if (a == "--quiet")
+      quiet = true;
+    else {
+      std::fprintf(stderr,
+                   "usage: bench_detect [--frames N] [--objects ids] [--models "
+                   "DIR] [--cache DIR]"
+                   " [--threads T] [--seed S] [--config FILE] [--quiet]\n");
+      return a == "--help" ? 0 : 2;
+    }
+  }
+  omp_set_num_threads(threads);
+  try {
+    const std::vector<int> ids = ParseIds(objects_text);
+    if (ids.empty()) throw InputError("--objects: no ids");
+    std::vector<ObjectModel> models;
+    if (models_dir.empty()) {
+      for (ObjectModel& m : DefaultParts())
+        if (std::find(ids.begin(), ids.end(), m.id) != ids.end()) models.push_back(std::move(m));
+    } else {
+      models = LoadObjectModels(models_dir, ids);
+    }
+    std::sort(models.begin(), models.end(), [&](const ObjectModel& a, const ObjectModel& b) {
+      return std::find(ids.begin(), ids.end(), a.id) < std::find(ids.begin(), ids.end(), b.id);
+    });
+    if (models.size() != ids.size())
+      throw InputError("--objects: unknown id among " + objects_text);
+
+    TrainingOptions training;
+    HashingOptions hashing;
+    DetectorOptions options;
+    if (!config_path.empty()) {
+      const Config config = Config::Load(config_path);
+      ApplyConfig(config, &training, &hashing);
+      ApplyConfig(config, &options);
+    }
+    const Camera camera = Camera::KinectV1();
+    fs::create_directories(cache);
+    const std::string tag = models_dir.empty() ? "parts" : "models";
+    auto load_or_train = [&](size_t count) {
+      std::string name = tag;
+      for (size_t i = 0; i < count; ++i) name += "_" + std::to_string(ids[i]);
+      const fs::path path = cache / (name + ".tdb");
+      if (fs::exists(path)) return std::make_shared<TemplateDb>(LoadTemplateDb(path));
+      Timer timer;
+      const std::vector<ObjectModel> chosen(models.begin(), models.begin() + count);
+      auto db = std::make_shared<TemplateDb>(TrainTemplateDb(chosen, camera, training, hashing));
+      SaveTemplateDb(path, *db);
+      std::fprintf(stderr, "trained %zu templates of %zu object(s) in %.1f s -> %s\n",
+                   db->templates.size(), count, timer.ElapsedMs() / 1000, path.c_str());
+      return db;
+    };
+    const auto db_one = load_or_train(1);
+    const auto db_all = load_or_train(ids.size());
+
+    // Frames.
+    SynthOptions so;
+    so.models_dir = models_dir;
+    so.object_ids.assign(ids.begin(), ids.begin() + std::min<size_t>(3, ids.size()));
+    so.targets_per_scene = static_cast<int>(so.object_ids.size());
+    so.upright = true;
+    so.distractor_parts = 0;
+    so.distractor_boxes = 2;
+    so.distractor_cylinders = 2;
+    so.max_occlusion = 0.2;
+    so.camera_distance_min_mm = 500;
+    so.camera_distance_max_mm = 1100;
+    so.camera_elevation_min_deg = 30;
+    so.camera_elevation_max_deg = 70;
+    so.seed = seed;
+    so.progress = false;
+    Synthesizer synth(so);
+    std::vector<SynthFrame> synth_frames;
+    for (int i = 0; i < frames; ++i) {
+      const SynthScene scene = synth.MakeScene(i);
+      synth_frames.push_back(synth.RenderFrame(scene, 0));
+    }
+
+    struct Run {
+      std::string name;
+      std::shared_ptr<TemplateDb> db;
+    };
+    const std::vector<Run> runs = {
+        {"1 object (" + std::to_string(db_one->templates.size()) + " tpl)", db_one},
+        {std::to_string(ids.size()) + " objects (" + std::to_string(db_all->templates.size()) +
+             " tpl)",
+         db_all}};
+    std::vector<Totals> totals;
+    for (const Run& run : runs) {
+      std::vector<ObjectModel> loaded;
+      for (const ObjectEntry& e : run.db->objects)
+        for (const ObjectModel& m : models)
+          if (m.id == e.obj_id) loaded.push_back(m);
+      DetectorOptions o = options;
+      o.refine = RefineMode::kNone;
+      Detector detector(run.db, loaded, o);
+      Totals t;
+      t.name = run.name;
+      // One warm-up frame (page faults, thread start-up), not counted.
+      detector.Detect(
+          RgbdFrame{synth_frames[0].rgb, synth_frames[0].depth, synth_frames[0].camera, "warm-up"});
+      ProgressBar bar(run.name, synth_frames.size(), !quiet);
+      for (const SynthFrame& f : synth_frames) {
+        RgbdFrame frame{f.rgb, f.depth, f.camera, "frame"};
+        const DetectionOutput out = detector.Detect(frame);
+        ++t.frames;
+        Add(&t.sum, out.stats);
+        std::vector<bool> used(out.detections.size(), false);
+        for (size_t g = 0; g < f.gt.size(); ++g) {
+          const GtInstance& gt = f.gt[g];
+          const ObjectEntry* e = run.db->FindObject(gt.obj_id);
+          if (e == nullptr || !f.is_target[g]) continue;
+          ++t.instances;
+          const Eigen::Vector3d c = gt.cam_from_model * e->center;
+          for (size_t k = 0; k < out.detections.size(); ++k) {
+            const Detection& d = out.detections[k];
+            if (used[k] || d.obj_id != gt.obj_id) continue;
+            if ((d.cam_from_model * e->center - c).norm() < 0.1 * e->diameter) {
+              used[k] = true;
+              ++t.found;
+              break;
+            }
+          }
+        }
+        for (size_t k = 0; k < out.detections.size(); ++k) {
+          if (used[k]) continue;
+          // Unmatched: a false detection unless it sits on an instance that is
+          // not a target (too occluded) or was already matched by another
+          // detection.
+          bool near_instance = false;
+          for (const GtInstance& gt : f.gt) {
+            const ObjectEntry* e = run.db->FindObject(gt.obj_id);
+            if (e && gt.obj_id == out.detections[k].obj_id &&
+                (out.detections[k].cam_from_model * e->center - gt.cam_from_model * e->center)
+                        .norm() < 0.1 * e->diameter)
+              near_instance = true;
+          }
+          if (!near_instance) ++t.false_detections;
+        }
+        bar.Advance();
+      }
+      totals.push_back(t);
+    }
+    std::printf("bench_detect: %d VGA frames, %d threads, objects %s (%s)\n", frames, threads,
+                objects_text.c_str(), models_dir.empty() ? "default parts" : models_dir.c_str());
+    for (const Totals& t : totals) Print(t);
+    const double t1 = totals[0].sum.total_ms / std::max(1, totals[0].frames);
+    const double t8 = totals[1].sum.total_ms / std::max(1, totals[1].frames);
+    std::printf("ratio %zu objects / 1 object: %.2fx (templates x%.1f)\n", ids.size(), t8 / t1,
+                static_cast<double>(db_all->templates.size()) / db_one->templates.size());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_detect: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}

@@ -1,0 +1,1 @@
+cascade_add_test(verify_test SOURCES verify_test.cc DEPS cascade_verify cascade_templates cascade_render cascade_synth)

@@ -1,0 +1,250 @@
+// Unit tests of the verification stage (tests I-V), the spread response images,
+// NMS and the initial pose, on templates of an embedded default part rendered
+// into clean frames.
+#include "verify/verify.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <random>
+
+#include "core/errors.h"
+#include "render/render.h"
+#include "synth/synth.h"
+#include "templates/templates.h"
+
+namespace cascade {
+namespace {
+
+constexpr int kBracket = 9;  // l_bracket of DefaultParts()
+
+TEST(Verify, MedianWithinAgreesWithSortedMedian) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> value(0, 100);
+  for (int trial = 0; trial < 2000; ++trial) {
+    std::vector<float> v(1 + rng() % 40);
+    for (float& x : v) x = std::round(value(rng));  // ties are common
+    float lo = std::round(value(rng)), hi = std::round(value(rng));
+    if (lo > hi) std::swap(lo, hi);
+    std::vector<float> sorted = v;
+    std::sort(sorted.begin(), sorted.end());
+    const float median = sorted[sorted.size() / 2];
+    EXPECT_EQ(MedianWithin(v, lo, hi), median >= lo && median <= hi)
+        << "n " << v.size() << " lo " << lo << " hi " << hi << " median " << median;
+  }
+  EXPECT_FALSE(MedianWithin({}, 0, 1));
+}
+
+TEST(Verify, SpreadOrientationsMatchesBruteForce) {
+  std::mt19937 rng(5);
+  cv::Mat bins(23, 31, CV_8U);
+  for (int y = 0; y < bins.rows; ++y)
+    for (int x = 0; x < bins.cols; ++x)
+      bins.at<uint8_t>(y, x) = rng() % 10 == 0 ? kInvalidBin : static_cast<uint8_t>(rng() % 8);
+  for (int t : {1, 3, 5, 7}) {
+    const cv::Mat spread = SpreadOrientations(bins, t);
+    for (int y = 0; y < bins.rows; ++y)
+      for (int x = 0; x < bins.cols; ++x) {
+        uint8_t expected = 0;
+        for (int dy = -t / 2; dy <= t / 2; ++dy)
+          for (int dx = -t / 2; dx <= t / 2; ++dx) {
+            const int u = x + dx, v = y + dy;
+            if (u < 0 || v < 0 || u >= bins.cols || v >= bins.rows) continue;
+            const uint8_t b = bins.at<uint8_t>(v, u);
+            if (b < 8) expected |= static_cast<uint8_t>(1u << b);
+          }
+        ASSERT_EQ(spread.at<uint8_t>(y, x), expected) << "t " << t << " at " << x << "," << y;
+      }
+  }
+}
+
+TEST(Verify, NmsKeepsBestAndSuppressesOverlaps) {
+  auto candidate = [](int obj, cv::Rect box, double score) {
+    Candidate c;
+    c.obj_id = obj;
+    c.bbox = box;
+    c.score = score;
+    c.nms_score = score;
+    return c;
+  };
+  const std::vector<Candidate> input = {
+      candidate(1, {0, 0, 100, 100}, 0.9),   // best
+      candidate(1, {10, 0, 100, 100}, 0.8),  // IoU 0.82 with the best: removed
+      candidate(2, {5, 5, 100, 100},
+                0.85),                        // other object, IoU 0.9: removed across objects
+      candidate(1, {300, 0, 100, 100}, 0.5),  // far away: kept
+  };
+  NmsOptions o;
+  std::vector<Candidate> kept = NonMaximaSuppression(input, o);
+  ASSERT_EQ(kept.size(), 2u);
+  EXPECT_DOUBLE_EQ(kept[0].score, 0.9);
+  EXPECT_DOUBLE_EQ(kept[1].score, 0.5);
+  o.across_objects = false;
+  kept = NonMaximaSuppression(input, o);
+  ASSERT_EQ(kept.size(), 3u);
+  EXPECT_EQ(kept[1].obj_id, 2);
+  EXPECT_NEAR(BoxIoU({0, 0, 10, 10}, {5, 0, 10, 10}), 50.0 / 150.0, 1e-12);
+  o.iou_threshold = 1.5;
+  EXPECT_THROW(o.Check(), InputError);
+}
+
+// A few templates of the bracket and frames rendered from their poses.
+class VerifyScene : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    for (ObjectModel& m : DefaultParts())
+      if (m.id == kBracket) model_ = std::make_unique<ObjectModel>(std::move(m));
+    renderer_ = std::make_unique<Renderer>();
+    renderer_->AddModel(*model_);
+    TrainingOptions o;
+    o.viewpoints.azimuth_step = 90.0 * M_PI / 180;
+    o.viewpoints.elevation_min = 30.0 * M_PI / 180;
+    o.viewpoints.elevation_max = 60.0 * M_PI / 180;
+    o.viewpoints.elevation_step = 30.0 * M_PI / 180;
+    o.viewpoints.inplane_min = o.viewpoints.inplane_max = 0;
+    training_ = o;
+    templates_ = std::make_unique<std::vector<Template>>(TrainObjectTemplates(
+        *model_, *renderer_, 0, Camera::KinectV1(), o, 0.3 * model_->diameter));
+  }
+  static void TearDownTestSuite() {
+    templates_.reset();
+    renderer_.reset();
+    model_.reset();
+  }
+
+  // The frame of the full camera with the object at `cam_from_model` (no
+  // background).
+  static SceneFeatures Scene(const Rigid3d& cam_from_model, RgbdFrame* frame_out = nullptr) {
+    const Camera camera = Camera::KinectV1();
+    RenderOptions ro;
+    ro.outputs = kRenderDepth | kRenderMask | kRenderColor;
+    const Rendering r = renderer_->Render(0, cam_from_model, camera, {}, ro);
+    RgbdFrame frame;
+    frame.camera = camera;
+    frame.depth = r.depth;
+    frame.rgb = r.color;
+    frame.name = "rendered";
+    if (frame_out) *frame_out = frame;
+    return ComputeSceneFeatures(frame, training_.normals, training_.gradients, {3, 5, 7});
+  }
+
+  static std::unique_ptr<ObjectModel> model_;
+  static std::unique_ptr<Renderer> renderer_;
+  static std::unique_ptr<std::vector<Template>> templates_;
+  static TrainingOptions training_;
+};
+
+std::unique_ptr<ObjectModel> VerifyScene::model_;
+std::unique_ptr<Renderer> VerifyScene::renderer_;
+std::unique_ptr<std::vector<Template>> VerifyScene::templates_;
+TrainingOptions VerifyScene::training_;
+
+TEST_F(VerifyScene, TemplateOnItsOwnRenderingPassesEveryTest) {
+  ASSERT_GE(templates_->size(), 4u);
+  for (const Template& t : *templates_) {
+    const SceneFeatures scene = Scene(t.cam_from_model);
+    WindowPlacement p;
+    p.x0 = t.offset.x;
+    p.y0 = t.offset.y;
+    const VerifyResult r = VerifyCandidate(scene, t, model_->diameter, p, VerifyOptions());
+    ASSERT_TRUE(r.passed) << "view " << t.view_index << " failed test " << r.failed_test;
+    EXPECT_GT(r.score, 0.9);
+    EXPECT_NEAR(r.measured_distance, t.z_t, 2.0);
+  }
+}
+
+TEST_F(VerifyScene, MisplacedOrMisscaledWindowsFail) {
+  const Template& t = templates_->front();
+  // The object 1.5 times farther than the window's scale expects: test I.
+  Rigid3d far = t.cam_from_model;
+  far.translation *= 1.5;
+  WindowPlacement p;
+  p.x0 = t.offset.x;
+  p.y0 = t.offset.y;
+  VerifyResult r = VerifyCandidate(Scene(far), t, model_->diameter, p, VerifyOptions());
+  EXPECT_FALSE(r.passed);
+  EXPECT_EQ(r.failed_test, 1);
+  // With test I off the same candidate still fails a later test (the silhouette
+  // is smaller).
+  VerifyOptions no_size;
+  no_size.test_size = false;
+  r = VerifyCandidate(Scene(far), t, model_->diameter, p, no_size);
+  EXPECT_FALSE(r.passed);
+  EXPECT_GE(r.failed_test, 2);
+  // The right distance but the window 40 px to the side.
+  p.x0 += 40;
+  r = VerifyCandidate(Scene(t.cam_from_model), t, model_->diameter, p, VerifyOptions());
+  EXPECT_FALSE(r.passed);
+  // Another view of the object at the same place fails too (different
+  // normals/gradients).
+  const Template& other = (*templates_)[templates_->size() / 2];
+  WindowPlacement q;
+  q.x0 = other.offset.x;
+  q.y0 = other.offset.y;
+  r = VerifyCandidate(Scene(t.cam_from_model), other, model_->diameter, q, VerifyOptions());
+  EXPECT_FALSE(r.passed);
+}
+
+TEST_F(VerifyScene, ColourTestRejectsWrongHue) {
+  const Template& t = templates_->front();
+  RgbdFrame frame;
+  Scene(t.cam_from_model, &frame);
+  // Repaint the object in a saturated colour of another hue than the part's.
+  cv::Mat hsv = BgrToHsv(frame.rgb);
+  for (int y = 0; y < frame.rgb.rows; ++y)
+    for (int x = 0; x < frame.rgb.cols; ++x)
+      if (frame.depth.at<float>(y, x) > 0) {
+        cv::Vec3b& c = hsv.at<cv::Vec3b>(y, x);
+        c[0] = static_cast<uint8_t>((c[0] + 90) % 180);
+        c[1] = 255;
+        c[2] = std::max<uint8_t>(c[2], 120);
+      }
+  SceneFeatures scene =
+      ComputeSceneFeatures(frame, training_.normals, training_.gradients, {3, 5, 7});
+  scene.hsv = hsv;
+  WindowPlacement p;
+  p.x0 = t.offset.x;
+  p.y0 = t.offset.y;
+  VerifyOptions o;
+  const VerifyResult r = VerifyCandidate(scene, t, model_->diameter, p, o);
+  EXPECT_FALSE(r.passed);
+  EXPECT_EQ(r.failed_test, 5);
+  o.test_color = false;
+  EXPECT_TRUE(VerifyCandidate(scene, t, model_->diameter, p, o).passed);
+}
+
+TEST_F(VerifyScene, InitialPoseRecoversAnOffAxisPose) {
+  // The object of a template moved off the optical axis and farther away,
+  // turned with its viewing ray: the window placed over it at the matching
+  // scale gives back the pose.
+  const Camera camera = Camera::KinectV1();
+  for (const Template& t : *templates_) {
+    const Eigen::Vector3d c(-150, 90, 900);
+    const Eigen::Matrix3d ray =
+        Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), c.normalized())
+            .toRotationMatrix();
+    const Eigen::Matrix3d r = ray * t.cam_from_model.rotation;
+    const Rigid3d truth(r, c - r * model_->box.Center());
+    const SceneFeatures scene = Scene(truth);
+    const double s = t.z_t / c.norm();
+    const Eigen::Vector2d px = camera.Project(c);
+    WindowPlacement p;
+    p.scale = s;
+    p.x0 = static_cast<int>(std::lround(px.x() - (t.center.x + 0.5) * s + 0.5));
+    p.y0 = static_cast<int>(std::lround(px.y() - (t.center.y + 0.5) * s + 0.5));
+    // Off the axis the object's normals are turned by the ray's rotation, which
+    // the template's quantised normals do not model; the pose is what is tested
+    // here.
+    VerifyOptions o;
+    o.test_normals = false;
+    const VerifyResult v = VerifyCandidate(scene, t, model_->diameter, p, o);
+    ASSERT_TRUE(v.passed) << "view " << t.view_index << " failed test " << v.failed_test;
+    const Rigid3d pose = InitialPose(t, model_->box.Center(), p, v.measured_distance, camera);
+    EXPECT_LT((pose * model_->box.Center() - c).norm(), 5.0) << "view " << t.view_index;
+    EXPECT_LT(RotationAngleBetween(pose.rotation, r), 2.0 * M_PI / 180) << "view " << t.view_index;
+  }
+}
+
+}  // namespace
+}  // namespace cascade
