@@ -20,6 +20,7 @@
 // the one-object time, measured in the same run. Run with
 // OMP_WAIT_POLICY=passive on a shared machine.
 #include <omp.h>
+#include <time.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -44,6 +45,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
+double CpuMs() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
 std::vector<int> ParseIds(const std::string& text) {
   std::vector<int> ids;
   std::stringstream ss(text);
@@ -57,6 +64,7 @@ struct Totals {
   int frames = 0;
   StageStats sum;
   int instances = 0, found = 0, false_detections = 0;
+  double cpu_ms = 0;  // process CPU time over the frames (all threads)
 };
 
 void Add(StageStats* a, const StageStats& b) {
@@ -79,11 +87,11 @@ void Print(const Totals& t) {
   const double n = std::max(1, t.frames);
   const StageStats& s = t.sum;
   std::printf(
-      "%-26s total %8.1f ms/frame | features %6.1f  prefilter %5.1f  "
+      "%-26s total %8.1f ms/frame (cpu %8.1f) | features %6.1f  prefilter %5.1f  "
       "hashing %7.1f  verify %7.1f"
       "  nms %5.1f\n",
-      t.name.c_str(), s.total_ms / n, s.features_ms / n, s.prefilter_ms / n, s.hashing_ms / n,
-      s.verify_ms / n, s.nms_ms / n);
+      t.name.c_str(), s.total_ms / n, t.cpu_ms / n, s.features_ms / n, s.prefilter_ms / n,
+      s.hashing_ms / n, s.verify_ms / n, s.nms_ms / n);
   std::printf(
       "%-26s windows %9.0f -> prefilter %8.0f (rejected %.1f %%) -> "
       "depth gate %8.0f -> candidates %10.0f"
@@ -236,7 +244,9 @@ int main(int argc, char** argv) {
       ProgressBar bar(run.name, synth_frames.size(), !quiet);
       for (const SynthFrame& f : synth_frames) {
         RgbdFrame frame{f.rgb, f.depth, f.camera, "frame"};
+        const double cpu_start = CpuMs();
         const DetectionOutput out = detector.Detect(frame);
+        t.cpu_ms += CpuMs() - cpu_start;
         ++t.frames;
         Add(&t.sum, out.stats);
         std::vector<bool> used(out.detections.size(), false);
@@ -280,7 +290,8 @@ int main(int argc, char** argv) {
     for (const Totals& t : totals) Print(t);
     const double t1 = totals[0].sum.total_ms / std::max(1, totals[0].frames);
     const double t8 = totals[1].sum.total_ms / std::max(1, totals[1].frames);
-    std::printf("ratio %zu objects / 1 object: %.2fx (templates x%.1f)\n", ids.size(), t8 / t1,
+    std::printf("ratio %zu objects / 1 object: %.2fx wall, %.2fx cpu (templates x%.1f)\n",
+                ids.size(), t8 / t1, totals[1].cpu_ms / std::max(1e-9, totals[0].cpu_ms),
                 static_cast<double>(db_all->templates.size()) / db_one->templates.size());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_detect: %s\n", e.what());

@@ -108,7 +108,14 @@ HashTables::HashTables(int grid_size, int depth_bins, std::vector<HashTable> tab
     : grid_size_(grid_size),
       depth_bins_(depth_bins),
       num_templates_(num_templates),
-      tables_(std::move(tables)) {}
+      tables_(std::move(tables)) {
+  for (const HashTable& table : tables_) {
+    const size_t bins = table.offsets.empty() ? 0 : table.offsets.size() - 1;
+    for (size_t k = 0; k < bins; ++k)
+      for (uint32_t i = table.offsets[k] + 1; i < table.offsets[k + 1]; ++i)
+        CASCADE_CHECK(table.ids[i - 1] < table.ids[i], "hash table bin " << k << " is not sorted");
+  }
+}
 
 bool HashTables::operator==(const HashTables& o) const {
   if (grid_size_ != o.grid_size_ || depth_bins_ != o.depth_bins_ ||
@@ -484,6 +491,9 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
     }
     return n;
   };
+  const std::pair<uint32_t, uint32_t>* ranges =
+      filter != nullptr && filter->num_ranges > 0 ? filter->ranges : nullptr;
+  const int num_ranges = ranges ? filter->num_ranges : 0;
   for (const HashTable& table : tables.tables()) {
     const GridSample& a = grid[table.spec.points[0]];
     const GridSample& b = grid[table.spec.points[1]];
@@ -508,9 +518,18 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
                    nb[ib]) *
                       kHashNormalBins +
                   nc[ic];
-              for (uint32_t i = table.offsets[key]; i < table.offsets[key + 1]; ++i) {
-                const uint32_t id = table.ids[i];
-                if (s.counts[id]++ == 0) s.touched.push_back(id);
+              const uint32_t* begin = table.ids.data() + table.offsets[key];
+              const uint32_t* end = table.ids.data() + table.offsets[key + 1];
+              if (ranges == nullptr) {
+                for (const uint32_t* p = begin; p < end; ++p)
+                  if (s.counts[*p]++ == 0) s.touched.push_back(*p);
+              } else {
+                const uint32_t* p = begin;
+                for (int r = 0; r < num_ranges && p < end; ++r) {
+                  p = std::lower_bound(p, end, ranges[r].first);
+                  for (; p < end && *p < ranges[r].second; ++p)
+                    if (s.counts[*p]++ == 0) s.touched.push_back(*p);
+                }
               }
             }
   }

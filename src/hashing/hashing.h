@@ -25,6 +25,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/camera.h"
@@ -70,6 +71,8 @@ struct HashTable {
   std::vector<uint32_t> ids;
 };
 
+// Template ids within each bin are ascending (FillHashTables and the DB loader keep that order;
+// the constructor checks it).
 class HashTables {
  public:
   HashTables() = default;
@@ -162,11 +165,17 @@ struct VoteScratch {
   std::vector<uint32_t> touched;
 };
 
-// Restricts the candidates of a vote to some objects: template t may be returned only when
-// object_allowed[template_object[t]] is non-zero. Both arrays are owned by the caller.
+// Restricts a vote to some objects. Template t may be returned only when
+// object_allowed[template_object[t]] is non-zero. With `ranges` (template id ranges [first, end)
+// of the allowed objects, ascending and disjoint), only those ids of each probed bin are counted
+// at all (ids in a bin are ascending, so each range is found by binary search): the vote then
+// costs in proportion to the templates of the allowed objects, not to all templates. All arrays
+// are owned by the caller.
 struct VoteFilter {
   const uint16_t* template_object = nullptr;  // per template: its object's index
   const uint8_t* object_allowed = nullptr;    // per object index
+  const std::pair<uint32_t, uint32_t>* ranges = nullptr;
+  int num_ranges = 0;
 };
 
 // Hashes a window's grid samples (grid_size^2, row-major) into every table and returns up to

@@ -288,6 +288,7 @@ namespace {
 struct Window {
   int x0, y0;
   int scale_index;
+  int edges;  // depth-edge pixels in the window
 };
 
 }  // namespace
@@ -350,8 +351,8 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     for (int y0 = 0; y0 + side <= frame.camera.height; y0 += step) {
       for (int x0 = 0; x0 + side <= frame.camera.width; x0 += step) {
         ++out.stats.windows;
-        if (counters[si].Count(cv::Rect(x0, y0, side, side)) >= needed)
-          windows.push_back({x0, y0, static_cast<int>(si)});
+        const int edges = counters[si].Count(cv::Rect(x0, y0, side, side));
+        if (edges >= needed) windows.push_back({x0, y0, static_cast<int>(si), edges});
       }
     }
   }
@@ -369,6 +370,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
   struct GateBand {
     int object;
     float lo, hi;
+    double needed_edges;  // the pre-filter's threshold for this object
   };
   std::vector<std::vector<GateBand>> bands(out.scales.size());
   for (size_t si = 0; si < out.scales.size(); ++si) {
@@ -378,8 +380,10 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
       const ObjectEntry& e = db.objects[k];
       const double z_e = ratio * e.z_t / out.scales[si];
       const double slack = options_.depth_gate * e.bounding_radius;
-      bands[si].push_back({static_cast<int>(k), static_cast<float>(z_e / sqrt_f - slack),
-                           static_cast<float>(z_e * sqrt_f + slack)});
+      bands[si].push_back(
+          {static_cast<int>(k), static_cast<float>(z_e / sqrt_f - slack),
+           static_cast<float>(z_e * sqrt_f + slack),
+           MinWindowEdges(e.min_depth_edge_count, out.scales[si], options_.prefilter)});
     }
   }
   // The central grid points: the middle half of the grid in each direction.
@@ -394,6 +398,8 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     VoteScratch scratch;
     std::vector<GridSample> grid(grid_points.size());
     std::vector<uint8_t> allowed(db.objects.size(), 0);
+    std::vector<std::pair<uint32_t, uint32_t>> ranges;
+    ranges.reserve(db.objects.size());
     VoteFilter filter{template_object_.data(), allowed.data()};
 #pragma omp for schedule(dynamic, 16)
     for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
@@ -420,15 +426,30 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
         const float mid =
             n > 0 ? (std::nth_element(depths, depths + n / 2, depths + n), depths[n / 2]) : 0.0f;
         for (const GateBand& band : bands[win.scale_index]) {
-          allowed[band.object] = n > 0 && mid >= band.lo && mid <= band.hi;
+          allowed[band.object] =
+              n > 0 && mid >= band.lo && mid <= band.hi && win.edges >= band.needed_edges;
           any |= allowed[band.object] != 0;
         }
       } else {
         for (const GateBand& band : bands[win.scale_index]) {
-          allowed[band.object] = 1;
-          any = true;
+          allowed[band.object] = win.edges >= band.needed_edges;
+          any |= allowed[band.object] != 0;
         }
       }
+      // The template id ranges of the allowed objects, neighbours merged.
+      ranges.clear();
+      for (const GateBand& band : bands[win.scale_index]) {
+        if (!allowed[band.object]) continue;
+        const ObjectEntry& e = db.objects[band.object];
+        const uint32_t first = e.first_template, end = e.first_template + e.num_templates;
+        if (!ranges.empty() && ranges.back().second == first) {
+          ranges.back().second = end;
+        } else {
+          ranges.emplace_back(first, end);
+        }
+      }
+      filter.ranges = ranges.data();
+      filter.num_ranges = static_cast<int>(ranges.size());
       if (!any) continue;
       ++gated;
       std::vector<VoteCandidate> c = Vote(db.tables, grid, vote_options, &scratch, &filter);
