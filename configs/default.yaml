@@ -1,6 +1,7 @@
-# Every option of `cascade train`, `detect`, `demo` and `synth`, with its default. Any command
-# accepts this whole file with --config; a key that no section knows is an error. Command-line
-# flags override the file. Lengths in mm, angles in degrees (keys ending in _deg), images in px.
+# Every option of `cascade train`, `detect`, `demo`, `synth` and `eval`, with its default. Any
+# command accepts this whole file with --config; a key that no section knows is an error.
+# Command-line flags override the file. Lengths in mm, angles in degrees (keys ending in _deg),
+# images in px.
 # "Paper" is Hodan et al. 2015 (texture-less detection by hashing and PSO), Appendix A.
 
 training:                      # templates/templates.h TrainingOptions (paper Sec. III, V-A)
@@ -162,3 +163,17 @@ noise:                         # synth/synth.h NoiseOptions (Kinect v1, Nguyen e
   max_depth_mm: 4000.0
   rgb_noise_sigma: 3.0
   rgb_blur_sigma_px: 0.6
+
+eval:                          # eval/eval.h EvalOptions (paper Sec. V-A; BOP'19 challenge)
+  km: [0.05, 0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50]  # k_m, fractions of the
+                               # diameter: correct when the pose error < k_m d (paper Fig. 6 top)
+  km_highlight: 0.10           # k_m of the paper's Table I, shown first and in bold
+  max_model_points: 8000       # mesh vertices used for ADD/ADI/MSSD/MSPD (fixed-stride subsample)
+  vsd_taus: [5, 10, 15, 20, 25, 30, 35, 40, 45, 50]  # mm, VSD misalignment tolerances (BOP'19)
+  vsd_delta: 15.0              # mm, VSD visibility tolerance (BOP'19)
+  vsd_thresholds: [0.05, 0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50]  # on the VSD error
+  compute_vsd: true            # VSD needs the scene depth and two renders per estimate
+  mssd_thresholds: [0.05, 0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50]  # x diameter
+  mspd_thresholds: [5, 10, 15, 20, 25, 30, 35, 40, 45, 50]  # px at 640 px width (x width / 640)
+  false_positive_km: 0.10      # a detection farther than this x diameter from every instance of
+                               # its object is a false positive

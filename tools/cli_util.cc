@@ -8,15 +8,17 @@
 namespace cascade::tools {
 
 void LoadOptionsFile(const std::string& path, TrainingOptions* training, HashingOptions* hashing,
-                     DetectorOptions* detector, SynthOptions* synth) {
+                     DetectorOptions* detector, SynthOptions* synth, EvalOptions* eval) {
   const Config config = Config::Load(path);
   TrainingOptions t;
   HashingOptions h;
   DetectorOptions d;
   SynthOptions s;
+  EvalOptions e;
   ApplyConfig(config, training ? training : &t, hashing ? hashing : &h);
   ApplyConfig(config, detector ? detector : &d);
   ApplyConfig(config, synth ? synth : &s);
+  ApplyConfig(config, eval ? eval : &e);
   config.CheckAllKeysUsed();
 }
 

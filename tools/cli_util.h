@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "eval/eval.h"
 #include "hashing/hashing.h"
 #include "pipeline/pipeline.h"
 #include "synth/synth.h"
@@ -12,9 +13,10 @@ namespace cascade::tools {
 
 // Loads a YAML options file (configs/default.yaml documents every key) and applies each of
 // its sections to the given structs (null: read into defaults and dropped); every command
-// accepts the whole file, and a key no section knows is an error naming it.
+// accepts the whole file, and a key no section knows is an error naming it. `eval` takes the
+// `eval` section (EvalOptions).
 void LoadOptionsFile(const std::string& path, TrainingOptions* training, HashingOptions* hashing,
-                     DetectorOptions* detector, SynthOptions* synth);
+                     DetectorOptions* detector, SynthOptions* synth, EvalOptions* eval = nullptr);
 
 // "1,5,8" -> {1, 5, 8}; throws InputError naming `flag` for anything but positive integers.
 std::vector<int> ParseIdList(const std::string& text, const std::string& flag);

@@ -1,9 +1,16 @@
 // cascade demo: the main job on the embedded default objects, from nothing but the binary.
-// Synthesises a small BOP-style dataset of the procedural parts with Kinect-like noise,
-// trains the templates of three parts, runs the detection cascade with PSO refinement on one
-// frame and writes overlays of the ground truth and of the detections.
+// Synthesises a small BOP-style dataset of the procedural parts with Kinect-like noise (upright
+// parts, camera 550-850 mm away), trains their templates (the paper's 2,916 views per object),
+// evaluates the detection cascade with PSO refinement on every frame with the batch runner of
+// `cascade eval` (src/eval), prints the recognition rate at k_m = 0.1 per object and on average
+// (the paper's Table I), and writes an overlay of the ground truth and of the detections of one
+// frame.
+#include <algorithm>
+#include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <opencv2/imgproc.hpp>
 
@@ -11,6 +18,7 @@
 #include "commands.h"
 #include "core/errors.h"
 #include "core/progress.h"
+#include "eval/eval.h"
 #include "hashing/hashing.h"
 #include "io/io.h"
 #include "pipeline/pipeline.h"
@@ -22,116 +30,215 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Frames per synthetic scene: each scene is a new arrangement of the parts and the clutter.
+constexpr int kFramesPerScene = 10;
+
 struct DemoFlags {
   std::string out = "demo_out";
   std::string objects = "5,8,9";
-  int frames = 4;
+  int frames = 50;
   CommonFlags common;
 };
 
+// Output of the demo; --quiet silences it (errors still go to stderr).
+bool quiet = false;
+__attribute__((format(printf, 1, 2))) void Say(const char* format, ...) {
+  if (quiet) return;
+  va_list args;
+  va_start(args, format);
+  std::vprintf(format, args);
+  va_end(args);
+  std::fflush(stdout);
+}
+
+std::string Percent(double v) {
+  if (!std::isfinite(v)) return "n/a";
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.1f %%", 100.0 * v);
+  return buffer;
+}
+
+// The paper's Table I layout: one row per object and the average of the objects, at k_m.
+void PrintRecognitionTable(const RecognitionTable& t, double km,
+                           const std::map<int, std::string>& names) {
+  const int h = t.KmIndex(km);
+  if (h < 0) return;
+  Say("\nRecognition rate [%%] at k_m = %.2f (error < %.0f %% of the diameter; ADD, "
+      "ADI for symmetric parts)\n\n",
+      t.km[h], 100.0 * t.km[h]);
+  Say("  %-4s %-18s %8s %8s %8s\n", "id", "object", "targets", "correct", "rate");
+  Say("  %-4s %-18s %8s %8s %8s\n", "----", "------------------", "-------", "-------", "-------");
+  for (const RecognitionRow& r : t.objects) {
+    const auto name = names.find(r.obj_id);
+    Say("  %-4d %-18s %8d %8d %8.1f\n", r.obj_id, name == names.end() ? "" : name->second.c_str(),
+        r.targets, r.correct[h], 100.0 * r.rate[h]);
+  }
+  Say("  %-4s %-18s %8d %8d %8.1f\n", "", "Average", t.pooled.targets, t.pooled.correct[h],
+      100.0 * t.average[h]);
+  Say("  (average of the objects' rates; all targets pooled: %.1f %%)\n", 100.0 * t.pooled.rate[h]);
+}
+
 void RunDemo(const DemoFlags& f) {
   ApplyCommonFlags(f.common);
-  const fs::path out = f.out;
-  fs::create_directories(out);
-  const std::vector<int> ids = ParseIdList(f.objects, "--objects");
-  CASCADE_INPUT_CHECK(!ids.empty(), "--objects: give at least one part id (1.." << kNumDefaultParts
-                                                                                 << ")");
-  for (int id : ids)
-    CASCADE_INPUT_CHECK(id >= 1 && id <= kNumDefaultParts,
-                        "--objects: part " << id << " does not exist (1.." << kNumDefaultParts
-                                           << ")");
-
-  // --config sets the training, hashing, detection and sensor-noise options; the demo's scene
-  // layout below is fixed.
+  quiet = f.common.quiet;
+  CASCADE_INPUT_CHECK(f.frames >= 1, "--frames: give at least 1 frame, got " << f.frames);
+  // --config sets the training, hashing, detection, sensor-noise and evaluation options; the
+  // demo's scene layout below is fixed.
   TrainingOptions training;
   HashingOptions hashing;
   DetectorOptions options;
   SynthOptions from_file;
+  BatchOptions batch;
   if (!f.common.config.empty())
-    LoadOptionsFile(f.common.config, &training, &hashing, &options, &from_file);
+    LoadOptionsFile(f.common.config, &training, &hashing, &options, &from_file, &batch.eval);
   // The demo always refines: pso, or pso+ceres when the file asks for it.
   if (options.refine == RefineMode::kNone) options.refine = RefineMode::kPso;
+  options.pso.seed = f.common.seed;
+  training.Check();
+  options.Check();
+  batch.eval.Check();
 
-  // 1. A small synthetic dataset of the default parts.
+  const std::vector<int> ids = ParseIdList(f.objects, "--objects");
+  CASCADE_INPUT_CHECK(!ids.empty(),
+                      "--objects: give at least one part id (1.." << kNumDefaultParts << ")");
+  for (int id : ids)
+    CASCADE_INPUT_CHECK(id >= 1 && id <= kNumDefaultParts, "--objects: part "
+                                                               << id << " does not exist (1.."
+                                                               << kNumDefaultParts << ")");
+
+  const fs::path out = f.out;
+  fs::create_directories(out);
+
+  // Display names of the parts (the models folder names them obj_NNNNNN).
+  std::map<int, std::string> names;
+  for (const ObjectModel& part : DefaultParts()) names[part.id] = part.name;
+
+  // 1. A small synthetic dataset of the default parts: scenes of up to kFramesPerScene frames.
   SynthOptions synth_options;
   synth_options.noise = from_file.noise;
   synth_options.object_ids = ids;
   synth_options.targets_per_scene = static_cast<int>(ids.size());
   synth_options.upright = true;
-  synth_options.frames_per_scene = f.frames;
+  synth_options.num_scenes = (f.frames + kFramesPerScene - 1) / kFramesPerScene;
+  synth_options.frames_per_scene =
+      (f.frames + synth_options.num_scenes - 1) / synth_options.num_scenes;
   synth_options.camera_distance_min_mm = 550;
   synth_options.camera_distance_max_mm = 850;
   synth_options.max_occlusion = 0.3;
   synth_options.seed = f.common.seed;
   synth_options.progress = !f.common.quiet;
   const fs::path dataset = out / "dataset";
+  fs::remove_all(dataset);  // no frames of an earlier, larger run
+  Timer total;
   Timer timer;
-  Synthesizer synth(synth_options);
-  const int frames = synth.WriteDataset(dataset);
-  std::printf("demo: synthesised %d frames of parts %s into %s (%.1f s)\n", frames,
-              f.objects.c_str(), dataset.c_str(), timer.ElapsedMs() / 1000);
+  int frames = 0;
+  {
+    Synthesizer synth(synth_options);
+    frames = synth.WriteDataset(dataset);
+  }
+  Say("demo: synthesised %d frames (%d scene%s) of parts %s into %s (%.1f s)\n", frames,
+      synth_options.num_scenes, synth_options.num_scenes == 1 ? "" : "s", f.objects.c_str(),
+      dataset.c_str(), timer.ElapsedMs() / 1000);
 
   // 2. Templates of the parts (the paper's 2,916 views each).
   timer.Restart();
-  const std::vector<ObjectModel> models = LoadObjectModels(dataset / "models", ids);
+  std::vector<ObjectModel> models = LoadObjectModels(dataset / "models", ids);
+  for (ObjectModel& m : models) m.name = names[m.id];
   const size_t views = SampleViewpoints(training.viewpoints).size();
-  ProgressBar bar("train", models.size() * views, !f.common.quiet);
-  auto db = std::make_shared<TemplateDb>(TrainTemplateDb(
-      models, synth_options.camera, training, hashing,
-      [&](size_t n) { bar.Advance(n); }));
-  bar.Finish();
+  std::shared_ptr<const TemplateDb> db;
+  {
+    ProgressBar bar("train", models.size() * views, !f.common.quiet);
+    db = std::make_shared<const TemplateDb>(TrainTemplateDb(
+        models, synth_options.camera, training, hashing, [&](size_t n) { bar.Advance(n); }));
+    bar.Finish();
+  }
   const fs::path db_path = out / "templates.db";
   SaveTemplateDb(db_path, *db);
-  std::printf("demo: trained %zu templates in %.1f s -> %s\n", db->templates.size(),
-              timer.ElapsedMs() / 1000, db_path.c_str());
+  Say("demo: trained %zu templates (%zu views x %zu objects) in %.1f s -> %s\n",
+      db->templates.size(), views, models.size(), timer.ElapsedMs() / 1000, db_path.c_str());
 
-  // 3. Detection with PSO refinement on the first frame.
+  // 3. Evaluation of detection + PSO refinement on every frame (the runner of `cascade eval`).
+  timer.Restart();
+  batch.dataset = dataset;
+  batch.out = out / "eval";
+  batch.progress = !f.common.quiet;
+  batch.templates_name = db_path.filename().string();
+  const BatchSummary s = RunBatchEvaluation(batch, db, models, options);
+  Say("demo: evaluated %d frames (%d failed) with %s refinement in %.1f s "
+      "(detection %.0f ms per frame) -> %s\n",
+      s.images, s.images_failed, options.refine == RefineMode::kPsoCeres ? "pso+ceres" : "pso",
+      timer.ElapsedMs() / 1000, s.mean_detect_ms, batch.out.c_str());
+  PrintRecognitionTable(s.recognition, batch.eval.km_highlight, names);
+  Say("\n  detections %d: precision %s, %.2f false positives per frame; BOP'19 AR %s "
+      "(VSD %s, MSSD %s, MSPD %s)\n",
+      s.detections, Percent(s.precision).c_str(), s.false_positives_per_image,
+      Percent(s.bop.ar).c_str(), Percent(s.bop.recall_vsd).c_str(),
+      Percent(s.bop.recall_mssd).c_str(), Percent(s.bop.recall_mspd).c_str());
+
+  // 4. One frame as a frame folder, and its overlay: ground truth (white) and the detections the
+  // evaluation found in it (green), with their pose errors.
   const BopDataset bop(dataset);
   const int scene_id = bop.SceneIds().front();
   const SceneData scene = bop.ReadScene(scene_id);
   const int im_id = scene.cameras.begin()->first;
-  RgbdFrame frame = bop.LoadFrame(scene_id, im_id, scene);
+  const RgbdFrame frame = bop.LoadFrame(scene_id, im_id, scene);
   const fs::path frame_dir = out / "frame";
   WriteFrameFolder(frame_dir, frame);
-  options.pso.seed = f.common.seed;
-  const Detector detector(db, models, options);
-  const DetectionOutput result = detector.Detect(frame);
-  const StageStats& s = result.stats;
-  std::printf("demo: detect on %s: %lld windows -> %lld after pre-filter -> %lld candidates -> "
-              "%lld verified -> %lld after NMS (%.0f ms, refinement %.0f ms)\n",
-              frame_dir.c_str(), s.windows, s.after_prefilter, s.candidates, s.verified,
-              s.after_nms, s.total_ms, s.refine_ms);
-
-  // 4. Overlays: ground truth (white) and detections (colour) with their pose errors.
-  cv::Mat overlay = frame.rgb.clone();
-  std::printf("\n  %5s %7s %10s %s\n", "obj", "score", "error mm", "(translation to the ground truth)");
-  for (const GtInstance& gt : scene.gt.at(im_id)) {
-    DrawPoseContour(overlay, detector.renderer(), detector.RenderIndex(gt.obj_id),
-                    gt.cam_from_model, frame.camera, cv::Scalar(255, 255, 255), "");
+  std::vector<PoseEstimate> detections;
+  for (const PoseEstimate& e : ReadResultsCsv(s.results_csv))
+    if (e.scene_id == scene_id && e.im_id == im_id) detections.push_back(e);
+  std::sort(detections.begin(), detections.end(),
+            [](const PoseEstimate& a, const PoseEstimate& b) { return a.score > b.score; });
+  Renderer renderer;
+  std::map<int, int> render_index;
+  std::map<int, EvalModel> eval_models;
+  for (const ObjectModel& m : models) {
+    render_index[m.id] = renderer.AddModel(m);
+    eval_models.emplace(m.id, EvalModel(m, batch.eval.max_model_points));
   }
-  for (size_t i = 0; i < result.detections.size(); ++i) {
-    const Detection& d = result.detections[i];
-    double error = -1;
-    for (const GtInstance& gt : scene.gt.at(im_id))
+  const std::vector<GtInstance>& gts = scene.gt.at(im_id);
+  cv::Mat overlay = frame.rgb.clone();
+  for (const GtInstance& gt : gts) {
+    if (!render_index.count(gt.obj_id)) continue;
+    DrawPoseContour(overlay, renderer, render_index.at(gt.obj_id), gt.cam_from_model, frame.camera,
+                    cv::Scalar(255, 255, 255), "");
+  }
+  Say("\nDetections in scene %d, image %d (the overlay):\n  %5s %7s %14s\n", scene_id, im_id, "obj",
+      "score", "pose error mm");
+  for (const PoseEstimate& d : detections) {
+    if (!render_index.count(d.obj_id)) continue;
+    const EvalModel& m = eval_models.at(d.obj_id);
+    double error = kNoError;
+    for (const GtInstance& gt : gts)
       if (gt.obj_id == d.obj_id)
-        error = (gt.cam_from_model.translation - d.cam_from_model.translation).norm();
+        error = std::min(error, PoseError(m, d.cam_from_model, gt.cam_from_model));
     char label[64];
     std::snprintf(label, sizeof(label), "obj %d %.2f", d.obj_id, d.score);
-    DrawPoseContour(overlay, detector.renderer(), detector.RenderIndex(d.obj_id),
-                    d.cam_from_model, frame.camera, cv::Scalar(0, 220, 0), label);
-    std::printf("  %5d %7.3f %10.1f\n", d.obj_id, d.score, error);
+    DrawPoseContour(overlay, renderer, render_index.at(d.obj_id), d.cam_from_model, frame.camera,
+                    cv::Scalar(0, 220, 0), label);
+    if (std::isfinite(error))
+      Say("  %5d %7.3f %14.1f (%.0f %% of the diameter)\n", d.obj_id, d.score, error,
+          100.0 * error / m.diameter());
+    else
+      Say("  %5d %7.3f %14s (not in the frame)\n", d.obj_id, d.score, "-");
   }
-  if (result.detections.empty()) std::printf("  (no detections)\n");
+  if (detections.empty()) Say("  (no detections)\n");
   const fs::path overlay_path = out / "overlay.png";
   WriteImage(overlay_path, overlay);
-  std::printf("\ndemo: overlay (ground truth white, detections green) -> %s\n",
-              overlay_path.c_str());
+
+  Say("\ndemo: done in %.1f s\n", total.ElapsedMs() / 1000);
+  Say("  report:  %s\n", s.report_md.c_str());
+  Say("  plot:    %s (recognition rate vs k_m)\n", s.plot_png.c_str());
+  Say("  overlay: %s (frame %d/%d; ground truth white, detections green)\n", overlay_path.c_str(),
+      scene_id, im_id);
   std::error_code ec;
   const fs::path self = fs::read_symlink("/proc/self/exe", ec);
-  std::printf("demo: try it yourself:\n  %s detect --rgbd %s --templates %s --models %s "
-              "--refine pso --overlay detections.png\n",
-              ec ? "cascade" : self.c_str(), frame_dir.c_str(), db_path.c_str(),
-              (dataset / "models").c_str());
+  const std::string binary = ec ? "cascade" : self.string();
+  Say("demo: try it yourself:\n  %s detect --rgbd %s --templates %s --models %s "
+      "--refine pso --overlay detections.png\n",
+      binary.c_str(), frame_dir.c_str(), db_path.c_str(), (dataset / "models").c_str());
+  Say("  %s eval --dataset %s --templates %s --refine pso --out eval_out\n", binary.c_str(),
+      dataset.c_str(), db_path.c_str());
 }
 
 }  // namespace
@@ -140,12 +247,24 @@ CASCADE_REGISTER_COMMAND(demo, 50) {
   auto flags = std::make_shared<DemoFlags>();
   CLI::App* sub = app.add_subcommand(
       "demo",
-      "Synthesise frames of the embedded parts, train their templates, detect and refine "
-      "poses in one frame, and write overlays");
+      "The main job on the embedded parts: synthesise a BOP-style dataset, train templates, "
+      "evaluate detection with PSO refinement on every frame, print the recognition rate at "
+      "k_m = 0.1 (paper Table I) and write a report, a plot and an overlay");
+  sub->footer(
+      "Outputs under --out: dataset/ (BOP format), templates.db, eval/ (report.md, "
+      "recognition.md/.csv, recognition_vs_km.png, errors.csv, timing.csv, the BOP results CSV), "
+      "frame/ (one frame folder for `cascade detect`) and overlay.png (ground truth white, "
+      "detections green). --config FILE reads the training, hashing, scales, prefilter, verify, "
+      "nms, detect, pso, noise and eval sections (refine none becomes pso); the scene layout is "
+      "fixed: upright parts, camera 550-850 mm away, at most 30 % occlusion. --seed sets the "
+      "scenes and the PSO. The defaults take about 3 minutes on 2 cores.");
   sub->add_option("--out", flags->out, "output folder")->capture_default_str();
-  sub->add_option("--objects", flags->objects, "default part ids to use (1..10)")
+  sub->add_option("--objects", flags->objects, "comma-separated default part ids (1..10)")
       ->capture_default_str();
-  sub->add_option("--frames", flags->frames, "frames to synthesise")->capture_default_str();
+  sub->add_option("--frames", flags->frames,
+                  "frames to synthesise and evaluate, in scenes of up to 10 frames (rounded up to "
+                  "a multiple of the number of scenes)")
+      ->capture_default_str();
   AddCommonFlags(sub, &flags->common);
   sub->callback([flags] { RunDemo(*flags); });
 }

@@ -11,7 +11,6 @@
 #include "core/errors.h"
 #include "eval/eval.h"
 #include "hashing/hashing.h"
-#include "io/config.h"
 #include "io/io.h"
 #include "pipeline/pipeline.h"
 
@@ -38,20 +37,6 @@ struct EvalFlags {
   int max_images = 0;
   CommonFlags common;
 };
-
-// The options file: every section the other commands read, plus `eval`; unknown keys are errors
-// naming them.
-void LoadEvalOptionsFile(const std::string& path, DetectorOptions* detector, EvalOptions* eval) {
-  const Config config = Config::Load(path);
-  TrainingOptions training;
-  HashingOptions hashing;
-  SynthOptions synth;
-  ApplyConfig(config, &training, &hashing);
-  ApplyConfig(config, detector);
-  ApplyConfig(config, &synth);
-  ApplyConfig(config, eval);
-  config.CheckAllKeysUsed();
-}
 
 // Scene ids are >= 0 in BOP (object ids start at 1); "0,3" -> {0, 3}.
 std::vector<int> ParseSceneList(const std::string& text) {
@@ -85,7 +70,9 @@ void RunEval(const EvalFlags& f) {
   ApplyCommonFlags(f.common);
   DetectorOptions options;
   BatchOptions batch;
-  if (!f.common.config.empty()) LoadEvalOptionsFile(f.common.config, &options, &batch.eval);
+  // The whole options file is accepted; the detector sections and `eval` are used.
+  if (!f.common.config.empty())
+    LoadOptionsFile(f.common.config, nullptr, nullptr, &options, nullptr, &batch.eval);
   if (!f.refine.empty()) options.refine = ParseRefineMode(f.refine);
   if (f.min_score >= 0) options.min_score = f.min_score;
   options.pso.seed = f.common.seed;

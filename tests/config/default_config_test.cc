@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "core/errors.h"
+#include "eval/eval.h"
 #include "hashing/hashing.h"
 #include "io/config.h"
 #include "pipeline/pipeline.h"
@@ -41,9 +42,21 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   s.frames_per_scene = 99;
   s.noise.axial_b_mm = -1;
   s.noise.random_dropout = -1;
+  EvalOptions e;
+  e.km = {};
+  e.km_highlight = -1;
+  e.max_model_points = 1;
+  e.vsd_taus = {};
+  e.vsd_delta = -1;
+  e.vsd_thresholds = {};
+  e.compute_vsd = false;
+  e.mssd_thresholds = {};
+  e.mspd_thresholds = {};
+  e.false_positive_km = -1;
   ApplyConfig(config, &t, &h);
   ApplyConfig(config, &d);
   ApplyConfig(config, &s);
+  ApplyConfig(config, &e);
   EXPECT_NO_THROW(config.CheckAllKeysUsed());
 
   const TrainingOptions t0;
@@ -90,9 +103,27 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_DOUBLE_EQ(s.noise.axial_b_mm, s0.noise.axial_b_mm);
   EXPECT_DOUBLE_EQ(s.noise.random_dropout, s0.noise.random_dropout);
   EXPECT_DOUBLE_EQ(s.noise.rgb_blur_sigma_px, s0.noise.rgb_blur_sigma_px);
+  // Every EvalOptions field (lists compared element by element).
+  const EvalOptions e0;
+  const auto expect_list = [](const std::vector<double>& got, const std::vector<double>& want,
+                              const char* key) {
+    ASSERT_EQ(got.size(), want.size()) << "eval." << key;
+    for (size_t i = 0; i < got.size(); ++i) EXPECT_NEAR(got[i], want[i], 1e-12) << "eval." << key;
+  };
+  expect_list(e.km, e0.km, "km");
+  EXPECT_DOUBLE_EQ(e.km_highlight, e0.km_highlight);
+  EXPECT_EQ(e.max_model_points, e0.max_model_points);
+  expect_list(e.vsd_taus, e0.vsd_taus, "vsd_taus");
+  EXPECT_DOUBLE_EQ(e.vsd_delta, e0.vsd_delta);
+  expect_list(e.vsd_thresholds, e0.vsd_thresholds, "vsd_thresholds");
+  EXPECT_EQ(e.compute_vsd, e0.compute_vsd);
+  expect_list(e.mssd_thresholds, e0.mssd_thresholds, "mssd_thresholds");
+  expect_list(e.mspd_thresholds, e0.mspd_thresholds, "mspd_thresholds");
+  EXPECT_DOUBLE_EQ(e.false_positive_km, e0.false_positive_km);
   EXPECT_NO_THROW(d.Check());
   EXPECT_NO_THROW(t.Check());
   EXPECT_NO_THROW(s.Check());
+  EXPECT_NO_THROW(e.Check());
 }
 
 TEST(DefaultConfig, MisspeltKeyIsRejected) {
@@ -112,11 +143,34 @@ TEST(DefaultConfig, MisspeltKeyIsRejected) {
   }
 }
 
+TEST(DefaultConfig, MisspeltEvalKeyIsRejected) {
+  const Config config = Config::FromString("eval:\n  km_higlight: 0.1\n", "typo.yaml");
+  TrainingOptions t;
+  HashingOptions h;
+  DetectorOptions d;
+  SynthOptions s;
+  EvalOptions e;
+  ApplyConfig(config, &t, &h);
+  ApplyConfig(config, &d);
+  ApplyConfig(config, &s);
+  ApplyConfig(config, &e);
+  try {
+    config.CheckAllKeysUsed();
+    FAIL() << "typo accepted";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("eval.km_higlight"), std::string::npos)
+        << error.what();
+  }
+}
+
 TEST(DefaultConfig, OutOfRangeValueFailsCheck) {
   const Config config = Config::FromString("verify:\n  theta_c: 1.7\n", "range.yaml");
   DetectorOptions d;
   ApplyConfig(config, &d);
   EXPECT_THROW(d.Check(), InputError);
+  EvalOptions e;
+  ApplyConfig(Config::FromString("eval:\n  vsd_delta: -1\n", "range.yaml"), &e);
+  EXPECT_THROW(e.Check(), InputError);
 }
 
 }  // namespace
