@@ -39,8 +39,11 @@ FrameDetections ToRecords(const std::string& frame_name, const DetectionOutput& 
                {"hashing", s.hashing_ms},   {"verify", s.verify_ms},
                {"nms", s.nms_ms},           {"refine", s.refine_ms},
                {"total", s.total_ms}};
-  r.counts = {{"windows", s.windows},   {"prefilter", s.after_prefilter},
-              {"candidates", s.candidates}, {"verified", s.verified},
+  r.counts = {{"windows", s.windows},
+              {"prefilter", s.after_prefilter},
+              {"depth_gate", s.after_depth_gate},
+              {"candidates", s.candidates},
+              {"verified", s.verified},
               {"nms", s.after_nms}};
   for (const Detection& d : out.detections) {
     DetectionRecord rec;
@@ -65,8 +68,8 @@ FrameDetections ToRecords(const std::string& frame_name, const DetectionOutput& 
 
 // Distinct colours for overlays (BGR).
 cv::Scalar OverlayColor(int i) {
-  static const cv::Scalar kColors[] = {{0, 255, 0},   {0, 200, 255}, {255, 128, 0},
-                                       {255, 0, 255}, {0, 0, 255},   {255, 255, 0},
+  static const cv::Scalar kColors[] = {{0, 255, 0},     {0, 200, 255},  {255, 128, 0},
+                                       {255, 0, 255},   {0, 0, 255},    {255, 255, 0},
                                        {128, 255, 128}, {200, 128, 255}};
   return kColors[i % 8];
 }
@@ -74,7 +77,8 @@ cv::Scalar OverlayColor(int i) {
 void RunDetect(const DetectFlags& f) {
   ApplyCommonFlags(f.common);
   DetectorOptions options;
-  if (!f.common.config.empty()) LoadOptionsFile(f.common.config, nullptr, nullptr, &options, nullptr);
+  if (!f.common.config.empty())
+    LoadOptionsFile(f.common.config, nullptr, nullptr, &options, nullptr);
   if (!f.objects.empty()) options.objects = ParseIdList(f.objects, "--objects");
   if (!f.refine.empty()) options.refine = ParseRefineMode(f.refine);
   if (f.min_score >= 0) options.min_score = f.min_score;
@@ -89,9 +93,9 @@ void RunDetect(const DetectFlags& f) {
     for (const ObjectEntry& o : db->objects) ids.push_back(o.obj_id);
     models = LoadObjectModels(f.models, ids);
   }
-  CASCADE_INPUT_CHECK(options.refine == RefineMode::kNone || !f.models.empty(),
-                      "--refine " << ToString(options.refine)
-                                  << " needs the meshes: give --models DIR");
+  CASCADE_INPUT_CHECK(
+      options.refine == RefineMode::kNone || !f.models.empty(),
+      "--refine " << ToString(options.refine) << " needs the meshes: give --models DIR");
   const Detector detector(db, std::move(models), options);
   const double load_ms = load.ElapsedMs();
 
@@ -104,11 +108,14 @@ void RunDetect(const DetectFlags& f) {
     std::printf("detect %s: %zu templates of %zu objects (loaded in %.0f ms), %d scales\n",
                 f.rgbd.c_str(), db->templates.size(), db->objects.size(), load_ms, s.scales);
     std::printf("  %-12s %10s %9s\n", "stage", "count", "ms");
-    std::printf("  %-12s %10lld %9.1f\n", "features", s.windows, s.features_ms);
+    std::printf("  %-12s %10lld %9.1f  (windows)\n", "features", s.windows, s.features_ms);
     std::printf("  %-12s %10lld %9.1f  (%.1f %% of windows rejected)\n", "prefilter",
                 s.after_prefilter, s.prefilter_ms, 100.0 * s.RejectedFraction());
-    std::printf("  %-12s %10lld %9.1f\n", "hashing", s.candidates, s.hashing_ms);
-    std::printf("  %-12s %10lld %9.1f\n", "verify", s.verified, s.verify_ms);
+    std::printf("  %-12s %10lld %9s  (windows that vote)\n", "depth gate", s.after_depth_gate, "");
+    std::printf("  %-12s %10lld %9.1f  (candidates)\n", "hashing", s.candidates, s.hashing_ms);
+    std::printf("  %-12s %10lld %9.1f  (rejected by I %lld, II %lld, III %lld, IV %lld, V %lld)\n",
+                "verify", s.verified, s.verify_ms, s.failed[0], s.failed[1], s.failed[2],
+                s.failed[3], s.failed[4]);
     std::printf("  %-12s %10lld %9.1f\n", "nms", s.after_nms, s.nms_ms);
     if (options.refine != RefineMode::kNone)
       std::printf("  %-12s %10zu %9.1f  (%s)\n", "refine", out.detections.size(), s.refine_ms,
@@ -127,8 +134,8 @@ void RunDetect(const DetectFlags& f) {
                       d.refine->time_ms);
         refine = buf;
       }
-      std::printf("  %3zu %5d %6.3f %8.1f %8.1f %8.1f %s\n", i + 1, d.obj_id, d.score, t.x(),
-                  t.y(), t.z(), refine.c_str());
+      std::printf("  %3zu %5d %6.3f %8.1f %8.1f %8.1f %s\n", i + 1, d.obj_id, d.score, t.x(), t.y(),
+                  t.z(), refine.c_str());
     }
     if (out.detections.empty()) std::printf("  (no detections)\n");
   }
@@ -170,9 +177,9 @@ CASCADE_REGISTER_COMMAND(detect, 20) {
   sub->add_option("--models", flags->models,
                   "BOP models folder of the trained objects (needed by --refine and for model "
                   "contours in --overlay)");
-  sub->add_option("--objects", flags->objects, "comma-separated object ids (default: all in the DB)");
-  sub->add_option("--refine", flags->refine,
-                  "pose refinement: none (default), pso, or pso+ceres");
+  sub->add_option("--objects", flags->objects,
+                  "comma-separated object ids (default: all in the DB)");
+  sub->add_option("--refine", flags->refine, "pose refinement: none (default), pso, or pso+ceres");
   sub->add_option("--min-score", flags->min_score,
                   "drop detections whose score (m / 4, in [0, 1]) is below this (default 0.8)");
   sub->add_option("--max-detections", flags->max_detections,
