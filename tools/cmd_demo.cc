@@ -175,8 +175,9 @@ void RunDemo(const DemoFlags& f) {
       Percent(s.bop.ar).c_str(), Percent(s.bop.recall_vsd).c_str(),
       Percent(s.bop.recall_mssd).c_str(), Percent(s.bop.recall_mspd).c_str());
 
-  // 4. One frame as a frame folder, and its overlay: ground truth (white) and the detections the
-  // evaluation found in it (green), with their pose errors.
+  // 4. One frame as a frame folder, and its overlay: ground truth (white, thick, so that it shows
+  // around a detection on top of it) and the detections the evaluation found in it (green), with
+  // their pose errors.
   const BopDataset bop(dataset);
   const int scene_id = bop.SceneIds().front();
   const SceneData scene = bop.ReadScene(scene_id);
@@ -201,7 +202,7 @@ void RunDemo(const DemoFlags& f) {
   for (const GtInstance& gt : gts) {
     if (!render_index.count(gt.obj_id)) continue;
     DrawPoseContour(overlay, renderer, render_index.at(gt.obj_id), gt.cam_from_model, frame.camera,
-                    cv::Scalar(255, 255, 255), "");
+                    cv::Scalar(255, 255, 255), "", /*thickness=*/5);
   }
   Say("\nDetections in scene %d, image %d (the overlay):\n  %5s %7s %14s\n", scene_id, im_id, "obj",
       "score", "pose error mm");
