@@ -72,7 +72,7 @@ void Add(StageStats* a, const StageStats& b) {
   a->after_prefilter += b.after_prefilter;
   a->after_depth_gate += b.after_depth_gate;
   a->candidates += b.candidates;
-  for (int i = 0; i < 5; ++i) a->failed[i] += b.failed[i];
+  for (int i = 0; i < 6; ++i) a->failed[i] += b.failed[i];
   a->verified += b.verified;
   a->after_nms += b.after_nms;
   a->features_ms += b.features_ms;
@@ -101,9 +101,9 @@ void Print(const Totals& t) {
       s.after_depth_gate ? static_cast<double>(s.candidates) / s.after_depth_gate : 0.0,
       s.verified / n, s.after_nms / n);
   std::printf(
-      "%-26s rejected by test I %.0f  II %.0f  III %.0f  IV %.0f  V "
-      "%.0f (per frame)\n",
-      "", s.failed[0] / n, s.failed[1] / n, s.failed[2] / n, s.failed[3] / n, s.failed[4] / n);
+      "%-26s rejected by test I %.0f  II %.0f  III %.0f  VI %.0f  IV %.0f  V %.0f (per frame)\n",
+      "", s.failed[0] / n, s.failed[1] / n, s.failed[2] / n, s.failed[5] / n, s.failed[3] / n,
+      s.failed[4] / n);
   std::printf("%-26s recall %d/%d (%.1f %%), false detections %.2f/frame\n", "", t.found,
               t.instances, t.instances ? 100.0 * t.found / t.instances : 0.0,
               t.false_detections / n);

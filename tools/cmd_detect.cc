@@ -113,9 +113,10 @@ void RunDetect(const DetectFlags& f) {
                 s.after_prefilter, s.prefilter_ms, 100.0 * s.RejectedFraction());
     std::printf("  %-12s %10lld %9s  (windows that vote)\n", "depth gate", s.after_depth_gate, "");
     std::printf("  %-12s %10lld %9.1f  (candidates)\n", "hashing", s.candidates, s.hashing_ms);
-    std::printf("  %-12s %10lld %9.1f  (rejected by I %lld, II %lld, III %lld, IV %lld, V %lld)\n",
-                "verify", s.verified, s.verify_ms, s.failed[0], s.failed[1], s.failed[2],
-                s.failed[3], s.failed[4]);
+    std::printf(
+        "  %-12s %10lld %9.1f  (rejected by I %lld, II %lld, III %lld, VI %lld, IV %lld, V %lld)\n",
+        "verify", s.verified, s.verify_ms, s.failed[0], s.failed[1], s.failed[2], s.failed[5],
+        s.failed[3], s.failed[4]);
     std::printf("  %-12s %10lld %9.1f\n", "nms", s.after_nms, s.nms_ms);
     if (options.refine != RefineMode::kNone)
       std::printf("  %-12s %10zu %9.1f  (%s)\n", "refine", out.detections.size(), s.refine_ms,

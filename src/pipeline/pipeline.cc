@@ -98,6 +98,9 @@ void ApplyConfig(const Config& config, DetectorOptions* o) {
   verify.Get("hue_tolerance", &o->verify.hue_tolerance);
   verify.Get("min_saturation", &o->verify.min_saturation);
   verify.Get("min_value", &o->verify.min_value);
+  verify.Get("silhouette_fraction", &o->verify.silhouette_fraction);
+  verify.Get("silhouette_edge", &o->verify.silhouette_edge);
+  verify.Get("test_silhouette", &o->verify.test_silhouette);
   verify.Get("test_size", &o->verify.test_size);
   verify.Get("test_normals", &o->verify.test_normals);
   verify.Get("test_gradients", &o->verify.test_gradients);
@@ -315,14 +318,17 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
   for (double s : out.scales) spreads.push_back(SpreadFor(s));
 
   Timer timer;
-  const SceneFeatures scene = ComputeSceneFeatures(
-      frame, db.training.normals, db.training.gradients, spreads, options_.normal_probe_margin);
+  SceneFeatures scene = ComputeSceneFeatures(frame, db.training.normals, db.training.gradients,
+                                             spreads, options_.normal_probe_margin);
   // Depth edges on the median-filtered, hole-filled depth; per scale only the edge pixels at a
   // distance where some loaded object of that scale can be (its Z_e band widened by the
   // object's diameter) count, each scale with its own integral image.
   cv::Mat edge_depth;
   cv::medianBlur(FillSmallHoles(scene.depth), edge_depth, 5);
   const cv::Mat edges = DepthEdges(edge_depth, db.theta_e, options_.prefilter.reference_depth);
+  if (options_.verify.test_silhouette)
+    AddSilhouetteEdges(edge_depth, options_.verify.silhouette_edge,
+                       options_.prefilter.reference_depth, &scene);
   const double ratio = FocalRatio(frame.camera, db.camera);
   std::vector<EdgeCounter> counters(out.scales.size());
 #pragma omp parallel for schedule(dynamic)
@@ -464,8 +470,8 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
   // Verification.
   timer.Restart();
   std::vector<std::vector<Candidate>> verified(windows.size());
-  long long f1 = 0, f2 = 0, f3 = 0, f4 = 0, f5 = 0;
-#pragma omp parallel for schedule(dynamic, 8) reduction(+ : f1, f2, f3, f4, f5)
+  long long f1 = 0, f2 = 0, f3 = 0, f4 = 0, f5 = 0, f6 = 0;
+#pragma omp parallel for schedule(dynamic, 8) reduction(+ : f1, f2, f3, f4, f5, f6)
   for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
     const Window& win = windows[w];
     const double s = out.scales[win.scale_index];
@@ -480,6 +486,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
         f3 += r.failed_test == 3;
         f4 += r.failed_test == 4;
         f5 += r.failed_test == 5;
+        f6 += r.failed_test == 6;
         continue;
       }
       Candidate c;
@@ -502,8 +509,8 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
   std::vector<Candidate> all;
   for (auto& v : verified) all.insert(all.end(), v.begin(), v.end());
   out.stats.verified = static_cast<long long>(all.size());
-  const long long failed[5] = {f1, f2, f3, f4, f5};
-  std::copy(failed, failed + 5, out.stats.failed);
+  const long long failed[6] = {f1, f2, f3, f4, f5, f6};
+  std::copy(failed, failed + 6, out.stats.failed);
   out.stats.verify_ms = timer.ElapsedMs();
 
   // NMS (deterministic: candidates are in window order, ties broken by template id).

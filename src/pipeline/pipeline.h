@@ -100,9 +100,9 @@ struct Detection {
 struct StageStats {
   long long windows = 0;
   long long after_prefilter = 0;
-  long long after_depth_gate = 0;         // windows that vote for at least one object
-  long long candidates = 0;               // (window, template) pairs voted
-  long long failed[5] = {0, 0, 0, 0, 0};  // candidates rejected by test I .. V
+  long long after_depth_gate = 0;            // windows that vote for at least one object
+  long long candidates = 0;                  // (window, template) pairs voted
+  long long failed[6] = {0, 0, 0, 0, 0, 0};  // candidates rejected by test I .. VI
   long long verified = 0;
   long long after_nms = 0;
   int scales = 0;

@@ -10,6 +10,11 @@
 namespace cascade {
 
 void VerifyOptions::Check() const {
+  CASCADE_INPUT_CHECK(
+      silhouette_fraction >= 0 && silhouette_fraction <= 1,
+      "verify.silhouette_fraction must be in [0, 1] (got " << silhouette_fraction << ")");
+  CASCADE_INPUT_CHECK(silhouette_edge > 0,
+                      "verify.silhouette_edge must be > 0 mm (got " << silhouette_edge << ")");
   CASCADE_INPUT_CHECK(theta_c > 0 && theta_c <= 1,
                       "verify.theta_c must be in (0, 1] (got " << theta_c << ")");
   CASCADE_INPUT_CHECK(neighbourhood >= 1 && neighbourhood % 2 == 1 && neighbourhood <= 31,
@@ -86,6 +91,25 @@ const cv::Mat& SceneFeatures::SpreadGradients(int t) const {
   for (size_t i = 0; i < spread_sizes.size(); ++i)
     if (spread_sizes[i] == t) return spread_gradients[i];
   CASCADE_CHECK(false, "no spread image of size " << t);
+}
+
+const cv::Mat& SceneFeatures::SpreadEdges(int t) const {
+  static const cv::Mat kEmpty;
+  if (spread_edges.size() != spread_sizes.size()) return kEmpty;
+  for (size_t i = 0; i < spread_sizes.size(); ++i)
+    if (spread_sizes[i] == t) return spread_edges[i];
+  CASCADE_CHECK(false, "no spread image of size " << t);
+}
+
+void AddSilhouetteEdges(const cv::Mat& depth, double threshold, double reference_depth,
+                        SceneFeatures* scene) {
+  const cv::Mat edges = DepthEdges(depth, threshold, reference_depth);
+  scene->spread_edges.resize(scene->spread_sizes.size());
+#pragma omp parallel for schedule(dynamic)
+  for (int i = 0; i < static_cast<int>(scene->spread_sizes.size()); ++i) {
+    const int t = scene->spread_sizes[i];
+    cv::dilate(edges, scene->spread_edges[i], cv::Mat::ones(t, t, CV_8U));
+  }
 }
 
 SceneFeatures ComputeSceneFeatures(const RgbdFrame& frame, const NormalEstimationOptions& normals,
@@ -308,6 +332,27 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
     result.fractions[1] = static_cast<double>(matched) / n_gradients;
     sum += result.fractions[1];
     ++tests_run;
+  }
+  // VI: silhouette on depth discontinuities.
+  const cv::Mat& spread_e = scene.SpreadEdges(spread);
+  if (options.test_silhouette && n_gradients > 0 && !spread_e.empty()) {
+    const int needed = static_cast<int>(std::ceil(options.silhouette_fraction * n_gradients));
+    const int allowed_misses = n_gradients - needed;
+    int matched = 0, missed = 0;
+    for (int i = 0; i < n_gradients && missed <= allowed_misses; ++i) {
+      const FeaturePoint& g = t.gradient_features[i];
+      const MappedPoint m = lut.Map(placement, g.x, g.y);
+      if (m.inside && spread_e.at<uint8_t>(m.v, m.u)) {
+        ++matched;
+      } else {
+        ++missed;
+      }
+    }
+    result.silhouette_fraction = static_cast<double>(matched) / n_gradients;
+    if (missed > allowed_misses) {
+      result.failed_test = 6;
+      return result;
+    }
   }
   const std::vector<cv::Point> probes = ProbeOffsets(spread);
   // IV: depth. d_i = scene depth - template depth; matched when some probe of the

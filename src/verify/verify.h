@@ -42,7 +42,17 @@ struct VerifyOptions {
   double hue_tolerance = 15.0;
   int min_saturation = 60;
   int min_value = 40;
+  // Test VI, silhouette (not in the paper): the template's contour points (its gradient features)
+  // must lie on depth discontinuities of the scene, within the tolerance neighbourhood, for at
+  // least silhouette_fraction of them. A true object stands out of its surroundings along most of
+  // its outline (not where it rests on the support); a part of a larger surface (a face of a
+  // bigger box, a side of another object) that mimics a template's normals and gradients does not.
+  // Scene edges: DepthEdges at silhouette_edge mm per pixel step, scaled with the depth beyond
+  // the pre-filter's reference depth, on the pre-filter's smoothed depth. Not added to the score.
+  double silhouette_fraction = 0.2;
+  double silhouette_edge = 6.0;  // mm
   // Each test can be switched off (it then neither rejects nor adds to the score).
+  bool test_silhouette = true;
   bool test_size = true;
   bool test_normals = true;
   bool test_gradients = true;
@@ -64,11 +74,21 @@ struct SceneFeatures {
   std::vector<int> spread_sizes;
   std::vector<cv::Mat> spread_normals;    // CV_8U each
   std::vector<cv::Mat> spread_gradients;  // CV_8U each
+  // Depth discontinuities dilated over each neighbourhood of spread_sizes (test VI); empty when
+  // not prepared (AddSilhouetteEdges), and test VI is then skipped.
+  std::vector<cv::Mat> spread_edges;  // CV_8U each, 255 near an edge
 
   // The spread images for neighbourhood T (must be one of spread_sizes).
   const cv::Mat& SpreadNormals(int t) const;
   const cv::Mat& SpreadGradients(int t) const;
+  const cv::Mat& SpreadEdges(int t) const;
 };
+
+// Prepares test VI: DepthEdges(depth, threshold, reference_depth) dilated over each
+// neighbourhood of scene->spread_sizes. `depth`: CV_32F mm, the frame's size (e.g. the
+// pre-filter's hole-filled, median-filtered depth).
+void AddSilhouetteEdges(const cv::Mat& depth, double threshold, double reference_depth,
+                        SceneFeatures* scene);
 
 // Bit image (1 << bin, 0 for kInvalidBin) OR-ed over a t x t neighbourhood centred on each
 // pixel (t odd, clipped at the border).
@@ -101,10 +121,11 @@ struct WindowPlacement {
 
 struct VerifyResult {
   bool passed = false;
-  int failed_test = 0;                 // 1..5 = I..V when not passed, 0 when passed
+  int failed_test = 0;                 // 1..6 = I..VI when not passed, 0 when passed
   double fractions[4] = {0, 0, 0, 0};  // c_II .. c_V (of the tests run)
   double score = 0.0;                  // m / 4 in [0, 1]
   double measured_distance = 0.0;      // Z_w, mm: distance of the object centre
+  double silhouette_fraction = 0.0;    // test VI's fraction of contour points on edges (if run)
 };
 
 // Whether the median of `values` (element n / 2 of the sorted values, n > 0) lies in [lo, hi],

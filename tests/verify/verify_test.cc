@@ -214,6 +214,35 @@ TEST_F(VerifyScene, ColourTestRejectsWrongHue) {
   EXPECT_TRUE(VerifyCandidate(scene, t, model_->diameter, p, o).passed);
 }
 
+TEST_F(VerifyScene, SilhouetteTestNeedsDepthEdgesOnTheContour) {
+  // Only tests I and VI on: the template on its own rendering passes (its outline is a depth
+  // edge against the empty background); on a frame whose depth is the object's front surface
+  // continued by a plane at the object's median depth around it, it fails test VI.
+  const Template& t = templates_->front();
+  RgbdFrame frame;
+  SceneFeatures scene = Scene(t.cam_from_model, &frame);
+  VerifyOptions o;
+  o.test_normals = o.test_gradients = o.test_depth = o.test_color = false;
+  WindowPlacement p;
+  p.x0 = t.offset.x;
+  p.y0 = t.offset.y;
+  AddSilhouetteEdges(frame.depth, o.silhouette_edge, 1000.0, &scene);
+  VerifyResult r = VerifyCandidate(scene, t, model_->diameter, p, o);
+  ASSERT_TRUE(r.passed) << "failed test " << r.failed_test;
+  EXPECT_GT(r.silhouette_fraction, 0.8);
+
+  cv::Mat flat(frame.depth.size(), CV_32F, cv::Scalar(t.median_depth));
+  SceneFeatures plane = Scene(t.cam_from_model);
+  plane.depth = flat;
+  AddSilhouetteEdges(flat, o.silhouette_edge, 1000.0, &plane);
+  r = VerifyCandidate(plane, t, model_->diameter, p, o);
+  EXPECT_FALSE(r.passed);
+  EXPECT_EQ(r.failed_test, 6);
+  EXPECT_LT(r.silhouette_fraction, 0.05);
+  o.test_silhouette = false;
+  EXPECT_TRUE(VerifyCandidate(plane, t, model_->diameter, p, o).passed);
+}
+
 TEST_F(VerifyScene, InitialPoseRecoversAnOffAxisPose) {
   // The object of a template moved off the optical axis and farther away,
   // turned with its viewing ray: the window placed over it at the matching
