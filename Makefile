@@ -21,7 +21,9 @@ build: configure
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
 
-demo: build
+# The demo needs only the command-line binary, not the tests and benchmarks.
+demo: configure
+	cmake --build $(BUILD_DIR) -j $(JOBS) --target cascade
 	$(BUILD_DIR)/bin/cascade demo --out $(DEMO_OUT)
 
 clean:
