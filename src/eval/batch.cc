@@ -194,6 +194,7 @@ ImageResult RunImage(const ImageJob& job, const BopDataset& dataset, SceneCache&
     rec.scales = s.scales;
     rec.windows = s.windows;
     rec.after_prefilter = s.after_prefilter;
+    rec.after_depth_gate = s.after_depth_gate;
     rec.candidates = s.candidates;
     rec.verified = s.verified;
     rec.after_nms = s.after_nms;
@@ -398,6 +399,7 @@ BatchSummary RunBatchEvaluation(const BatchOptions& options, std::shared_ptr<con
     mean.eval_ms += im.eval_ms;
     mean.windows += im.windows;
     mean.after_prefilter += im.after_prefilter;
+    mean.after_depth_gate += im.after_depth_gate;
   }
   const double n_ok = std::max(1, ok_images);
   summary.precision = summary.detections
@@ -525,7 +527,8 @@ BatchSummary RunBatchEvaluation(const BatchOptions& options, std::shared_ptr<con
   if (mean.windows > 0)
     md += std::string("Pre-filter rejected ") +
           Percent(1.0 - static_cast<double>(mean.after_prefilter) / mean.windows) +
-          " of the windows.\n\n";
+          " of the windows; " + Percent(static_cast<double>(mean.after_depth_gate) / mean.windows) +
+          " voted after the depth gate.\n\n";
   if (!summary.loaded_objects.empty()) {
     md +=
         "## Recall vs number of loaded objects (paper Fig. 6 bottom)\n\n| "

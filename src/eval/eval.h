@@ -256,7 +256,8 @@ struct ImageRecord {
   int true_positives = 0;
   int false_positives = 0;
   int scales = 0;
-  long long windows = 0, after_prefilter = 0, candidates = 0, verified = 0, after_nms = 0;
+  long long windows = 0, after_prefilter = 0, after_depth_gate = 0, candidates = 0, verified = 0,
+            after_nms = 0;
   double load_ms = 0, features_ms = 0, prefilter_ms = 0, hashing_ms = 0, verify_ms = 0, nms_ms = 0,
          refine_ms = 0, detect_ms = 0, eval_ms = 0;
 };

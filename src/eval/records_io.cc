@@ -204,7 +204,7 @@ namespace {
 constexpr const char* kTimingHeader =
     "scene_id,im_id,status,targets,detections,true_positives,false_positives,"
     "scales,windows,"
-    "after_prefilter,candidates,verified,after_nms,load_ms,features_ms,"
+    "after_prefilter,after_depth_gate,candidates,verified,after_nms,load_ms,features_ms,"
     "prefilter_ms,hashing_ms,"
     "verify_ms,nms_ms,refine_ms,detect_ms,eval_ms";
 }  // namespace
@@ -217,11 +217,11 @@ void AppendTimingCsv(const fs::path& path, const std::vector<ImageRecord>& rows)
             std::to_string(r.detections) + "," + std::to_string(r.true_positives) + "," +
             std::to_string(r.false_positives) + "," + std::to_string(r.scales) + "," +
             std::to_string(r.windows) + "," + std::to_string(r.after_prefilter) + "," +
-            std::to_string(r.candidates) + "," + std::to_string(r.verified) + "," +
-            std::to_string(r.after_nms) + "," + Ms(r.load_ms) + "," + Ms(r.features_ms) + "," +
-            Ms(r.prefilter_ms) + "," + Ms(r.hashing_ms) + "," + Ms(r.verify_ms) + "," +
-            Ms(r.nms_ms) + "," + Ms(r.refine_ms) + "," + Ms(r.detect_ms) + "," + Ms(r.eval_ms) +
-            "\n";
+            std::to_string(r.after_depth_gate) + "," + std::to_string(r.candidates) + "," +
+            std::to_string(r.verified) + "," + std::to_string(r.after_nms) + "," + Ms(r.load_ms) +
+            "," + Ms(r.features_ms) + "," + Ms(r.prefilter_ms) + "," + Ms(r.hashing_ms) + "," +
+            Ms(r.verify_ms) + "," + Ms(r.nms_ms) + "," + Ms(r.refine_ms) + "," + Ms(r.detect_ms) +
+            "," + Ms(r.eval_ms) + "\n";
   }
   AppendText(path, kTimingHeader, text);
 }
@@ -244,6 +244,7 @@ std::vector<ImageRecord> ReadTimingCsv(const fs::path& path) {
     r.scales = static_cast<int>(t.Int(i, "scales"));
     r.windows = t.Int(i, "windows");
     r.after_prefilter = t.Int(i, "after_prefilter");
+    r.after_depth_gate = t.Int(i, "after_depth_gate");
     r.candidates = t.Int(i, "candidates");
     r.verified = t.Int(i, "verified");
     r.after_nms = t.Int(i, "after_nms");
