@@ -35,6 +35,10 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   d.nms.iou_threshold = -1;
   d.min_score = -1;
   d.normal_probe_margin = -1;
+  d.depth_gate = -1;
+  d.verify.silhouette_fraction = -1;
+  d.verify.silhouette_edge = -1;
+  d.verify.test_silhouette = false;
   d.pso.particles = 1;
   d.pso.rotation_range = -1;
   d.pso.grid_samples = {};
@@ -86,6 +90,10 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_DOUBLE_EQ(d.min_score, d0.min_score);
   EXPECT_NEAR(d.normal_probe_margin, d0.normal_probe_margin, 1e-12);
   EXPECT_DOUBLE_EQ(d.depth_probe_margin, d0.depth_probe_margin);
+  EXPECT_DOUBLE_EQ(d.depth_gate, d0.depth_gate);
+  EXPECT_DOUBLE_EQ(d.verify.silhouette_fraction, d0.verify.silhouette_fraction);
+  EXPECT_DOUBLE_EQ(d.verify.silhouette_edge, d0.verify.silhouette_edge);
+  EXPECT_EQ(d.verify.test_silhouette, d0.verify.test_silhouette);
   EXPECT_TRUE(d.refine == d0.refine);
   EXPECT_EQ(d.pso.particles, d0.pso.particles);
   EXPECT_EQ(d.pso.generations, d0.pso.generations);
@@ -124,6 +132,23 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_NO_THROW(t.Check());
   EXPECT_NO_THROW(s.Check());
   EXPECT_NO_THROW(e.Check());
+}
+
+TEST(DefaultConfig, FastConfigLoadsAndOnlyLowersTheCandidates) {
+  const Config config = Config::Load(CASCADE_FAST_CONFIG);
+  TrainingOptions t;
+  HashingOptions h;
+  DetectorOptions d;
+  SynthOptions s;
+  EvalOptions e;
+  ApplyConfig(config, &t, &h);
+  ApplyConfig(config, &d);
+  ApplyConfig(config, &s);
+  ApplyConfig(config, &e);
+  EXPECT_NO_THROW(config.CheckAllKeysUsed());
+  EXPECT_NO_THROW(d.Check());
+  EXPECT_EQ(d.max_candidates, 25);
+  EXPECT_EQ(d.min_votes, DetectorOptions().min_votes);
 }
 
 TEST(DefaultConfig, MisspeltKeyIsRejected) {
