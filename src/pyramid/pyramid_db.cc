@@ -1,0 +1,297 @@
+// Pyramid DB file: magic, version, payload size, payload, FNV-1a 64 checksum of the payload.
+#include <unistd.h>
+
+#include <cstring>
+#include <fstream>
+#include <iterator>
+
+#include "core/errors.h"
+#include "pyramid/pyramid.h"
+
+namespace cascade {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr char kMagic[8] = {'C', 'S', 'C', 'D', 'P', 'Y', 'R', '\0'};
+constexpr size_t kHeaderSize = 8 + 4 + 4 + 8;  // magic, version, reserved, payload size
+
+uint64_t Fnv1a(const char* data, size_t size) {
+  uint64_t hash = 0xcbf29ce484222325ull;
+  for (size_t i = 0; i < size; ++i) {
+    hash ^= static_cast<uint8_t>(data[i]);
+    hash *= 0x100000001b3ull;
+  }
+  return hash;
+}
+
+class Writer {
+ public:
+  template <typename T>
+  void Pod(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    buf_.append(reinterpret_cast<const char*>(&v), sizeof(T));
+  }
+  template <typename T>
+  void Vector(const std::vector<T>& v) {
+    Pod<uint64_t>(v.size());
+    if (!v.empty()) buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+  }
+  void String(const std::string& s) {
+    Pod<uint32_t>(static_cast<uint32_t>(s.size()));
+    buf_.append(s);
+  }
+  const std::string& buffer() const { return buf_; }
+
+ private:
+  std::string buf_;
+};
+
+class Reader {
+ public:
+  Reader(const char* data, size_t size, std::string file)
+      : data_(data), size_(size), file_(std::move(file)) {}
+  template <typename T>
+  T Pod() {
+    Need(sizeof(T));
+    T v;
+    std::memcpy(&v, data_ + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return v;
+  }
+  template <typename T>
+  std::vector<T> Vector(uint64_t max_count) {
+    const uint64_t n = Pod<uint64_t>();
+    if (n > max_count || n > (size_ - pos_) / sizeof(T)) Fail("array length out of range");
+    std::vector<T> v(n);
+    if (n) std::memcpy(v.data(), data_ + pos_, n * sizeof(T));
+    pos_ += n * sizeof(T);
+    return v;
+  }
+  std::string String() {
+    const uint32_t n = Pod<uint32_t>();
+    Need(n);
+    std::string s(data_ + pos_, n);
+    pos_ += n;
+    return s;
+  }
+  bool AtEnd() const { return pos_ == size_; }
+  [[noreturn]] void Fail(const std::string& what) const {
+    throw InputError(file_ + ": corrupted template pyramid (" + what + ")");
+  }
+
+ private:
+  void Need(size_t n) const {
+    if (n > size_ - pos_) Fail("payload ends early");
+  }
+  const char* data_;
+  size_t size_;
+  size_t pos_ = 0;
+  std::string file_;
+};
+
+void WriteOptions(Writer& w, const PyramidOptions& o) {
+  const PoseGridOptions& g = o.grid;
+  for (double x : {g.latitude_min, g.latitude_max, g.latitude_step, g.longitude_step, g.radius_min,
+                   g.radius_max, g.radius_step, g.inplane_min, g.inplane_max, g.inplane_step}) {
+    w.Pod<double>(x);
+  }
+  const PyramidFeatureOptions& f = o.features;
+  w.Pod<int32_t>(f.num_gradient_features);
+  w.Pod<uint8_t>(f.use_normals ? 1 : 0);
+  w.Pod<int32_t>(f.num_normal_features);
+  for (double x : {f.normal_min_contour_distance, f.min_feature_spacing, f.spacing_shrink,
+                   f.gradients.magnitude_threshold, f.normals.max_depth_difference, f.canny_low,
+                   f.canny_high}) {
+    w.Pod<double>(x);
+  }
+  for (int x :
+       {f.gradients.blur_size, f.normals.radius, f.normals.min_valid, static_cast<int>(f.edges)}) {
+    w.Pod<int32_t>(x);
+  }
+  const PyramidSearchOptions& s = o.search;
+  w.Pod<int32_t>(s.num_levels);
+  w.Vector(s.spread);
+  w.Vector(s.thresholds);
+  for (int x :
+       {s.num_tracked, s.window_step, s.track_radius, s.max_results, o.max_levels, o.batch_size}) {
+    w.Pod<int32_t>(x);
+  }
+}
+
+PyramidOptions ReadOptions(Reader& r) {
+  PyramidOptions o;
+  PoseGridOptions& g = o.grid;
+  for (double* x :
+       {&g.latitude_min, &g.latitude_max, &g.latitude_step, &g.longitude_step, &g.radius_min,
+        &g.radius_max, &g.radius_step, &g.inplane_min, &g.inplane_max, &g.inplane_step}) {
+    *x = r.Pod<double>();
+  }
+  PyramidFeatureOptions& f = o.features;
+  f.num_gradient_features = r.Pod<int32_t>();
+  f.use_normals = r.Pod<uint8_t>() != 0;
+  f.num_normal_features = r.Pod<int32_t>();
+  for (double* x : {&f.normal_min_contour_distance, &f.min_feature_spacing, &f.spacing_shrink,
+                    &f.gradients.magnitude_threshold, &f.normals.max_depth_difference, &f.canny_low,
+                    &f.canny_high}) {
+    *x = r.Pod<double>();
+  }
+  f.gradients.blur_size = r.Pod<int32_t>();
+  f.normals.radius = r.Pod<int32_t>();
+  f.normals.min_valid = r.Pod<int32_t>();
+  f.edges = static_cast<EdgeMode>(r.Pod<int32_t>());
+  PyramidSearchOptions& s = o.search;
+  s.num_levels = r.Pod<int32_t>();
+  s.spread = r.Vector<int>(64);
+  s.thresholds = r.Vector<double>(64);
+  for (int* x : {&s.num_tracked, &s.window_step, &s.track_radius, &s.max_results, &o.max_levels,
+                 &o.batch_size}) {
+    *x = r.Pod<int32_t>();
+  }
+  return o;
+}
+
+}  // namespace
+
+void SaveTemplatePyramid(const fs::path& path, const TemplatePyramid& p) {
+  Writer w;
+  WriteOptions(w, p.options);
+  const Camera& c = p.camera;
+  for (double x : {c.fx(), c.fy(), c.cx(), c.cy(), c.depth_scale}) w.Pod<double>(x);
+  w.Pod<int32_t>(c.width);
+  w.Pod<int32_t>(c.height);
+  w.Pod<int32_t>(p.obj_id);
+  w.String(p.obj_name);
+  for (int i = 0; i < 3; ++i) w.Pod<double>(p.model_center[i]);
+  w.Pod<uint64_t>(p.templates.size());
+  for (const PyramidTemplate& t : p.templates) {
+    for (int i = 0; i < 4; ++i) w.Pod<int32_t>(t.grid[i]);
+    for (double x : {t.latitude, t.longitude, t.radius, t.inplane}) w.Pod<double>(x);
+    for (int i = 0; i < 9; ++i) w.Pod<double>(t.cam_from_model.rotation(i / 3, i % 3));
+    for (int i = 0; i < 3; ++i) w.Pod<double>(t.cam_from_model.translation[i]);
+    w.Vector(t.features);
+    for (int16_t x : {t.min_dx, t.min_dy, t.max_dx, t.max_dy}) w.Pod<int16_t>(x);
+  }
+  w.Pod<uint32_t>(static_cast<uint32_t>(p.levels.size()));
+  for (const PyramidLevel& l : p.levels) {
+    for (int d : l.dims) w.Pod<int32_t>(d);
+    w.Vector(l.templates);
+    w.Vector(l.child_offsets);
+    w.Vector(l.child_ids);
+  }
+  const std::string& payload = w.buffer();
+  const uint64_t checksum = Fnv1a(payload.data(), payload.size());
+
+  std::string header(kMagic, 8);
+  auto append = [&](const auto& v) { header.append(reinterpret_cast<const char*>(&v), sizeof(v)); };
+  append(kTemplatePyramidVersion);
+  append(uint32_t{0});
+  append(static_cast<uint64_t>(payload.size()));
+
+  fs::path tmp = path;
+  tmp += ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    CASCADE_INPUT_CHECK(out.good(), path.string() << ": cannot write the template pyramid");
+    out.write(header.data(), header.size());
+    out.write(payload.data(), payload.size());
+    out.write(reinterpret_cast<const char*>(&checksum), sizeof(checksum));
+    out.close();
+    if (!out.good()) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw InputError(path.string() + ": writing the template pyramid failed (disk full?)");
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw InputError(path.string() + ": cannot rename the temporary template pyramid into place");
+  }
+}
+
+TemplatePyramid LoadTemplatePyramid(const fs::path& path) {
+  const std::string name = path.string();
+  std::ifstream in(path, std::ios::binary);
+  CASCADE_INPUT_CHECK(in.good(),
+                      name << ": cannot open the template pyramid (missing or unreadable)");
+  const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  CASCADE_INPUT_CHECK(data.size() >= 8 && std::memcmp(data.data(), kMagic, 8) == 0,
+                      name << ": not a template pyramid (wrong magic number)");
+  CASCADE_INPUT_CHECK(data.size() >= kHeaderSize,
+                      name << ": truncated template pyramid (" << data.size() << " bytes)");
+  uint32_t version;
+  uint64_t payload_size;
+  std::memcpy(&version, data.data() + 8, 4);
+  std::memcpy(&payload_size, data.data() + 16, 8);
+  CASCADE_INPUT_CHECK(version == kTemplatePyramidVersion,
+                      name << ": template pyramid format version " << version
+                           << ", this build reads version " << kTemplatePyramidVersion
+                           << "; build it again");
+  CASCADE_INPUT_CHECK(payload_size <= data.size() && data.size() == kHeaderSize + payload_size + 8,
+                      name << ": truncated or oversized template pyramid (" << data.size()
+                           << " bytes, the header says " << kHeaderSize + payload_size + 8 << ")");
+  const char* payload = data.data() + kHeaderSize;
+  uint64_t stored;
+  std::memcpy(&stored, payload + payload_size, 8);
+  CASCADE_INPUT_CHECK(Fnv1a(payload, payload_size) == stored,
+                      name << ": corrupted template pyramid (checksum mismatch)");
+
+  Reader r(payload, payload_size, name);
+  TemplatePyramid p;
+  p.options = ReadOptions(r);
+  const double fx = r.Pod<double>(), fy = r.Pod<double>(), cx = r.Pod<double>(),
+               cy = r.Pod<double>(), scale = r.Pod<double>();
+  const int width = r.Pod<int32_t>(), height = r.Pod<int32_t>();
+  p.camera = Camera(fx, fy, cx, cy, width, height, scale);
+  p.obj_id = r.Pod<int32_t>();
+  p.obj_name = r.String();
+  for (int i = 0; i < 3; ++i) p.model_center[i] = r.Pod<double>();
+  const uint64_t n = r.Pod<uint64_t>();
+  if (n > 100000000) r.Fail("template count out of range");
+  p.templates.resize(n);
+  for (uint64_t id = 0; id < n; ++id) {
+    PyramidTemplate& t = p.templates[id];
+    t.id = static_cast<int>(id);
+    for (int i = 0; i < 4; ++i) t.grid[i] = r.Pod<int32_t>();
+    for (double* x : {&t.latitude, &t.longitude, &t.radius, &t.inplane}) *x = r.Pod<double>();
+    for (int i = 0; i < 9; ++i) t.cam_from_model.rotation(i / 3, i % 3) = r.Pod<double>();
+    for (int i = 0; i < 3; ++i) t.cam_from_model.translation[i] = r.Pod<double>();
+    t.features = r.Vector<PyramidFeature>(256);
+    for (int16_t* x : {&t.min_dx, &t.min_dy, &t.max_dx, &t.max_dy}) *x = r.Pod<int16_t>();
+    for (const PyramidFeature& f : t.features) {
+      if (f.bin > 7 || f.modality > 1) r.Fail("bad feature");
+    }
+  }
+  const uint32_t num_levels = r.Pod<uint32_t>();
+  if (num_levels < 1 || num_levels > 16) r.Fail("level count out of range");
+  p.levels.resize(num_levels);
+  for (uint32_t k = 0; k < num_levels; ++k) {
+    PyramidLevel& l = p.levels[k];
+    for (int& d : l.dims) d = r.Pod<int32_t>();
+    l.templates = r.Vector<int>(n);
+    l.child_offsets = r.Vector<int>(n + 1);
+    l.child_ids = r.Vector<int>(81 * n);
+    for (int t : l.templates) {
+      if (t < 0 || static_cast<uint64_t>(t) >= n) r.Fail("template id out of range");
+    }
+    if (k > 0) {
+      const int below = p.levels[k - 1].size();
+      if (l.child_offsets.size() != l.templates.size() + 1 || l.child_offsets.front() != 0 ||
+          l.child_offsets.back() != static_cast<int>(l.child_ids.size())) {
+        r.Fail("bad child lists");
+      }
+      for (size_t i = 1; i < l.child_offsets.size(); ++i) {
+        if (l.child_offsets[i] < l.child_offsets[i - 1]) r.Fail("bad child lists");
+      }
+      for (int c : l.child_ids) {
+        if (c < 0 || c >= below) r.Fail("child id out of range");
+      }
+    }
+  }
+  if (!r.AtEnd()) r.Fail("bytes left after the levels");
+  p.options.Check();
+  return p;
+}
+
+}  // namespace cascade

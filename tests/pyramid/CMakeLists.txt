@@ -1,0 +1,1 @@
+cascade_add_test(pyramid_test SOURCES pyramid_test.cc DEPS cascade_pyramid cascade_synth cascade_io)
