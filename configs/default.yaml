@@ -88,6 +88,8 @@ detect:
   max_detections: 0            # 0 = all
   objects: []                  # obj_ids to detect (empty = all in the DB)
   refine: none                 # none | pso | pso+ceres
+  candidates: hashing          # hashing (paper) | pyramid | exhaustive (template pyramid, LINE2D)
+  pyramid_levels: 3            # pyramid search height (pyramid paper: 3)
 
 pso:                           # pso/pso.h PsoOptions, the fast configuration (paper Sec. IV)
   particles: 16                # paper: 100

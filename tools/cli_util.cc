@@ -1,5 +1,7 @@
 #include "cli_util.h"
 
+#include <cstdio>
+#include <filesystem>
 #include <sstream>
 
 #include "core/errors.h"
@@ -40,6 +42,29 @@ std::vector<int> ParseIdList(const std::string& text, const std::string& flag) {
     ids.push_back(id);
   }
   return ids;
+}
+
+std::string PyramidFileName(int obj_id) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "obj_%06d.pyr", obj_id);
+  return name;
+}
+
+std::vector<std::shared_ptr<const TemplatePyramid>> LoadPyramids(const std::string& dir,
+                                                                 const std::vector<int>& obj_ids) {
+  std::vector<std::shared_ptr<const TemplatePyramid>> out;
+  for (int id : obj_ids) {
+    const std::filesystem::path path = std::filesystem::path(dir) / PyramidFileName(id);
+    CASCADE_INPUT_CHECK(std::filesystem::exists(path),
+                        path.string()
+                            << ": no template pyramid of object " << id
+                            << " (write it with `cascade train --pyramid " << dir << "`)");
+    out.push_back(std::make_shared<const TemplatePyramid>(LoadTemplatePyramid(path)));
+    CASCADE_INPUT_CHECK(out.back()->obj_id == id, path.string()
+                                                      << ": holds the pyramid of object "
+                                                      << out.back()->obj_id << ", not " << id);
+  }
+  return out;
 }
 
 }  // namespace cascade::tools

@@ -1,12 +1,14 @@
 // Small helpers shared by the subcommands.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "eval/eval.h"
 #include "hashing/hashing.h"
 #include "pipeline/pipeline.h"
+#include "pyramid/pyramid.h"
 #include "synth/synth.h"
 
 namespace cascade::tools {
@@ -17,6 +19,13 @@ namespace cascade::tools {
 // `eval` section (EvalOptions).
 void LoadOptionsFile(const std::string& path, TrainingOptions* training, HashingOptions* hashing,
                      DetectorOptions* detector, SynthOptions* synth, EvalOptions* eval = nullptr);
+
+// File name of an object's template pyramid in a pyramid folder: obj_NNNNNN.pyr.
+std::string PyramidFileName(int obj_id);
+// Loads the pyramids of `obj_ids` from `dir` (written by `cascade train --pyramid DIR`); throws
+// InputError naming the missing or broken file.
+std::vector<std::shared_ptr<const TemplatePyramid>> LoadPyramids(const std::string& dir,
+                                                                 const std::vector<int>& obj_ids);
 
 // "1,5,8" -> {1, 5, 8}; throws InputError naming `flag` for anything but positive integers.
 std::vector<int> ParseIdList(const std::string& text, const std::string& flag);

@@ -24,6 +24,9 @@ struct DetectFlags {
   std::string models;
   std::string objects;
   std::string refine;
+  std::string candidates;
+  std::string pyramid;
+  int pyramid_levels = 0;
   std::string out;
   std::string overlay;
   double min_score = -1;
@@ -81,6 +84,8 @@ void RunDetect(const DetectFlags& f) {
     LoadOptionsFile(f.common.config, nullptr, nullptr, &options, nullptr);
   if (!f.objects.empty()) options.objects = ParseIdList(f.objects, "--objects");
   if (!f.refine.empty()) options.refine = ParseRefineMode(f.refine);
+  if (!f.candidates.empty()) options.candidates = ParseCandidateSource(f.candidates);
+  if (f.pyramid_levels > 0) options.pyramid_levels = f.pyramid_levels;
   if (f.min_score >= 0) options.min_score = f.min_score;
   if (f.max_detections >= 0) options.max_detections = f.max_detections;
   options.pso.seed = f.common.seed;
@@ -96,7 +101,17 @@ void RunDetect(const DetectFlags& f) {
   CASCADE_INPUT_CHECK(
       options.refine == RefineMode::kNone || !f.models.empty(),
       "--refine " << ToString(options.refine) << " needs the meshes: give --models DIR");
-  const Detector detector(db, std::move(models), options);
+  const bool pyramid = options.candidates != CandidateSource::kHashing;
+  CASCADE_INPUT_CHECK(
+      !pyramid || (!f.models.empty() && !f.pyramid.empty()),
+      "--candidates " << ToString(options.candidates) << " needs --pyramid DIR and --models DIR");
+  Detector detector(db, std::move(models), options);
+  if (pyramid) {
+    std::vector<int> ids = options.objects;
+    if (ids.empty())
+      for (const ObjectEntry& o : db->objects) ids.push_back(o.obj_id);
+    detector.SetPyramids(LoadPyramids(f.pyramid, ids));
+  }
   const double load_ms = load.ElapsedMs();
 
   RgbdFrame frame = ReadFrameFolder(f.rgbd);
@@ -108,11 +123,18 @@ void RunDetect(const DetectFlags& f) {
     std::printf("detect %s: %zu templates of %zu objects (loaded in %.0f ms), %d scales\n",
                 f.rgbd.c_str(), db->templates.size(), db->objects.size(), load_ms, s.scales);
     std::printf("  %-12s %10s %9s\n", "stage", "count", "ms");
-    std::printf("  %-12s %10lld %9.1f  (windows)\n", "features", s.windows, s.features_ms);
-    std::printf("  %-12s %10lld %9.1f  (%.1f %% of windows rejected)\n", "prefilter",
-                s.after_prefilter, s.prefilter_ms, 100.0 * s.RejectedFraction());
-    std::printf("  %-12s %10lld %9s  (windows that vote)\n", "depth gate", s.after_depth_gate, "");
-    std::printf("  %-12s %10lld %9.1f  (candidates)\n", "hashing", s.candidates, s.hashing_ms);
+    if (!pyramid) {
+      std::printf("  %-12s %10lld %9.1f  (windows)\n", "features", s.windows, s.features_ms);
+      std::printf("  %-12s %10lld %9.1f  (%.1f %% of windows rejected)\n", "prefilter",
+                  s.after_prefilter, s.prefilter_ms, 100.0 * s.RejectedFraction());
+      std::printf("  %-12s %10lld %9s  (windows that vote)\n", "depth gate", s.after_depth_gate,
+                  "");
+      std::printf("  %-12s %10lld %9.1f  (candidates)\n", "hashing", s.candidates, s.hashing_ms);
+    } else {
+      std::printf("  %-12s %10s %9.1f\n", "features", "", s.features_ms);
+      std::printf("  %-12s %10lld %9.1f  (templates matched; %lld candidates)\n",
+                  ToString(options.candidates).c_str(), s.windows, s.hashing_ms, s.candidates);
+    }
     std::printf(
         "  %-12s %10lld %9.1f  (rejected by I %lld, II %lld, III %lld, VI %lld, IV %lld, V %lld)\n",
         "verify", s.verified, s.verify_ms, s.failed[0], s.failed[1], s.failed[2], s.failed[5],
@@ -185,6 +207,13 @@ CASCADE_REGISTER_COMMAND(detect, 20) {
                   "drop detections whose score (m / 4, in [0, 1]) is below this (default 0.8)");
   sub->add_option("--max-detections", flags->max_detections,
                   "keep at most this many detections, best first (0 = all)");
+  sub->add_option("--candidates", flags->candidates,
+                  "candidate generation: hashing (default, the paper's votes), pyramid (the "
+                  "hierarchical template pyramid) or exhaustive (flat LINE2D over the pyramid's "
+                  "templates)");
+  sub->add_option("--pyramid", flags->pyramid,
+                  "folder of template pyramids written by `cascade train --pyramid`");
+  sub->add_option("--pyramid-levels", flags->pyramid_levels, "pyramid search height (default 3)");
   sub->add_option("--out", flags->out, "write the detections JSON here");
   sub->add_option("--overlay", flags->overlay,
                   "write a PNG of the frame with each detection's contour, id and score");

@@ -28,6 +28,9 @@ struct EvalFlags {
   std::string models;
   std::string objects;
   std::string refine;
+  std::string candidates;
+  std::string pyramid;
+  int pyramid_levels = 0;
   std::string out;
   std::string loaded_objects;
   int loaded_objects_images = 20;
@@ -74,6 +77,8 @@ void RunEval(const EvalFlags& f) {
   if (!f.common.config.empty())
     LoadOptionsFile(f.common.config, nullptr, nullptr, &options, nullptr, &batch.eval);
   if (!f.refine.empty()) options.refine = ParseRefineMode(f.refine);
+  if (!f.candidates.empty()) options.candidates = ParseCandidateSource(f.candidates);
+  if (f.pyramid_levels > 0) options.pyramid_levels = f.pyramid_levels;
   if (f.min_score >= 0) options.min_score = f.min_score;
   options.pso.seed = f.common.seed;
   if (f.no_vsd) batch.eval.compute_vsd = false;
@@ -103,6 +108,11 @@ void RunEval(const EvalFlags& f) {
   std::vector<int> ids;
   for (const ObjectEntry& o : db->objects) ids.push_back(o.obj_id);
   std::vector<ObjectModel> models = LoadObjectModels(models_dir, ids);
+  if (options.candidates != CandidateSource::kHashing) {
+    CASCADE_INPUT_CHECK(!f.pyramid.empty(),
+                        "--candidates " << ToString(options.candidates) << " needs --pyramid DIR");
+    batch.pyramids = LoadPyramids(f.pyramid, batch.objects.empty() ? ids : batch.objects);
+  }
 
   const BatchSummary s = RunBatchEvaluation(batch, db, std::move(models), options);
   if (f.common.quiet) return;
@@ -154,6 +164,12 @@ CASCADE_REGISTER_COMMAND(eval, 30) {
                   "comma-separated object ids to detect and evaluate (default: "
                   "all in the DB)");
   sub->add_option("--refine", flags->refine, "pose refinement: none (default), pso, pso+ceres");
+  sub->add_option("--candidates", flags->candidates,
+                  "candidate generation: hashing (default), pyramid or exhaustive (flat LINE2D); "
+                  "the last two need --pyramid");
+  sub->add_option("--pyramid", flags->pyramid,
+                  "folder of template pyramids written by `cascade train --pyramid`");
+  sub->add_option("--pyramid-levels", flags->pyramid_levels, "pyramid search height (default 3)");
   sub->add_option("--min-score", flags->min_score,
                   "detector score threshold (m / 4, default 0.8); precision and false "
                   "positives are counted at it");

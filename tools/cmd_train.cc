@@ -11,6 +11,7 @@
 #include "hashing/hashing.h"
 #include "io/config.h"
 #include "io/io.h"
+#include "render/render.h"
 
 namespace cascade::tools {
 namespace {
@@ -23,6 +24,7 @@ struct TrainFlags {
   std::string out;
   std::string camera;
   std::string sampler;
+  std::string pyramid;
   double step_deg = 0;  // 0 = keep the options' steps
   CommonFlags common;
   bool seed_given = false;
@@ -55,15 +57,17 @@ void RunTrain(const TrainFlags& f) {
   camera.Check(camera_file.empty() ? "Kinect v1 camera" : camera_file.string());
 
   Timer load_timer;
-  const std::vector<ObjectModel> models = LoadObjectModels(f.models, ParseIdList(f.objects, "--objects"));
+  const std::vector<ObjectModel> models =
+      LoadObjectModels(f.models, ParseIdList(f.objects, "--objects"));
   CASCADE_INPUT_CHECK(!models.empty(), f.models << ": no objects to train");
   const size_t per_object = SampleViewpoints(training.viewpoints).size();
   if (!f.common.quiet) {
-    std::printf("train: %zu objects x %zu viewpoints, camera fx %.1f fy %.1f (%s), models "
-                "loaded in %.1f s\n",
-                models.size(), per_object, camera.fx(), camera.fy(),
-                camera_file.empty() ? "Kinect v1" : camera_file.string().c_str(),
-                load_timer.ElapsedMs() / 1000);
+    std::printf(
+        "train: %zu objects x %zu viewpoints, camera fx %.1f fy %.1f (%s), models "
+        "loaded in %.1f s\n",
+        models.size(), per_object, camera.fx(), camera.fy(),
+        camera_file.empty() ? "Kinect v1" : camera_file.string().c_str(),
+        load_timer.ElapsedMs() / 1000);
     std::fflush(stdout);
   }
   ProgressBar bar("train", models.size() * per_object, !f.common.quiet);
@@ -76,6 +80,28 @@ void RunTrain(const TrainFlags& f) {
   Timer save_timer;
   SaveTemplateDb(f.out, db);
   const double save_s = save_timer.ElapsedMs() / 1000;
+  if (!f.pyramid.empty()) {
+    // One pose-space pyramid per object (pyramid/pyramid.h, the paper's grid by default).
+    fs::create_directories(f.pyramid);
+    Renderer renderer;
+    const PyramidOptions pyramid_options;
+    for (const ObjectModel& m : models) {
+      const int index = renderer.AddModel(m);
+      Timer pyramid_timer;
+      ProgressBar pbar("pyramid obj " + std::to_string(m.id),
+                       static_cast<size_t>(BuildPyramidLevels(pyramid_options.grid, 1)[0].size()),
+                       !f.common.quiet);
+      const TemplatePyramid pyramid = BuildTemplatePyramid(
+          m, renderer, index, camera, pyramid_options, [&](size_t n) { pbar.Advance(n); });
+      pbar.Finish();
+      const fs::path path = fs::path(f.pyramid) / PyramidFileName(m.id);
+      SaveTemplatePyramid(path, pyramid);
+      if (!f.common.quiet)
+        std::printf("  pyramid obj %2d: %zu templates, %zu levels in %.1f s -> %s\n", m.id,
+                    pyramid.templates.size(), pyramid.levels.size(),
+                    pyramid_timer.ElapsedMs() / 1000, path.c_str());
+    }
+  }
   if (!f.common.quiet) {
     for (const ObjectEntry& o : db.objects) {
       std::printf("  obj %2d: %u templates, diameter %.1f mm, Z_t %.1f mm, min depth edges %d%s\n",
@@ -83,11 +109,12 @@ void RunTrain(const TrainFlags& f) {
                   o.symmetric ? " (symmetric)" : "");
     }
     std::printf("  hashing: %s\n", report.hashing.Summary().c_str());
-    std::printf("train: %zu templates in %.1f s (render %.1f s, features %.1f s, hashing %.1f s); "
-                "wrote %s (%.1f MB) in %.2f s\n",
-                db.templates.size(), train_s, report.render_ms / 1000, report.features_ms / 1000,
-                report.hashing_ms / 1000, f.out.c_str(),
-                static_cast<double>(fs::file_size(f.out)) / 1e6, save_s);
+    std::printf(
+        "train: %zu templates in %.1f s (render %.1f s, features %.1f s, hashing %.1f s); "
+        "wrote %s (%.1f MB) in %.2f s\n",
+        db.templates.size(), train_s, report.render_ms / 1000, report.features_ms / 1000,
+        report.hashing_ms / 1000, f.out.c_str(), static_cast<double>(fs::file_size(f.out)) / 1e6,
+        save_s);
   }
 }
 
@@ -104,15 +131,20 @@ CASCADE_REGISTER_COMMAND(train, 10) {
   sub->add_option("--camera", flags->camera,
                   "camera.json of the test camera (default: camera.json next to the models "
                   "folder, else Kinect v1)");
+  sub->add_option("--pyramid", flags->pyramid,
+                  "also write each object's template pyramid (pose grid alpha 0-87 deg, beta "
+                  "0-355 deg, r 500-680 mm: 15,120 templates) into this folder, for "
+                  "`detect --candidates pyramid|exhaustive`");
   sub->add_option("--sampler", flags->sampler, "viewpoint sampler: grid (default) or icosphere");
   sub->add_option("--step-deg", flags->step_deg,
                   "one angular step (deg) for azimuth, elevation and in-plane rotation "
                   "(default 10: 2,916 templates per object)");
   AddCommonFlags(sub, &flags->common);
   sub->get_option("--config")
-      ->description("YAML file: its `training` (with `viewpoints`, `normals`, `gradients`) and "
-                    "`hashing` sections set the options; other sections are ignored here; "
-                    "command-line flags override it");
+      ->description(
+          "YAML file: its `training` (with `viewpoints`, `normals`, `gradients`) and "
+          "`hashing` sections set the options; other sections are ignored here; "
+          "command-line flags override it");
   sub->get_option("--seed")->each([flags](const std::string&) { flags->seed_given = true; });
   sub->callback([flags] { RunTrain(*flags); });
 }

@@ -325,7 +325,8 @@ BatchSummary RunBatchEvaluation(const BatchOptions& options, std::shared_ptr<con
   std::map<int, std::string> names;
   for (const ObjectModel& m : eval_models)
     if (!m.name.empty() && m.name.rfind("obj_", 0) != 0) names[m.id] = m.name;
-  const Detector detector(db, models, det_options);
+  Detector detector(db, models, det_options);
+  if (!options.pyramids.empty()) detector.SetPyramids(options.pyramids);
 
   // Running recall at the highlighted k_m over the images done so far (resumed included).
   const double km = options.eval.km_highlight;
@@ -425,7 +426,8 @@ BatchSummary RunBatchEvaluation(const BatchOptions& options, std::shared_ptr<con
       const std::vector<int> loaded(order.begin(), order.begin() + c);
       DetectorOptions o = detector_options;
       o.objects = loaded;
-      const Detector study(db, models, o);
+      Detector study(db, models, o);
+      if (!options.pyramids.empty()) study.SetPyramids(options.pyramids);
       size_t templates = 0;
       for (const Template& t : db->templates)
         templates += std::find(loaded.begin(), loaded.end(), t.obj_id) != loaded.end();

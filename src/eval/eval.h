@@ -49,6 +49,7 @@
 namespace cascade {
 
 class Renderer;
+struct TemplatePyramid;
 class Config;
 struct TemplateDb;
 struct DetectorOptions;
@@ -304,6 +305,8 @@ struct BatchOptions {
   int loaded_objects_max_images = 20;  // images per count (0 = all)
   EvalOptions eval;
   std::string templates_name;  // for the report
+  // Template pyramids for DetectorOptions::candidates pyramid / exhaustive (one per object).
+  std::vector<std::shared_ptr<const TemplatePyramid>> pyramids;
 };
 
 struct BatchSummary {

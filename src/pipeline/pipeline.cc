@@ -44,6 +44,25 @@ std::string ToString(RefineMode mode) {
   return "none";
 }
 
+std::string ToString(CandidateSource source) {
+  switch (source) {
+    case CandidateSource::kHashing:
+      return "hashing";
+    case CandidateSource::kPyramid:
+      return "pyramid";
+    case CandidateSource::kExhaustive:
+      return "exhaustive";
+  }
+  return "hashing";
+}
+
+CandidateSource ParseCandidateSource(const std::string& text) {
+  if (text == "hashing") return CandidateSource::kHashing;
+  if (text == "pyramid") return CandidateSource::kPyramid;
+  if (text == "exhaustive") return CandidateSource::kExhaustive;
+  throw InputError("candidates must be hashing, pyramid or exhaustive (got '" + text + "')");
+}
+
 RefineMode ParseRefineMode(const std::string& text) {
   if (text == "none") return RefineMode::kNone;
   if (text == "pso") return RefineMode::kPso;
@@ -66,6 +85,8 @@ void DetectorOptions::Check() const {
                                                    << depth_probe_margin << ")");
   CASCADE_INPUT_CHECK(depth_gate >= 0 && depth_gate <= 3,
                       "hashing.depth_gate must be in [0, 3] (got " << depth_gate << ")");
+  CASCADE_INPUT_CHECK(pyramid_levels >= 1 && pyramid_levels <= 10,
+                      "detect.pyramid_levels must be in [1, 10] (got " << pyramid_levels << ")");
   CASCADE_INPUT_CHECK(min_score >= 0 && min_score <= 1,
                       "detect.min_score must be in [0, 1] (got " << min_score << ")");
   CASCADE_INPUT_CHECK(max_detections >= 0,
@@ -113,6 +134,14 @@ void ApplyConfig(const Config& config, DetectorOptions* o) {
   detect.Get("min_score", &o->min_score);
   detect.Get("max_detections", &o->max_detections);
   detect.Get("objects", &o->objects);
+  detect.Get("pyramid_levels", &o->pyramid_levels);
+  std::string candidates = ToString(o->candidates);
+  detect.Get("candidates", &candidates);
+  try {
+    o->candidates = ParseCandidateSource(candidates);
+  } catch (const InputError& e) {
+    throw InputError(config.name() + ": key 'detect.candidates': " + e.what());
+  }
   std::string refine = ToString(o->refine);
   detect.Get("refine", &refine);
   try {
@@ -190,22 +219,6 @@ Detector::Detector(std::shared_ptr<const TemplateDb> db, std::vector<ObjectModel
   }
 }
 
-Detector::~Detector() = default;
-
-const ObjectModel* Detector::Model(int obj_id) const {
-  for (const ObjectModel& m : models_)
-    if (m.id == obj_id) return &m;
-  return nullptr;
-}
-
-int Detector::RenderIndex(int obj_id) const {
-  for (size_t i = 0; i < models_.size(); ++i)
-    if (models_[i].id == obj_id) return render_index_[i];
-  return -1;
-}
-
-const Renderer& Detector::renderer() const { return *renderer_; }
-
 namespace {
 
 double FocalRatio(const Camera& frame, const Camera& templates) {
@@ -238,6 +251,155 @@ cv::Mat FillSmallHoles(const cv::Mat& depth) {
 }
 
 }  // namespace
+
+Detector::~Detector() = default;
+
+void Detector::SetPyramids(std::vector<std::shared_ptr<const TemplatePyramid>> pyramids) {
+  pyramids_.assign(db_->objects.size(), nullptr);
+  for (auto& p : pyramids) {
+    CASCADE_CHECK(p != nullptr, "SetPyramids: null pyramid");
+    int index = -1;
+    for (size_t k = 0; k < db_->objects.size(); ++k)
+      if (db_->objects[k].obj_id == p->obj_id) index = static_cast<int>(k);
+    CASCADE_INPUT_CHECK(
+        index >= 0, "the pyramid of object " << p->obj_id << " has no object in the template DB");
+    CASCADE_INPUT_CHECK(Model(p->obj_id) != nullptr, "pyramid candidates need the mesh of object "
+                                                         << p->obj_id << " (give --models)");
+    pyramids_[index] = std::move(p);
+  }
+  std::lock_guard<std::mutex> lock(verify_cache_mutex_);
+  verify_cache_.clear();
+}
+
+std::shared_ptr<const Template> Detector::PyramidVerifyTemplate(int object, int template_id) const {
+  {
+    std::lock_guard<std::mutex> lock(verify_cache_mutex_);
+    auto it = verify_cache_.find({object, template_id});
+    if (it != verify_cache_.end()) return it->second;
+  }
+  const TemplatePyramid& pyramid = *pyramids_[object];
+  const PyramidTemplate& pt = pyramid.templates[template_id];
+  // A crop around the principal point (where the object's centre projects) that holds the
+  // template's features with a margin: the object at r is rendered at its true size.
+  int reach = 0;
+  for (int v : {pt.min_dx, pt.max_dx, pt.min_dy, pt.max_dy}) reach = std::max(reach, std::abs(v));
+  TrainingOptions training = db_->training;
+  training.template_size = std::max(32, 2 * reach + 12);
+  cv::Point offset;
+  const Camera crop = TemplateCamera(pyramid.camera, training.template_size, &offset);
+  RenderOptions render_options;
+  render_options.outputs = kRenderDepth | kRenderMask | kRenderColor;
+  const Rendering r = renderer_->Render(RenderIndex(pyramid.obj_id), pt.cam_from_model, crop,
+                                        RenderRegion::Full(), render_options);
+  auto t = std::make_shared<Template>();
+  t->obj_id = pyramid.obj_id;
+  t->view_index = template_id;
+  t->cam_from_model = pt.cam_from_model;
+  t->z_t = pt.radius;
+  t->center = cv::Point2f(static_cast<float>(crop.cx()), static_cast<float>(crop.cy()));
+  t->offset = offset;
+  ExtractTemplateFeatures({r.depth, r.mask, r.color}, crop, training, db_->theta_e, t.get());
+  std::lock_guard<std::mutex> lock(verify_cache_mutex_);
+  verify_cache_[{object, template_id}] = t;
+  return t;
+}
+
+std::vector<Candidate> Detector::PyramidCandidates(const RgbdFrame& frame,
+                                                   const SceneFeatures& scene,
+                                                   StageStats* stats) const {
+  const TemplateDb& db = *db_;
+  std::vector<Candidate> all;
+  const bool exhaustive = options_.candidates == CandidateSource::kExhaustive;
+  Timer timer;
+  struct Match {
+    int object;
+    PyramidMatch match;
+  };
+  std::vector<Match> matches;
+  for (size_t k = 0; k < db.objects.size(); ++k) {
+    if (!object_enabled_[k]) continue;
+    CASCADE_INPUT_CHECK(k < pyramids_.size() && pyramids_[k] != nullptr,
+                        "candidates " << ToString(options_.candidates) << ": no pyramid for object "
+                                      << db.objects[k].obj_id << " (give --pyramid)");
+    const TemplatePyramid& pyramid = *pyramids_[k];
+    const double ratio = FocalRatio(frame.camera, pyramid.camera);
+    CASCADE_INPUT_CHECK(std::abs(ratio - 1.0) < 0.02,
+                        frame.name << ": the pyramid of object " << pyramid.obj_id
+                                   << " was rendered for focal length " << pyramid.camera.fx()
+                                   << " px, the frame has " << frame.camera.fx()
+                                   << " px (pyramid candidates need the same camera)");
+    PyramidSearchOptions search = pyramid.options.search;
+    search.num_levels =
+        std::min<int>(options_.pyramid_levels, static_cast<int>(pyramid.levels.size()));
+    search.max_results = options_.max_candidates;
+    PyramidMatchStats match_stats;
+    const std::vector<PyramidMatch> found =
+        exhaustive ? MatchExhaustive(pyramid, frame, search, &match_stats)
+                   : MatchPyramid(pyramid, frame, search, &match_stats);
+    stats->windows += match_stats.templates_matched;
+    for (const PyramidMatch& m : found) matches.push_back({static_cast<int>(k), m});
+  }
+  stats->after_prefilter = stats->after_depth_gate = stats->windows;
+  stats->candidates = static_cast<long long>(matches.size());
+  stats->hashing_ms = timer.ElapsedMs();
+
+  // Verification of each match with a template rendered at its grid pose, placed so that the
+  // object's centre falls on the matched anchor.
+  timer.Restart();
+  std::vector<std::shared_ptr<const Template>> templates(matches.size());
+  for (size_t i = 0; i < matches.size(); ++i)
+    templates[i] = PyramidVerifyTemplate(matches[i].object, matches[i].match.template_id);
+  long long failed[6] = {0, 0, 0, 0, 0, 0};
+  for (size_t i = 0; i < matches.size(); ++i) {
+    const Template& t = *templates[i];
+    const ObjectEntry& object = db.objects[matches[i].object];
+    WindowPlacement placement;
+    placement.scale = 1.0;
+    placement.focal_ratio = 1.0;
+    placement.spread = SpreadFor(1.0);
+    placement.x0 = static_cast<int>(std::lround(matches[i].match.position.x - t.center.x));
+    placement.y0 = static_cast<int>(std::lround(matches[i].match.position.y - t.center.y));
+    const VerifyResult r = VerifyCandidate(scene, t, object.diameter, placement, options_.verify);
+    if (!r.passed) {
+      if (r.failed_test >= 1 && r.failed_test <= 6) ++failed[r.failed_test - 1];
+      continue;
+    }
+    Candidate c;
+    c.obj_id = object.obj_id;
+    c.template_id = static_cast<uint32_t>(matches[i].match.template_id);
+    c.placement = placement;
+    const cv::Point2d tl = placement.Map(t.mask_box.x - 0.5, t.mask_box.y - 0.5);
+    const cv::Point2d br = placement.Map(t.mask_box.x + t.mask_box.width - 0.5,
+                                         t.mask_box.y + t.mask_box.height - 0.5);
+    c.bbox = cv::Rect(cv::Point(static_cast<int>(std::lround(tl.x + 0.5)),
+                                static_cast<int>(std::lround(tl.y + 0.5))),
+                      cv::Point(static_cast<int>(std::lround(br.x + 0.5)),
+                                static_cast<int>(std::lround(br.y + 0.5))));
+    c.score = r.score;
+    c.nms_score = r.score * t.area;
+    c.measured_distance = r.measured_distance;
+    c.verify_template = templates[i];
+    all.push_back(c);
+  }
+  std::copy(failed, failed + 6, stats->failed);
+  stats->verified = static_cast<long long>(all.size());
+  stats->verify_ms = timer.ElapsedMs();
+  return all;
+}
+
+const ObjectModel* Detector::Model(int obj_id) const {
+  for (const ObjectModel& m : models_)
+    if (m.id == obj_id) return &m;
+  return nullptr;
+}
+
+int Detector::RenderIndex(int obj_id) const {
+  for (size_t i = 0; i < models_.size(); ++i)
+    if (models_[i].id == obj_id) return render_index_[i];
+  return -1;
+}
+
+const Renderer& Detector::renderer() const { return *renderer_; }
 
 std::vector<double> Detector::ScalesFor(const RgbdFrame& frame) const {
   const ScaleOptions& o = options_.scales;
@@ -312,7 +474,10 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
   }
 
   // Scales and the spread sizes they need.
-  out.scales = ScalesFor(frame);
+  // The pyramid's templates are matched at the scale they were rendered at (their radius
+  // dimension covers the distances).
+  out.scales = options_.candidates == CandidateSource::kHashing ? ScalesFor(frame)
+                                                                : std::vector<double>{1.0};
   out.stats.scales = static_cast<int>(out.scales.size());
   std::vector<int> spreads;
   for (double s : out.scales) spreads.push_back(SpreadFor(s));
@@ -346,172 +511,177 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
   }
   out.stats.features_ms = timer.ElapsedMs();
 
-  // Windows and the pre-filter.
-  timer.Restart();
-  std::vector<Window> windows;
-  for (size_t si = 0; si < out.scales.size(); ++si) {
-    const double s = out.scales[si];
-    const int side = static_cast<int>(std::lround(tsize * s));
-    const int step = WindowStep(s);
-    const double needed = MinWindowEdges(min_template_edges_, s, options_.prefilter);
-    for (int y0 = 0; y0 + side <= frame.camera.height; y0 += step) {
-      for (int x0 = 0; x0 + side <= frame.camera.width; x0 += step) {
-        ++out.stats.windows;
-        const int edges = counters[si].Count(cv::Rect(x0, y0, side, side));
-        if (edges >= needed) windows.push_back({x0, y0, static_cast<int>(si), edges});
+  std::vector<Candidate> all;
+  if (options_.candidates != CandidateSource::kHashing) {
+    all = PyramidCandidates(frame, scene, &out.stats);
+  } else {
+    // Windows and the pre-filter.
+    timer.Restart();
+    std::vector<Window> windows;
+    for (size_t si = 0; si < out.scales.size(); ++si) {
+      const double s = out.scales[si];
+      const int side = static_cast<int>(std::lround(tsize * s));
+      const int step = WindowStep(s);
+      const double needed = MinWindowEdges(min_template_edges_, s, options_.prefilter);
+      for (int y0 = 0; y0 + side <= frame.camera.height; y0 += step) {
+        for (int x0 = 0; x0 + side <= frame.camera.width; x0 += step) {
+          ++out.stats.windows;
+          const int edges = counters[si].Count(cv::Rect(x0, y0, side, side));
+          if (edges >= needed) windows.push_back({x0, y0, static_cast<int>(si), edges});
+        }
       }
     }
-  }
-  out.stats.after_prefilter = static_cast<long long>(windows.size());
-  out.stats.prefilter_ms = timer.ElapsedMs();
+    out.stats.after_prefilter = static_cast<long long>(windows.size());
+    out.stats.prefilter_ms = timer.ElapsedMs();
 
-  // Depth gate and hashing votes per window.
-  timer.Restart();
-  const std::vector<cv::Point> grid_points = GridPoints(tsize, grid_size);
-  HashingOptions vote_options = db.hashing;
-  vote_options.min_votes = options_.min_votes;
-  vote_options.max_candidates = options_.max_candidates;
-  vote_options.depth_probe_margin = options_.depth_probe_margin;
-  // Per scale and enabled object: the depth band of the gate.
-  struct GateBand {
-    int object;
-    float lo, hi;
-    double needed_edges;  // the pre-filter's threshold for this object
-  };
-  std::vector<std::vector<GateBand>> bands(out.scales.size());
-  for (size_t si = 0; si < out.scales.size(); ++si) {
-    const double sqrt_f = std::sqrt(options_.scales.factor);
-    for (size_t k = 0; k < db.objects.size(); ++k) {
-      if (!object_enabled_[k]) continue;
-      const ObjectEntry& e = db.objects[k];
-      const double z_e = ratio * e.z_t / out.scales[si];
-      const double slack = options_.depth_gate * e.bounding_radius;
-      bands[si].push_back(
-          {static_cast<int>(k), static_cast<float>(z_e / sqrt_f - slack),
-           static_cast<float>(z_e * sqrt_f + slack),
-           MinWindowEdges(e.min_depth_edge_count, out.scales[si], options_.prefilter)});
+    // Depth gate and hashing votes per window.
+    timer.Restart();
+    const std::vector<cv::Point> grid_points = GridPoints(tsize, grid_size);
+    HashingOptions vote_options = db.hashing;
+    vote_options.min_votes = options_.min_votes;
+    vote_options.max_candidates = options_.max_candidates;
+    vote_options.depth_probe_margin = options_.depth_probe_margin;
+    // Per scale and enabled object: the depth band of the gate.
+    struct GateBand {
+      int object;
+      float lo, hi;
+      double needed_edges;  // the pre-filter's threshold for this object
+    };
+    std::vector<std::vector<GateBand>> bands(out.scales.size());
+    for (size_t si = 0; si < out.scales.size(); ++si) {
+      const double sqrt_f = std::sqrt(options_.scales.factor);
+      for (size_t k = 0; k < db.objects.size(); ++k) {
+        if (!object_enabled_[k]) continue;
+        const ObjectEntry& e = db.objects[k];
+        const double z_e = ratio * e.z_t / out.scales[si];
+        const double slack = options_.depth_gate * e.bounding_radius;
+        bands[si].push_back(
+            {static_cast<int>(k), static_cast<float>(z_e / sqrt_f - slack),
+             static_cast<float>(z_e * sqrt_f + slack),
+             MinWindowEdges(e.min_depth_edge_count, out.scales[si], options_.prefilter)});
+      }
     }
-  }
-  // The central grid points: the middle half of the grid in each direction.
-  std::vector<int> central;
-  for (int r = grid_size / 4; r < grid_size - grid_size / 4; ++r)
-    for (int c = grid_size / 4; c < grid_size - grid_size / 4; ++c)
-      central.push_back(r * grid_size + c);
-  std::vector<std::vector<VoteCandidate>> votes(windows.size());
-  long long candidate_count = 0, gated = 0;
+    // The central grid points: the middle half of the grid in each direction.
+    std::vector<int> central;
+    for (int r = grid_size / 4; r < grid_size - grid_size / 4; ++r)
+      for (int c = grid_size / 4; c < grid_size - grid_size / 4; ++c)
+        central.push_back(r * grid_size + c);
+    std::vector<std::vector<VoteCandidate>> votes(windows.size());
+    long long candidate_count = 0, gated = 0;
 #pragma omp parallel reduction(+ : candidate_count, gated)
-  {
-    VoteScratch scratch;
-    std::vector<GridSample> grid(grid_points.size());
-    std::vector<uint8_t> allowed(db.objects.size(), 0);
-    std::vector<std::pair<uint32_t, uint32_t>> ranges;
-    ranges.reserve(db.objects.size());
-    VoteFilter filter{template_object_.data(), allowed.data()};
+    {
+      VoteScratch scratch;
+      std::vector<GridSample> grid(grid_points.size());
+      std::vector<uint8_t> allowed(db.objects.size(), 0);
+      std::vector<std::pair<uint32_t, uint32_t>> ranges;
+      ranges.reserve(db.objects.size());
+      VoteFilter filter{template_object_.data(), allowed.data()};
 #pragma omp for schedule(dynamic, 16)
+      for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
+        const Window& win = windows[w];
+        const double s = out.scales[win.scale_index];
+        const WindowPlacement placement{win.x0, win.y0, s, ratio, SpreadFor(s)};
+        for (size_t g = 0; g < grid_points.size(); ++g) {
+          const cv::Point2d p = placement.Map(grid_points[g].x, grid_points[g].y);
+          const int u = std::clamp(static_cast<int>(std::lround(p.x)), 0, scene.depth.cols - 1);
+          const int v = std::clamp(static_cast<int>(std::lround(p.y)), 0, scene.depth.rows - 1);
+          GridSample& sample = grid[g];
+          sample.depth = scene.depth.at<float>(v, u);
+          sample.normal_bin = scene.normal_bins.at<uint8_t>(v, u);
+          sample.alt_normal_bin = scene.normal_alt_bins.at<uint8_t>(v, u);
+          sample.valid = sample.depth > 0 && sample.normal_bin != kInvalidBin;
+          if (!sample.valid) sample.depth = 0;
+        }
+        bool any = false;
+        if (options_.depth_gate > 0) {
+          float depths[144];
+          int n = 0;
+          for (int g : central)
+            if (grid[g].valid && n < 144) depths[n++] = grid[g].depth;
+          const float mid =
+              n > 0 ? (std::nth_element(depths, depths + n / 2, depths + n), depths[n / 2]) : 0.0f;
+          for (const GateBand& band : bands[win.scale_index]) {
+            allowed[band.object] =
+                n > 0 && mid >= band.lo && mid <= band.hi && win.edges >= band.needed_edges;
+            any |= allowed[band.object] != 0;
+          }
+        } else {
+          for (const GateBand& band : bands[win.scale_index]) {
+            allowed[band.object] = win.edges >= band.needed_edges;
+            any |= allowed[band.object] != 0;
+          }
+        }
+        // The template id ranges of the allowed objects, neighbours merged.
+        ranges.clear();
+        for (const GateBand& band : bands[win.scale_index]) {
+          if (!allowed[band.object]) continue;
+          const ObjectEntry& e = db.objects[band.object];
+          const uint32_t first = e.first_template, end = e.first_template + e.num_templates;
+          if (!ranges.empty() && ranges.back().second == first) {
+            ranges.back().second = end;
+          } else {
+            ranges.emplace_back(first, end);
+          }
+        }
+        filter.ranges = ranges.data();
+        filter.num_ranges = static_cast<int>(ranges.size());
+        if (!any) continue;
+        ++gated;
+        std::vector<VoteCandidate> c = Vote(db.tables, grid, vote_options, &scratch, &filter);
+        candidate_count += static_cast<long long>(c.size());
+        votes[w] = std::move(c);
+      }
+    }
+    out.stats.after_depth_gate = gated;
+    out.stats.candidates = candidate_count;
+    out.stats.hashing_ms = timer.ElapsedMs();
+
+    // Verification.
+    timer.Restart();
+    std::vector<std::vector<Candidate>> verified(windows.size());
+    long long f1 = 0, f2 = 0, f3 = 0, f4 = 0, f5 = 0, f6 = 0;
+#pragma omp parallel for schedule(dynamic, 8) reduction(+ : f1, f2, f3, f4, f5, f6)
     for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
       const Window& win = windows[w];
       const double s = out.scales[win.scale_index];
       const WindowPlacement placement{win.x0, win.y0, s, ratio, SpreadFor(s)};
-      for (size_t g = 0; g < grid_points.size(); ++g) {
-        const cv::Point2d p = placement.Map(grid_points[g].x, grid_points[g].y);
-        const int u = std::clamp(static_cast<int>(std::lround(p.x)), 0, scene.depth.cols - 1);
-        const int v = std::clamp(static_cast<int>(std::lround(p.y)), 0, scene.depth.rows - 1);
-        GridSample& sample = grid[g];
-        sample.depth = scene.depth.at<float>(v, u);
-        sample.normal_bin = scene.normal_bins.at<uint8_t>(v, u);
-        sample.alt_normal_bin = scene.normal_alt_bins.at<uint8_t>(v, u);
-        sample.valid = sample.depth > 0 && sample.normal_bin != kInvalidBin;
-        if (!sample.valid) sample.depth = 0;
-      }
-      bool any = false;
-      if (options_.depth_gate > 0) {
-        float depths[144];
-        int n = 0;
-        for (int g : central)
-          if (grid[g].valid && n < 144) depths[n++] = grid[g].depth;
-        const float mid =
-            n > 0 ? (std::nth_element(depths, depths + n / 2, depths + n), depths[n / 2]) : 0.0f;
-        for (const GateBand& band : bands[win.scale_index]) {
-          allowed[band.object] =
-              n > 0 && mid >= band.lo && mid <= band.hi && win.edges >= band.needed_edges;
-          any |= allowed[band.object] != 0;
+      for (const VoteCandidate& vc : votes[w]) {
+        const Template& t = db.templates[vc.template_id];
+        const ObjectEntry& object = db.objects[template_object_[vc.template_id]];
+        const VerifyResult r =
+            VerifyCandidate(scene, t, object.diameter, placement, options_.verify);
+        if (!r.passed) {
+          f1 += r.failed_test == 1;
+          f2 += r.failed_test == 2;
+          f3 += r.failed_test == 3;
+          f4 += r.failed_test == 4;
+          f5 += r.failed_test == 5;
+          f6 += r.failed_test == 6;
+          continue;
         }
-      } else {
-        for (const GateBand& band : bands[win.scale_index]) {
-          allowed[band.object] = win.edges >= band.needed_edges;
-          any |= allowed[band.object] != 0;
-        }
+        Candidate c;
+        c.obj_id = object.obj_id;
+        c.template_id = vc.template_id;
+        c.placement = placement;
+        const cv::Point2d tl = placement.Map(t.mask_box.x - 0.5, t.mask_box.y - 0.5);
+        const cv::Point2d br = placement.Map(t.mask_box.x + t.mask_box.width - 0.5,
+                                             t.mask_box.y + t.mask_box.height - 0.5);
+        c.bbox = cv::Rect(cv::Point(static_cast<int>(std::lround(tl.x + 0.5)),
+                                    static_cast<int>(std::lround(tl.y + 0.5))),
+                          cv::Point(static_cast<int>(std::lround(br.x + 0.5)),
+                                    static_cast<int>(std::lround(br.y + 0.5))));
+        c.score = r.score;
+        c.nms_score = r.score * t.area * placement.scale;
+        c.measured_distance = r.measured_distance;
+        verified[w].push_back(c);
       }
-      // The template id ranges of the allowed objects, neighbours merged.
-      ranges.clear();
-      for (const GateBand& band : bands[win.scale_index]) {
-        if (!allowed[band.object]) continue;
-        const ObjectEntry& e = db.objects[band.object];
-        const uint32_t first = e.first_template, end = e.first_template + e.num_templates;
-        if (!ranges.empty() && ranges.back().second == first) {
-          ranges.back().second = end;
-        } else {
-          ranges.emplace_back(first, end);
-        }
-      }
-      filter.ranges = ranges.data();
-      filter.num_ranges = static_cast<int>(ranges.size());
-      if (!any) continue;
-      ++gated;
-      std::vector<VoteCandidate> c = Vote(db.tables, grid, vote_options, &scratch, &filter);
-      candidate_count += static_cast<long long>(c.size());
-      votes[w] = std::move(c);
     }
+    for (auto& v : verified) all.insert(all.end(), v.begin(), v.end());
+    out.stats.verified = static_cast<long long>(all.size());
+    const long long failed[6] = {f1, f2, f3, f4, f5, f6};
+    std::copy(failed, failed + 6, out.stats.failed);
+    out.stats.verify_ms = timer.ElapsedMs();
   }
-  out.stats.after_depth_gate = gated;
-  out.stats.candidates = candidate_count;
-  out.stats.hashing_ms = timer.ElapsedMs();
-
-  // Verification.
-  timer.Restart();
-  std::vector<std::vector<Candidate>> verified(windows.size());
-  long long f1 = 0, f2 = 0, f3 = 0, f4 = 0, f5 = 0, f6 = 0;
-#pragma omp parallel for schedule(dynamic, 8) reduction(+ : f1, f2, f3, f4, f5, f6)
-  for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
-    const Window& win = windows[w];
-    const double s = out.scales[win.scale_index];
-    const WindowPlacement placement{win.x0, win.y0, s, ratio, SpreadFor(s)};
-    for (const VoteCandidate& vc : votes[w]) {
-      const Template& t = db.templates[vc.template_id];
-      const ObjectEntry& object = db.objects[template_object_[vc.template_id]];
-      const VerifyResult r = VerifyCandidate(scene, t, object.diameter, placement, options_.verify);
-      if (!r.passed) {
-        f1 += r.failed_test == 1;
-        f2 += r.failed_test == 2;
-        f3 += r.failed_test == 3;
-        f4 += r.failed_test == 4;
-        f5 += r.failed_test == 5;
-        f6 += r.failed_test == 6;
-        continue;
-      }
-      Candidate c;
-      c.obj_id = object.obj_id;
-      c.template_id = vc.template_id;
-      c.placement = placement;
-      const cv::Point2d tl = placement.Map(t.mask_box.x - 0.5, t.mask_box.y - 0.5);
-      const cv::Point2d br = placement.Map(t.mask_box.x + t.mask_box.width - 0.5,
-                                           t.mask_box.y + t.mask_box.height - 0.5);
-      c.bbox = cv::Rect(cv::Point(static_cast<int>(std::lround(tl.x + 0.5)),
-                                  static_cast<int>(std::lround(tl.y + 0.5))),
-                        cv::Point(static_cast<int>(std::lround(br.x + 0.5)),
-                                  static_cast<int>(std::lround(br.y + 0.5))));
-      c.score = r.score;
-      c.nms_score = r.score * t.area * placement.scale;
-      c.measured_distance = r.measured_distance;
-      verified[w].push_back(c);
-    }
-  }
-  std::vector<Candidate> all;
-  for (auto& v : verified) all.insert(all.end(), v.begin(), v.end());
-  out.stats.verified = static_cast<long long>(all.size());
-  const long long failed[6] = {f1, f2, f3, f4, f5, f6};
-  std::copy(failed, failed + 6, out.stats.failed);
-  out.stats.verify_ms = timer.ElapsedMs();
 
   // NMS (deterministic: candidates are in window order, ties broken by template id).
   timer.Restart();
@@ -523,8 +693,8 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     kept.resize(options_.max_detections);
   out.stats.after_nms = static_cast<long long>(kept.size());
   for (const Candidate& c : kept) {
-    const Template& t = db.templates[c.template_id];
-    const ObjectEntry& object = db.objects[template_object_[c.template_id]];
+    const Template& t = c.verify_template ? *c.verify_template : db.templates[c.template_id];
+    const ObjectEntry& object = *db.FindObject(c.obj_id);
     Detection d;
     d.obj_id = c.obj_id;
     d.score = c.score;

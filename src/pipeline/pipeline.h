@@ -3,7 +3,9 @@
 // 2015, Fig. 2). Per-stage counts and timings are reported for every frame.
 #pragma once
 
+#include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -14,6 +16,7 @@
 #include "hashing/hashing.h"
 #include "prefilter/prefilter.h"
 #include "pso/pso.h"
+#include "pyramid/pyramid.h"
 #include "verify/verify.h"
 
 namespace cascade {
@@ -41,6 +44,13 @@ struct ScaleOptions {
 
   void Check() const;
 };
+
+// Where the candidates of verification come from: the hashing vote over sliding windows (the
+// paper), the hierarchical template pyramid of pyramid/pyramid.h, or flat LINE2D over all of
+// its level-1 templates (the baseline). "hashing", "pyramid", "exhaustive".
+enum class CandidateSource { kHashing, kPyramid, kExhaustive };
+std::string ToString(CandidateSource source);
+CandidateSource ParseCandidateSource(const std::string& text);
 
 enum class RefineMode { kNone, kPso, kPsoCeres };
 // "none", "pso", "pso+ceres"; ParseRefineMode throws InputError for anything else.
@@ -75,6 +85,11 @@ struct DetectorOptions {
   double min_score = 0.8;
   int max_detections = 0;    // 0 = all; else the best ones after NMS
   std::vector<int> objects;  // obj_ids to detect (empty = all in the DB)
+  // Candidate generation. With the pyramid (or exhaustive LINE2D) every enabled object needs a
+  // pyramid (Detector::SetPyramids) and its mesh: each match is verified by tests I-VI with a
+  // template rendered at the matched grid pose (cached), then NMS and refinement as usual.
+  CandidateSource candidates = CandidateSource::kHashing;
+  int pyramid_levels = 3;  // search height (the paper's set-up: 3)
   RefineMode refine = RefineMode::kNone;
   PsoOptions pso = PsoOptions::Fast();
 
@@ -133,6 +148,11 @@ class Detector {
 
   DetectionOutput Detect(const RgbdFrame& frame) const;
 
+  // Pyramids for candidates pyramid / exhaustive, one per object of the DB (TemplatePyramid::
+  // obj_id; a second one for an object replaces the first). Throws InputError for an object not
+  // in the DB or without its mesh.
+  void SetPyramids(std::vector<std::shared_ptr<const TemplatePyramid>> pyramids);
+
   const TemplateDb& db() const { return *db_; }
   const DetectorOptions& options() const { return options_; }
   // The model of obj_id (nullptr when not given), its renderer index and the renderer.
@@ -155,6 +175,15 @@ class Detector {
   std::vector<bool> object_enabled_;       // per db object
   std::vector<uint16_t> template_object_;  // db object index per template
   int min_template_edges_ = 0;
+  std::vector<std::shared_ptr<const TemplatePyramid>> pyramids_;  // per db object, may be null
+  // Verification templates of pyramid grid poses, rendered on first use: (object, template id).
+  mutable std::mutex verify_cache_mutex_;
+  mutable std::map<std::pair<int, int>, std::shared_ptr<const Template>> verify_cache_;
+
+  std::shared_ptr<const Template> PyramidVerifyTemplate(int object, int template_id) const;
+  // The pyramid path of Detect: verified candidates from the pyramid matches of every object.
+  std::vector<Candidate> PyramidCandidates(const RgbdFrame& frame, const SceneFeatures& scene,
+                                           StageStats* stats) const;
 };
 
 }  // namespace cascade

@@ -17,6 +17,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <vector>
 
@@ -146,6 +147,8 @@ struct Candidate {
   double score = 0.0;      // m / 4
   double nms_score = 0.0;  // r = m a s (a: template mask area)
   double measured_distance = 0.0;
+  // The verified template when it is not one of the DB's (the pyramid's grid poses).
+  std::shared_ptr<const Template> verify_template;
 };
 
 struct NmsOptions {

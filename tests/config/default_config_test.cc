@@ -36,6 +36,8 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   d.min_score = -1;
   d.normal_probe_margin = -1;
   d.depth_gate = -1;
+  d.pyramid_levels = 99;
+  d.candidates = CandidateSource::kExhaustive;
   d.verify.silhouette_fraction = -1;
   d.verify.silhouette_edge = -1;
   d.verify.test_silhouette = false;
@@ -91,6 +93,8 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_NEAR(d.normal_probe_margin, d0.normal_probe_margin, 1e-12);
   EXPECT_DOUBLE_EQ(d.depth_probe_margin, d0.depth_probe_margin);
   EXPECT_DOUBLE_EQ(d.depth_gate, d0.depth_gate);
+  EXPECT_EQ(d.pyramid_levels, d0.pyramid_levels);
+  EXPECT_TRUE(d.candidates == d0.candidates);
   EXPECT_DOUBLE_EQ(d.verify.silhouette_fraction, d0.verify.silhouette_fraction);
   EXPECT_DOUBLE_EQ(d.verify.silhouette_edge, d0.verify.silhouette_edge);
   EXPECT_EQ(d.verify.test_silhouette, d0.verify.test_silhouette);
