@@ -70,7 +70,7 @@ verify:                        # verify/verify.h VerifyOptions (paper Sec. III-C
   hue_tolerance: 15.0          # test V, OpenCV hue units (0..180)
   min_saturation: 60           # test V: below this a colour counts as achromatic
   min_value: 40
-  silhouette_fraction: 0.2     # test VI (not in the paper): contour points on depth edges
+  silhouette_fraction: 0.1     # test VI (not in the paper): contour points on depth edges
   silhouette_edge: 6.0         # test VI: mm per pixel step of a depth edge (at 1 m)
   test_size: true              # I
   test_normals: true           # II

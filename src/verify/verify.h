@@ -50,7 +50,7 @@ struct VerifyOptions {
   // bigger box, a side of another object) that mimics a template's normals and gradients does not.
   // Scene edges: DepthEdges at silhouette_edge mm per pixel step, scaled with the depth beyond
   // the pre-filter's reference depth, on the pre-filter's smoothed depth. Not added to the score.
-  double silhouette_fraction = 0.2;
+  double silhouette_fraction = 0.1;
   double silhouette_edge = 6.0;  // mm
   // Each test can be switched off (it then neither rejects nor adds to the score).
   bool test_silhouette = true;
