@@ -14,7 +14,7 @@ set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O3 -g -DNDEBUG")
 option(CASCADE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CASCADE_BUILD_BENCH "Build the benchmarks under bench/" ON)
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d rgbd surface_matching)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
 find_package(embree 3 REQUIRED)
@@ -36,7 +36,7 @@ function(cascade_add_library name)
   set_target_properties(cascade_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endfunction()
 
-set(CASCADE_MODULES core io render synth templates prefilter hashing pyramid verify pso pipeline eval)
+set(CASCADE_MODULES core io render synth templates prefilter hashing pyramid verify pso pipeline eval peers)
 add_subdirectory(src)
 add_subdirectory(tools)
 

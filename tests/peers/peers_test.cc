@@ -1,0 +1,109 @@
+// The peer benchmark's core on a few synthetic frames of one LM-O object with coarse templates:
+// every method (cascade with hashing and with the pyramid, cv::linemod with and without PSO,
+// cv::ppf_match_3d) returns poses on the same frames, and the report files are written.
+#include "peers/peers.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <string>
+
+#include "io/io.h"
+#include "synth/synth.h"
+
+namespace cascade {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double kDeg = M_PI / 180;
+
+TEST(Peers, EveryMethodReturnsPosesAndTheReportIsWritten) {
+  const fs::path models = fs::path(CASCADE_SHARED_DATA_DIR) / "lmo" / "models";
+  if (!fs::exists(models)) GTEST_SKIP() << "LM-O models not found at " << models;
+  const fs::path root = fs::path(CASCADE_TEST_OUTPUT_DIR) / "peers";
+  fs::remove_all(root);
+
+  SynthOptions so;
+  so.models_dir = models;
+  so.object_ids = {1};
+  so.num_scenes = 1;
+  so.frames_per_scene = 3;
+  so.targets_per_scene = 1;
+  so.upright = true;
+  so.distractor_parts = 0;
+  so.distractor_boxes = 1;
+  so.distractor_cylinders = 1;
+  so.max_occlusion = 0.1;
+  so.camera_distance_min_mm = 580;
+  so.camera_distance_max_mm = 640;
+  so.camera_elevation_min_deg = 35;
+  so.camera_elevation_max_deg = 60;
+  so.texture_contrast = 0.1;
+  so.seed = 3;
+  so.progress = false;
+  Synthesizer synth(so);
+  ASSERT_EQ(synth.WriteDataset(root / "dataset"), 3);
+
+  const std::vector<PeerFrame> frames = LoadPeerFrames(root / "dataset", {1}, 3);
+  ASSERT_EQ(frames.size(), 3u);
+  const std::vector<ObjectModel> loaded = LoadObjectModels(models, {1});
+
+  PeerOptions o;
+  ViewpointOptions& v = o.training.viewpoints;
+  v.azimuth_step = v.elevation_step = v.inplane_step = 20 * kDeg;
+  v.elevation_min = 20 * kDeg;
+  v.elevation_max = 60 * kDeg;
+  v.inplane_min = v.inplane_max = 0;
+  o.pyramid.grid.latitude_min = 20 * kDeg;
+  o.pyramid.grid.latitude_max = 70 * kDeg;
+  o.pyramid.grid.latitude_step = 5 * kDeg;
+  o.pyramid.grid.longitude_step = 10 * kDeg;
+  o.pyramid.grid.radius_min = 560;
+  o.pyramid.grid.radius_max = 680;
+  o.pyramid.grid.radius_step = 60;
+  o.linemod_threshold = 60;
+  o.detector.min_score = 0.5;
+  o.ppf_pixel_stride = 4;
+  o.ppf_sampling_step = 0.1;  // training at 0.05 takes ~30 s per object
+
+  std::vector<PeerRun> runs;
+  for (PeerMethod m : AllPeerMethods()) {
+    const long before = PeakRssKb();
+    for (PeerRun& r : RunPeerMethod(m, loaded, frames, o)) {
+      r.peak_rss_kb = PeakRssKb() - before;
+      std::printf("%-16s setup %.1f s, %.0f ms/frame, %d poses, %d/%d correct\n", r.method.c_str(),
+                  r.setup_s, r.MsPerFrame(), r.estimates, r.correct, r.targets);
+      runs.push_back(r);
+    }
+  }
+  std::set<std::string> names;
+  for (const PeerRun& r : runs) {
+    names.insert(r.method);
+    EXPECT_EQ(r.frames, 3) << r.method;
+    EXPECT_EQ(r.frame_ms.size(), 3u) << r.method;
+    EXPECT_GT(r.targets, 0) << r.method;
+    EXPECT_GE(r.estimates, 1) << r.method << " returned no pose";
+    EXPECT_GT(r.MsPerFrame(), 0.0) << r.method;
+    // The child-process protocol round-trips a run.
+    const PeerRun back = ParsePeerRun(SerializePeerRun(r));
+    EXPECT_EQ(back.method, r.method);
+    EXPECT_EQ(back.correct, r.correct);
+    EXPECT_EQ(back.frame_ms.size(), r.frame_ms.size());
+  }
+  EXPECT_EQ(names,
+            (std::set<std::string>{"cascade", "cascade-pyramid", "linemod", "linemod+pso", "ppf"}));
+
+  WritePeerReport(root / "out", runs, "test");
+  for (const char* file : {"peers.csv", "peers.md", "scaling.png"})
+    EXPECT_GT(fs::file_size(root / "out" / file), 0u) << file;
+  std::ifstream md(root / "out" / "peers.md");
+  const std::string text((std::istreambuf_iterator<char>(md)), {});
+  EXPECT_NE(text.find("| linemod+pso |"), std::string::npos);
+  EXPECT_NE(text.find("x cv::linemod"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cascade
