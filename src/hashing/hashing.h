@@ -28,6 +28,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/binary_io.h"
 #include "core/camera.h"
 #include "core/object_model.h"
 #include "templates/templates.h"
@@ -221,9 +222,6 @@ struct TemplateDb {
   int MinDepthEdgeCount() const;
   const ObjectEntry* FindObject(int obj_id) const;
 };
-
-// 64-bit FNV-1a.
-uint64_t Fnv1a64(const void* data, size_t size, uint64_t hash = 0xcbf29ce484222325ull);
 
 void SaveTemplateDb(const std::filesystem::path& path, const TemplateDb& db);
 // Throws InputError naming the file when it is missing, not a template DB (magic), from

@@ -8,6 +8,7 @@
 #include <limits>
 #include <opencv2/imgproc.hpp>
 
+#include "core/binary_io.h"
 #include "core/errors.h"
 #include "core/progress.h"
 #include "hashing/hashing.h"
@@ -18,93 +19,10 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr char kMagic[8] = {'C', 'S', 'C', 'D', 'T', 'D', 'B', '\0'};
-constexpr size_t kHeaderSize = 8 + 4 + 4 + 8;
-
-class Writer {
- public:
-  template <typename T>
-  void Pod(const T& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    buf_.append(reinterpret_cast<const char*>(&v), sizeof(T));
-  }
-  void Bytes(const void* data, size_t n) { buf_.append(static_cast<const char*>(data), n); }
-  void String(const std::string& s) {
-    Pod<uint32_t>(static_cast<uint32_t>(s.size()));
-    Bytes(s.data(), s.size());
-  }
-  template <typename T>
-  void Vector(const std::vector<T>& v) {
-    Pod<uint64_t>(v.size());
-    if (!v.empty()) Bytes(v.data(), v.size() * sizeof(T));
-  }
-  void Matrix3(const Eigen::Matrix3d& m) {
-    for (int i = 0; i < 9; ++i) Pod<double>(m(i / 3, i % 3));
-  }
-  void Vector3(const Eigen::Vector3d& v) {
-    for (int i = 0; i < 3; ++i) Pod<double>(v[i]);
-  }
-  std::string& buffer() { return buf_; }
-
- private:
-  std::string buf_;
-};
-
-class Reader {
- public:
-  Reader(const char* data, size_t size, const std::string& file)
-      : data_(data), size_(size), file_(file) {}
-  template <typename T>
-  T Pod() {
-    T v;
-    Need(sizeof(T));
-    std::memcpy(&v, data_ + pos_, sizeof(T));
-    pos_ += sizeof(T);
-    return v;
-  }
-  std::string String() {
-    const uint32_t n = Pod<uint32_t>();
-    Need(n);
-    std::string s(data_ + pos_, n);
-    pos_ += n;
-    return s;
-  }
-  template <typename T>
-  std::vector<T> Vector() {
-    const uint64_t n = Pod<uint64_t>();
-    if (n > (size_ - pos_) / sizeof(T)) Fail("array length out of range");
-    std::vector<T> v(n);
-    if (n) std::memcpy(v.data(), data_ + pos_, n * sizeof(T));
-    pos_ += n * sizeof(T);
-    return v;
-  }
-  Eigen::Matrix3d Matrix3() {
-    Eigen::Matrix3d m;
-    for (int i = 0; i < 9; ++i) m(i / 3, i % 3) = Pod<double>();
-    return m;
-  }
-  Eigen::Vector3d Vector3() {
-    Eigen::Vector3d v;
-    for (int i = 0; i < 3; ++i) v[i] = Pod<double>();
-    return v;
-  }
-  void Skip(size_t n) {
-    Need(n);
-    pos_ += n;
-  }
-  bool AtEnd() const { return pos_ == size_; }
-  [[noreturn]] void Fail(const std::string& what) const {
-    throw InputError(file_ + ": corrupted template DB (" + what + ")");
-  }
-
- private:
-  void Need(size_t n) const {
-    if (n > size_ - pos_) Fail("payload ends early");
-  }
-  const char* data_;
-  size_t size_;
-  size_t pos_ = 0;
-  std::string file_;
-};
+constexpr size_t kHeaderSize = kBinaryHeaderSize;
+constexpr const char* kKind = "template DB";
+using Writer = BinaryWriter;
+using Reader = BinaryReader;
 
 void WriteOptions(Writer& w, const TrainingOptions& o) {
   const ViewpointOptions& v = o.viewpoints;
@@ -139,8 +57,8 @@ TrainingOptions ReadTrainingOptions(Reader& r) {
     *x = r.Pod<double>();
   }
   v.icosphere_subdivisions = r.Pod<int32_t>();
-  for (int* x : {&o.template_size, &o.grid_size, &o.num_normal_features,
-                 &o.num_gradient_features}) {
+  for (int* x :
+       {&o.template_size, &o.grid_size, &o.num_normal_features, &o.num_gradient_features}) {
     *x = r.Pod<int32_t>();
   }
   for (double* x : {&o.min_feature_spacing, &o.spacing_shrink, &o.normal_min_edge_distance,
@@ -339,15 +257,6 @@ void ReadTemplate(Reader& r, Template& t, bool with_masks, MaskStorage& storage,
 
 }  // namespace
 
-uint64_t Fnv1a64(const void* data, size_t size, uint64_t hash) {
-  const auto* p = static_cast<const uint8_t*>(data);
-  for (size_t i = 0; i < size; ++i) {
-    hash ^= p[i];
-    hash *= 0x100000001b3ull;
-  }
-  return hash;
-}
-
 int TemplateDb::MinDepthEdgeCount() const {
   int best = std::numeric_limits<int>::max();
   for (const Template& t : templates) best = std::min(best, t.depth_edge_count);
@@ -368,7 +277,8 @@ void SaveTemplateDb(const fs::path& path, const TemplateDb& db) {
     estimate += 512 + 16 * t.normal_features.size() + 6 * t.gradient_features.size() +
                 6 * t.grid.size() + 8 * static_cast<size_t>(t.mask.rows);
   }
-  for (const HashTable& h : db.tables.tables()) estimate += 4 * (h.offsets.size() + h.ids.size()) + 64;
+  for (const HashTable& h : db.tables.tables())
+    estimate += 4 * (h.offsets.size() + h.ids.size()) + 64;
   w.buffer().reserve(estimate);
   WriteOptions(w, db.training);
   WriteOptions(w, db.hashing);
@@ -403,38 +313,7 @@ void SaveTemplateDb(const fs::path& path, const TemplateDb& db) {
     w.Vector(h.offsets);
     w.Vector(h.ids);
   }
-  const std::string& payload = w.buffer();
-
-  std::string header(kMagic, 8);
-  auto append = [&](const auto& v) {
-    header.append(reinterpret_cast<const char*>(&v), sizeof(v));
-  };
-  append(kTemplateDbVersion);
-  append(uint32_t{0});
-  append(static_cast<uint64_t>(payload.size()));
-  const uint64_t checksum = Fnv1a64(payload.data(), payload.size());
-
-  fs::path tmp = path;
-  tmp += ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    CASCADE_INPUT_CHECK(out.good(), path.string() << ": cannot write the template DB");
-    out.write(header.data(), header.size());
-    out.write(payload.data(), payload.size());
-    out.write(reinterpret_cast<const char*>(&checksum), sizeof(checksum));
-    out.close();
-    if (!out.good()) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw InputError(path.string() + ": writing the template DB failed (disk full?)");
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw InputError(path.string() + ": cannot rename the temporary template DB into place");
-  }
+  WriteBinaryContainer(path, kMagic, kTemplateDbVersion, w.buffer(), kKind);
 }
 
 TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
@@ -448,8 +327,8 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
     throw InputError(name + ": cannot read the template DB (not a regular file)");
   }
   const size_t size = static_cast<size_t>(st.st_size);
-  void* mapped = size > 0 ? ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0)
-                          : nullptr;
+  void* mapped =
+      size > 0 ? ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0) : nullptr;
   ::close(fd);
   CASCADE_INPUT_CHECK(size == 0 || mapped != MAP_FAILED, name << ": cannot map the template DB");
   struct Unmap {
@@ -470,9 +349,9 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
   CASCADE_INPUT_CHECK(magic_prefix && size > 0,
                       name << ": not a template DB (wrong magic number; expected a file written "
                               "by `cascade train`)");
-  CASCADE_INPUT_CHECK(size >= kHeaderSize,
-                      name << ": truncated template DB (" << size << " bytes, shorter than the "
-                           << kHeaderSize << "-byte header)");
+  CASCADE_INPUT_CHECK(size >= kHeaderSize, name << ": truncated template DB (" << size
+                                                << " bytes, shorter than the " << kHeaderSize
+                                                << "-byte header)");
   uint32_t version;
   uint64_t payload_size;
   std::memcpy(&version, data.data() + 8, 4);
@@ -493,7 +372,7 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
   CASCADE_INPUT_CHECK(Fnv1a64(payload, payload_size) == stored,
                       name << ": corrupted template DB (checksum mismatch)");
 
-  Reader r(payload, payload_size, name);
+  Reader r(payload, payload_size, name, kKind);
   TemplateDb db;
   db.training = ReadTrainingOptions(r);
   db.hashing = ReadHashingOptions(r);

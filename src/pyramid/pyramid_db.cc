@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iterator>
 
+#include "core/binary_io.h"
 #include "core/errors.h"
 #include "pyramid/pyramid.h"
 
@@ -13,81 +14,10 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr char kMagic[8] = {'C', 'S', 'C', 'D', 'P', 'Y', 'R', '\0'};
-constexpr size_t kHeaderSize = 8 + 4 + 4 + 8;  // magic, version, reserved, payload size
-
-uint64_t Fnv1a(const char* data, size_t size) {
-  uint64_t hash = 0xcbf29ce484222325ull;
-  for (size_t i = 0; i < size; ++i) {
-    hash ^= static_cast<uint8_t>(data[i]);
-    hash *= 0x100000001b3ull;
-  }
-  return hash;
-}
-
-class Writer {
- public:
-  template <typename T>
-  void Pod(const T& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    buf_.append(reinterpret_cast<const char*>(&v), sizeof(T));
-  }
-  template <typename T>
-  void Vector(const std::vector<T>& v) {
-    Pod<uint64_t>(v.size());
-    if (!v.empty()) buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
-  }
-  void String(const std::string& s) {
-    Pod<uint32_t>(static_cast<uint32_t>(s.size()));
-    buf_.append(s);
-  }
-  const std::string& buffer() const { return buf_; }
-
- private:
-  std::string buf_;
-};
-
-class Reader {
- public:
-  Reader(const char* data, size_t size, std::string file)
-      : data_(data), size_(size), file_(std::move(file)) {}
-  template <typename T>
-  T Pod() {
-    Need(sizeof(T));
-    T v;
-    std::memcpy(&v, data_ + pos_, sizeof(T));
-    pos_ += sizeof(T);
-    return v;
-  }
-  template <typename T>
-  std::vector<T> Vector(uint64_t max_count) {
-    const uint64_t n = Pod<uint64_t>();
-    if (n > max_count || n > (size_ - pos_) / sizeof(T)) Fail("array length out of range");
-    std::vector<T> v(n);
-    if (n) std::memcpy(v.data(), data_ + pos_, n * sizeof(T));
-    pos_ += n * sizeof(T);
-    return v;
-  }
-  std::string String() {
-    const uint32_t n = Pod<uint32_t>();
-    Need(n);
-    std::string s(data_ + pos_, n);
-    pos_ += n;
-    return s;
-  }
-  bool AtEnd() const { return pos_ == size_; }
-  [[noreturn]] void Fail(const std::string& what) const {
-    throw InputError(file_ + ": corrupted template pyramid (" + what + ")");
-  }
-
- private:
-  void Need(size_t n) const {
-    if (n > size_ - pos_) Fail("payload ends early");
-  }
-  const char* data_;
-  size_t size_;
-  size_t pos_ = 0;
-  std::string file_;
-};
+constexpr size_t kHeaderSize = kBinaryHeaderSize;
+constexpr const char* kKind = "template pyramid";
+using Writer = BinaryWriter;
+using Reader = BinaryReader;
 
 void WriteOptions(Writer& w, const PyramidOptions& o) {
   const PoseGridOptions& g = o.grid;
@@ -178,36 +108,7 @@ void SaveTemplatePyramid(const fs::path& path, const TemplatePyramid& p) {
     w.Vector(l.child_offsets);
     w.Vector(l.child_ids);
   }
-  const std::string& payload = w.buffer();
-  const uint64_t checksum = Fnv1a(payload.data(), payload.size());
-
-  std::string header(kMagic, 8);
-  auto append = [&](const auto& v) { header.append(reinterpret_cast<const char*>(&v), sizeof(v)); };
-  append(kTemplatePyramidVersion);
-  append(uint32_t{0});
-  append(static_cast<uint64_t>(payload.size()));
-
-  fs::path tmp = path;
-  tmp += ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    CASCADE_INPUT_CHECK(out.good(), path.string() << ": cannot write the template pyramid");
-    out.write(header.data(), header.size());
-    out.write(payload.data(), payload.size());
-    out.write(reinterpret_cast<const char*>(&checksum), sizeof(checksum));
-    out.close();
-    if (!out.good()) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw InputError(path.string() + ": writing the template pyramid failed (disk full?)");
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw InputError(path.string() + ": cannot rename the temporary template pyramid into place");
-  }
+  WriteBinaryContainer(path, kMagic, kTemplatePyramidVersion, w.buffer(), kKind);
 }
 
 TemplatePyramid LoadTemplatePyramid(const fs::path& path) {
@@ -234,10 +135,10 @@ TemplatePyramid LoadTemplatePyramid(const fs::path& path) {
   const char* payload = data.data() + kHeaderSize;
   uint64_t stored;
   std::memcpy(&stored, payload + payload_size, 8);
-  CASCADE_INPUT_CHECK(Fnv1a(payload, payload_size) == stored,
+  CASCADE_INPUT_CHECK(Fnv1a64(payload, payload_size) == stored,
                       name << ": corrupted template pyramid (checksum mismatch)");
 
-  Reader r(payload, payload_size, name);
+  Reader r(payload, payload_size, name, kKind);
   TemplatePyramid p;
   p.options = ReadOptions(r);
   const double fx = r.Pod<double>(), fy = r.Pod<double>(), cx = r.Pod<double>(),

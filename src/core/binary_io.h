@@ -1,0 +1,123 @@
+// Binary containers of the project's own files (the template DB, the template pyramid): a
+// payload written field by field (BinaryWriter), read back with bounds checks (BinaryReader), a
+// 64-bit FNV-1a checksum, and the atomic write of magic, version, payload and checksum.
+//
+// Container layout (little-endian): 8-byte magic, uint32 format version, uint32 0, uint64
+// payload size, the payload, uint64 FNV-1a checksum of the payload.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "core/errors.h"
+
+namespace cascade {
+
+// 64-bit FNV-1a.
+uint64_t Fnv1a64(const void* data, size_t size, uint64_t hash = 0xcbf29ce484222325ull);
+
+// Bytes of the container header: magic, version, reserved, payload size.
+inline constexpr size_t kBinaryHeaderSize = 8 + 4 + 4 + 8;
+
+class BinaryWriter {
+ public:
+  template <typename T>
+  void Pod(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    buf_.append(reinterpret_cast<const char*>(&v), sizeof(T));
+  }
+  void Bytes(const void* data, size_t n) { buf_.append(static_cast<const char*>(data), n); }
+  void String(const std::string& s) {
+    Pod<uint32_t>(static_cast<uint32_t>(s.size()));
+    Bytes(s.data(), s.size());
+  }
+  template <typename T>
+  void Vector(const std::vector<T>& v) {
+    Pod<uint64_t>(v.size());
+    if (!v.empty()) Bytes(v.data(), v.size() * sizeof(T));
+  }
+  void Matrix3(const Eigen::Matrix3d& m) {
+    for (int i = 0; i < 9; ++i) Pod<double>(m(i / 3, i % 3));
+  }
+  void Vector3(const Eigen::Vector3d& v) {
+    for (int i = 0; i < 3; ++i) Pod<double>(v[i]);
+  }
+  std::string& buffer() { return buf_; }
+
+ private:
+  std::string buf_;
+};
+
+// Reads a payload; every read past its end, and every array longer than `max_count` or than
+// the bytes left, throws InputError "<file>: corrupted <kind> (...)".
+class BinaryReader {
+ public:
+  BinaryReader(const char* data, size_t size, std::string file, std::string kind)
+      : data_(data), size_(size), file_(std::move(file)), kind_(std::move(kind)) {}
+  template <typename T>
+  T Pod() {
+    T v;
+    Need(sizeof(T));
+    std::memcpy(&v, data_ + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return v;
+  }
+  std::string String() {
+    const uint32_t n = Pod<uint32_t>();
+    Need(n);
+    std::string s(data_ + pos_, n);
+    pos_ += n;
+    return s;
+  }
+  template <typename T>
+  std::vector<T> Vector(uint64_t max_count = std::numeric_limits<uint64_t>::max()) {
+    const uint64_t n = Pod<uint64_t>();
+    if (n > max_count || n > (size_ - pos_) / sizeof(T)) Fail("array length out of range");
+    std::vector<T> v(n);
+    if (n) std::memcpy(v.data(), data_ + pos_, n * sizeof(T));
+    pos_ += n * sizeof(T);
+    return v;
+  }
+  Eigen::Matrix3d Matrix3() {
+    Eigen::Matrix3d m;
+    for (int i = 0; i < 9; ++i) m(i / 3, i % 3) = Pod<double>();
+    return m;
+  }
+  Eigen::Vector3d Vector3() {
+    Eigen::Vector3d v;
+    for (int i = 0; i < 3; ++i) v[i] = Pod<double>();
+    return v;
+  }
+  void Skip(size_t n) {
+    Need(n);
+    pos_ += n;
+  }
+  bool AtEnd() const { return pos_ == size_; }
+  [[noreturn]] void Fail(const std::string& what) const {
+    throw InputError(file_ + ": corrupted " + kind_ + " (" + what + ")");
+  }
+
+ private:
+  void Need(size_t n) const {
+    if (n > size_ - pos_) Fail("payload ends early");
+  }
+  const char* data_;
+  size_t size_;
+  size_t pos_ = 0;
+  std::string file_;
+  std::string kind_;
+};
+
+// Writes the container (header, payload, checksum) to a temporary file beside `path` and renames
+// it into place, so a failed write never leaves a truncated file. `kind` names the file in
+// errors ("template DB").
+void WriteBinaryContainer(const std::filesystem::path& path, const char (&magic)[8],
+                          uint32_t version, const std::string& payload, const std::string& kind);
+
+}  // namespace cascade
