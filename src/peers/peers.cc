@@ -7,6 +7,7 @@
 #include <fstream>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/rgbd/linemod.hpp>
@@ -307,6 +308,70 @@ Rigid3d FromMatx(const cv::Matx44d& m) {
   return r;
 }
 
+// Drost et al.'s pose clustering: poses by descending votes join the first cluster whose
+// first pose is within `max_translation` (mm) and `max_angle` (rad, geodesic); a cluster's
+// pose is the vote-weighted mean of its members (quaternions sign-aligned to the first), its
+// votes their sum. Clusters by descending votes.
+std::vector<cv::ppf_match_3d::Pose3DPtr> ClusterPpfPoses(
+    std::vector<cv::ppf_match_3d::Pose3DPtr> poses, double max_translation, double max_angle) {
+  namespace ppf = cv::ppf_match_3d;
+  std::stable_sort(poses.begin(), poses.end(),
+                   [](const ppf::Pose3DPtr& a, const ppf::Pose3DPtr& b) {
+                     return a->numVotes > b->numVotes;
+                   });
+  struct Cluster {
+    Rigid3d first;
+    Eigen::Quaterniond q_first;
+    Eigen::Vector4d q_sum = Eigen::Vector4d::Zero();
+    Eigen::Vector3d t_sum = Eigen::Vector3d::Zero();
+    double weight = 0;
+    size_t votes = 0;
+  };
+  std::vector<Cluster> clusters;
+  for (const ppf::Pose3DPtr& p : poses) {
+    const Rigid3d pose = FromMatx(p->pose);
+    Cluster* home = nullptr;
+    for (Cluster& c : clusters) {
+      if ((pose.translation - c.first.translation).norm() >= max_translation) continue;
+      const Eigen::AngleAxisd delta(c.first.rotation.transpose() * pose.rotation);
+      if (std::abs(delta.angle()) >= max_angle) continue;
+      home = &c;
+      break;
+    }
+    if (home == nullptr) {
+      clusters.emplace_back();
+      home = &clusters.back();
+      home->first = pose;
+      home->q_first = Eigen::Quaterniond(pose.rotation);
+    }
+    Eigen::Quaterniond q(pose.rotation);
+    if (q.dot(home->q_first) < 0) q.coeffs() *= -1;
+    const double w = static_cast<double>(std::max<size_t>(1, p->numVotes));
+    home->q_sum += w * q.coeffs();
+    home->t_sum += w * pose.translation;
+    home->weight += w;
+    home->votes += p->numVotes;
+  }
+  std::stable_sort(clusters.begin(), clusters.end(),
+                   [](const Cluster& a, const Cluster& b) { return a.votes > b.votes; });
+  std::vector<ppf::Pose3DPtr> out;
+  for (const Cluster& c : clusters) {
+    Eigen::Quaterniond q;
+    q.coeffs() = c.q_sum.normalized();
+    const Eigen::Matrix3d r = q.toRotationMatrix();
+    const Eigen::Vector3d t = c.t_sum / c.weight;
+    cv::Matx44d m = cv::Matx44d::eye();
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) m(i, j) = r(i, j);
+      m(i, 3) = t[i];
+    }
+    auto pose = cv::makePtr<ppf::Pose3D>(0.0, 0, c.votes);
+    pose->updatePose(m);
+    out.push_back(pose);
+  }
+  return out;
+}
+
 std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
                             const std::vector<PeerFrame>& frames, const PeerOptions& options) {
   namespace ppf = cv::ppf_match_3d;
@@ -324,6 +389,12 @@ std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
       }
     auto d =
         std::make_unique<ppf::PPF3DDetector>(options.ppf_sampling_step, options.ppf_distance_step);
+    // OpenCV's own pose clustering is switched off (threshold 0: every vote's pose stays a
+    // cluster of its own) and done by ClusterPpfPoses below: its defaults are not usable (the
+    // position threshold is the relative sampling step read as millimetres, 0.07 mm, and the
+    // rotation threshold 360 / angle_step read as radians, 30 rad), and it compares rotations
+    // by their angles alone, whatever their axes.
+    d->setSearchParams(0.0, 0.0, false);
     d->trainModel(pc);
     detectors.push_back(std::move(d));
     // ICP registers a subsampled model cloud (every k-th vertex, at most ~3,000).
@@ -356,10 +427,17 @@ std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
       cv::Mat scene;
       ppf::computeNormalsPC3d(points, scene, options.ppf_normal_neighbours, true,
                               cv::Vec3f(0, 0, 0));
-      for (size_t k = 0; k < detectors.size(); ++k) {
+      // The loaded objects' detectors are independent: one per thread (OpenCV's matcher runs
+      // on one core in Debian's build).
+      std::vector<std::optional<PoseEstimate>> found(detectors.size());
+#pragma omp parallel for schedule(dynamic, 1)
+      for (int k = 0; k < static_cast<int>(detectors.size()); ++k) {
         std::vector<ppf::Pose3DPtr> results;
         detectors[k]->match(scene, results, options.ppf_scene_sample_step,
                             options.ppf_scene_distance);
+        results = ClusterPpfPoses(std::move(results),
+                                  options.ppf_cluster_position * loaded[k].diameter,
+                                  options.ppf_cluster_rotation);
         if (results.empty()) continue;
         results.resize(std::min<size_t>(results.size(), std::max(1, options.ppf_icp_poses)));
         ppf::ICP icp(options.ppf_icp_iterations, 0.005f, 2.5f, 8);
@@ -368,9 +446,11 @@ std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
             results.begin(), results.end(), [](const ppf::Pose3DPtr& a, const ppf::Pose3DPtr& b) {
               return a->residual < b->residual;
             });
-        estimates[f].push_back(MakeEstimate(
-            frames[f], loaded[k].id, static_cast<double>(best->numVotes), FromMatx(best->pose)));
+        found[k] = MakeEstimate(frames[f], loaded[k].id, static_cast<double>(best->numVotes),
+                                FromMatx(best->pose));
       }
+      for (const auto& e : found)
+        if (e) estimates[f].push_back(*e);
     }
     run.frame_ms.push_back(timer.ElapsedMs());
     bar.Advance();

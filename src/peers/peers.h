@@ -82,6 +82,10 @@ struct PeerOptions {
   double ppf_scene_distance = 0.015;
   int ppf_pixel_stride = 4;
   int ppf_normal_neighbours = 8;
+  // Pose clustering of the votes (Drost et al.): translation within this fraction of the
+  // diameter and rotation within this geodesic angle (rad; the 12 deg angle step of 30 bins).
+  double ppf_cluster_position = 0.1;
+  double ppf_cluster_rotation = 2.0 * 3.14159265358979323846 / 30.0;
   int ppf_icp_poses = 5;
   int ppf_icp_iterations = 50;
   // Recognition threshold (fraction of the diameter).
