@@ -7,12 +7,12 @@
 #include <fstream>
 #include <map>
 #include <numeric>
-#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/rgbd/linemod.hpp>
 #include <opencv2/surface_matching.hpp>
 #include <opencv2/surface_matching/ppf_helpers.hpp>
+#include <optional>
 #include <sstream>
 
 #include "core/errors.h"
@@ -308,70 +308,6 @@ Rigid3d FromMatx(const cv::Matx44d& m) {
   return r;
 }
 
-// Drost et al.'s pose clustering: poses by descending votes join the first cluster whose
-// first pose is within `max_translation` (mm) and `max_angle` (rad, geodesic); a cluster's
-// pose is the vote-weighted mean of its members (quaternions sign-aligned to the first), its
-// votes their sum. Clusters by descending votes.
-std::vector<cv::ppf_match_3d::Pose3DPtr> ClusterPpfPoses(
-    std::vector<cv::ppf_match_3d::Pose3DPtr> poses, double max_translation, double max_angle) {
-  namespace ppf = cv::ppf_match_3d;
-  std::stable_sort(poses.begin(), poses.end(),
-                   [](const ppf::Pose3DPtr& a, const ppf::Pose3DPtr& b) {
-                     return a->numVotes > b->numVotes;
-                   });
-  struct Cluster {
-    Rigid3d first;
-    Eigen::Quaterniond q_first;
-    Eigen::Vector4d q_sum = Eigen::Vector4d::Zero();
-    Eigen::Vector3d t_sum = Eigen::Vector3d::Zero();
-    double weight = 0;
-    size_t votes = 0;
-  };
-  std::vector<Cluster> clusters;
-  for (const ppf::Pose3DPtr& p : poses) {
-    const Rigid3d pose = FromMatx(p->pose);
-    Cluster* home = nullptr;
-    for (Cluster& c : clusters) {
-      if ((pose.translation - c.first.translation).norm() >= max_translation) continue;
-      const Eigen::AngleAxisd delta(c.first.rotation.transpose() * pose.rotation);
-      if (std::abs(delta.angle()) >= max_angle) continue;
-      home = &c;
-      break;
-    }
-    if (home == nullptr) {
-      clusters.emplace_back();
-      home = &clusters.back();
-      home->first = pose;
-      home->q_first = Eigen::Quaterniond(pose.rotation);
-    }
-    Eigen::Quaterniond q(pose.rotation);
-    if (q.dot(home->q_first) < 0) q.coeffs() *= -1;
-    const double w = static_cast<double>(std::max<size_t>(1, p->numVotes));
-    home->q_sum += w * q.coeffs();
-    home->t_sum += w * pose.translation;
-    home->weight += w;
-    home->votes += p->numVotes;
-  }
-  std::stable_sort(clusters.begin(), clusters.end(),
-                   [](const Cluster& a, const Cluster& b) { return a.votes > b.votes; });
-  std::vector<ppf::Pose3DPtr> out;
-  for (const Cluster& c : clusters) {
-    Eigen::Quaterniond q;
-    q.coeffs() = c.q_sum.normalized();
-    const Eigen::Matrix3d r = q.toRotationMatrix();
-    const Eigen::Vector3d t = c.t_sum / c.weight;
-    cv::Matx44d m = cv::Matx44d::eye();
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) m(i, j) = r(i, j);
-      m(i, 3) = t[i];
-    }
-    auto pose = cv::makePtr<ppf::Pose3D>(0.0, 0, c.votes);
-    pose->updatePose(m);
-    out.push_back(pose);
-  }
-  return out;
-}
-
 std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
                             const std::vector<PeerFrame>& frames, const PeerOptions& options) {
   namespace ppf = cv::ppf_match_3d;
@@ -390,7 +326,7 @@ std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
     auto d =
         std::make_unique<ppf::PPF3DDetector>(options.ppf_sampling_step, options.ppf_distance_step);
     // OpenCV's own pose clustering is switched off (threshold 0: every vote's pose stays a
-    // cluster of its own) and done by ClusterPpfPoses below: its defaults are not usable (the
+    // cluster of its own) and done by ClusterVotedPoses: its defaults are not usable (the
     // position threshold is the relative sampling step read as millimetres, 0.07 mm, and the
     // rotation threshold 360 / angle_step read as radians, 30 rad), and it compares rotations
     // by their angles alone, whatever their axes.
@@ -435,11 +371,25 @@ std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
         std::vector<ppf::Pose3DPtr> results;
         detectors[k]->match(scene, results, options.ppf_scene_sample_step,
                             options.ppf_scene_distance);
-        results = ClusterPpfPoses(std::move(results),
-                                  options.ppf_cluster_position * loaded[k].diameter,
-                                  options.ppf_cluster_rotation);
+        std::vector<VotedPose> voted;
+        for (const ppf::Pose3DPtr& p : results)
+          voted.push_back({FromMatx(p->pose), static_cast<double>(p->numVotes)});
+        voted =
+            ClusterVotedPoses(std::move(voted), options.ppf_cluster_position * loaded[k].diameter,
+                              options.ppf_cluster_rotation);
+        results.clear();
+        for (const VotedPose& v : voted) {
+          if (static_cast<int>(results.size()) >= std::max(1, options.ppf_icp_poses)) break;
+          cv::Matx44d m = cv::Matx44d::eye();
+          for (int i = 0; i < 3; ++i) {
+            for (int j = 0; j < 3; ++j) m(i, j) = v.pose.rotation(i, j);
+            m(i, 3) = v.pose.translation[i];
+          }
+          auto pose = cv::makePtr<ppf::Pose3D>(0.0, 0, static_cast<size_t>(v.votes));
+          pose->updatePose(m);
+          results.push_back(pose);
+        }
         if (results.empty()) continue;
-        results.resize(std::min<size_t>(results.size(), std::max(1, options.ppf_icp_poses)));
         ppf::ICP icp(options.ppf_icp_iterations, 0.005f, 2.5f, 8);
         icp.registerModelToScene(model_clouds[k], scene, results);
         const ppf::Pose3DPtr best = *std::min_element(
@@ -463,6 +413,57 @@ std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
 }  // namespace
 
 // ---------------------------------------------------------------------------------------
+
+std::vector<VotedPose> ClusterVotedPoses(std::vector<VotedPose> poses, double max_translation,
+                                         double max_angle) {
+  std::stable_sort(poses.begin(), poses.end(),
+                   [](const VotedPose& a, const VotedPose& b) { return a.votes > b.votes; });
+  struct Cluster {
+    Rigid3d first;
+    Eigen::Quaterniond q_first;
+    Eigen::Vector4d q_sum = Eigen::Vector4d::Zero();
+    Eigen::Vector3d t_sum = Eigen::Vector3d::Zero();
+    double weight = 0;
+    double votes = 0;
+  };
+  std::vector<Cluster> clusters;
+  for (const VotedPose& p : poses) {
+    Cluster* home = nullptr;
+    for (Cluster& c : clusters) {
+      if ((p.pose.translation - c.first.translation).norm() >= max_translation) continue;
+      const Eigen::AngleAxisd delta(c.first.rotation.transpose() * p.pose.rotation);
+      if (std::abs(delta.angle()) >= max_angle) continue;
+      home = &c;
+      break;
+    }
+    if (home == nullptr) {
+      clusters.emplace_back();
+      home = &clusters.back();
+      home->first = p.pose;
+      home->q_first = Eigen::Quaterniond(p.pose.rotation);
+    }
+    Eigen::Quaterniond q(p.pose.rotation);
+    if (q.dot(home->q_first) < 0) q.coeffs() *= -1;
+    const double w = std::max(1.0, p.votes);
+    home->q_sum += w * q.coeffs();
+    home->t_sum += w * p.pose.translation;
+    home->weight += w;
+    home->votes += p.votes;
+  }
+  std::stable_sort(clusters.begin(), clusters.end(),
+                   [](const Cluster& a, const Cluster& b) { return a.votes > b.votes; });
+  std::vector<VotedPose> out;
+  for (const Cluster& c : clusters) {
+    Eigen::Quaterniond q;
+    q.coeffs() = c.q_sum.normalized();
+    VotedPose v;
+    v.pose.rotation = q.toRotationMatrix();
+    v.pose.translation = c.t_sum / c.weight;
+    v.votes = c.votes;
+    out.push_back(v);
+  }
+  return out;
+}
 
 double PeerRun::MsPerFrame() const {
   return frame_ms.empty()
@@ -594,24 +595,33 @@ void DrawScaling(const fs::path& path, const std::vector<std::string>& methods,
                  const std::map<std::string, std::map<int, double>>& ms) {
   const int w = 900, h = 560, left = 90, right = 230, top = 40, bottom = 70;
   cv::Mat img(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
-  double y_max = 1.0;
+  // Logarithmic time axis over whole decades (the methods differ by up to two orders of
+  // magnitude), grid lines at 1, 2 and 5 of each decade.
+  double v_min = 1e30, v_max = 0;
   for (const auto& [m, series] : ms)
-    for (const auto& [n, v] : series) y_max = std::max(y_max, v);
-  const double step = std::pow(10.0, std::floor(std::log10(y_max)));
-  double tick = step;
-  if (y_max / tick < 3) tick /= 2;
-  y_max = std::ceil(y_max * 1.05 / tick) * tick;
+    for (const auto& [n, v] : series)
+      if (v > 0) v_min = std::min(v_min, v), v_max = std::max(v_max, v);
+  if (v_max <= 0) v_min = 1, v_max = 10;
+  const double d_lo = std::floor(std::log10(v_min)), d_hi = std::ceil(std::log10(v_max) + 1e-9);
+  const double d_top = std::max(d_hi, d_lo + 1);
   const int x_max =
       counts.empty() ? 1 : std::max(1, *std::max_element(counts.begin(), counts.end()));
   auto px = [&](double n) { return left + (n / x_max) * (w - left - right); };
-  auto py = [&](double v) { return h - bottom - v / y_max * (h - top - bottom); };
+  auto py = [&](double v) {
+    const double f = (std::log10(std::max(v, 1e-9)) - d_lo) / (d_top - d_lo);
+    return h - bottom - f * (h - top - bottom);
+  };
   const cv::Scalar black(0, 0, 0), grey(210, 210, 210);
-  for (double v = 0; v <= y_max + 1e-9; v += tick) {
-    cv::line(img, {left, int(py(v))}, {w - right, int(py(v))}, grey, 1);
-    std::ostringstream t;
-    t << v;
-    cv::putText(img, t.str(), {8, int(py(v)) + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1,
-                cv::LINE_AA);
+  for (double d = d_lo; d <= d_top + 1e-9; d += 1) {
+    for (double k : {1.0, 2.0, 5.0}) {
+      const double v = k * std::pow(10.0, d);
+      if (std::log10(v) > d_top + 1e-9) break;
+      cv::line(img, {left, int(py(v))}, {w - right, int(py(v))}, grey, 1);
+      std::ostringstream t;
+      t << v;
+      cv::putText(img, t.str(), {8, int(py(v)) + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1,
+                  cv::LINE_AA);
+    }
   }
   for (int n = 0; n <= x_max; ++n) {
     cv::line(img, {int(px(n)), h - bottom}, {int(px(n)), h - bottom + 5}, black, 1);
@@ -622,8 +632,8 @@ void DrawScaling(const fs::path& path, const std::vector<std::string>& methods,
   cv::line(img, {left, top}, {left, h - bottom}, black, 1);
   cv::putText(img, "objects loaded", {left + (w - left - right) / 2 - 60, h - 20},
               cv::FONT_HERSHEY_SIMPLEX, 0.6, black, 1, cv::LINE_AA);
-  cv::putText(img, "time per frame [ms]", {8, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, black, 1,
-              cv::LINE_AA);
+  cv::putText(img, "time per frame [ms], log scale", {8, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, black,
+              1, cv::LINE_AA);
   const cv::Scalar colors[] = {{200, 80, 0},  {0, 160, 0},   {0, 0, 220},
                                {0, 140, 255}, {160, 0, 160}, {100, 100, 100}};
   int li = 0;
@@ -702,10 +712,12 @@ void WritePeerReport(const fs::path& out, const std::vector<PeerRun>& runs,
   char buf[512];
   for (const PeerRun& r : runs) {
     if (r.loaded.size() != max_loaded) continue;
-    std::snprintf(
-        buf, sizeof buf, "| %s | %zu | %d | %d | %.1f | %.1f | %.0f | %.2f | %.0f | %.1f |",
-        r.method.c_str(), r.loaded.size(), r.frames, r.targets, 100 * r.rate, 100 * r.pooled,
-        r.MsPerFrame(), ratio(r.MsPerFrame()), r.peak_rss_kb / 1024.0, r.setup_s);
+    const double x = ratio(r.MsPerFrame());
+    char x_text[32] = "-";  // linemod not run
+    if (std::isfinite(x)) std::snprintf(x_text, sizeof x_text, "%.2f", x);
+    std::snprintf(buf, sizeof buf, "| %s | %zu | %d | %d | %.1f | %.1f | %.0f | %s | %.0f | %.1f |",
+                  r.method.c_str(), r.loaded.size(), r.frames, r.targets, 100 * r.rate,
+                  100 * r.pooled, r.MsPerFrame(), x_text, r.peak_rss_kb / 1024.0, r.setup_s);
     md << buf;
     for (int n : counts) {
       auto it = scaling[r.method].find(n);

@@ -129,6 +129,20 @@ void WritePeerReport(const std::filesystem::path& out, const std::vector<PeerRun
 std::string SerializePeerRun(const PeerRun& run);
 PeerRun ParsePeerRun(const std::string& line);
 
+// A pose with the votes behind it (a PPF vote's pose, or a cluster of them).
+struct VotedPose {
+  Rigid3d pose;  // cam_from_model
+  double votes = 0;
+};
+
+// Drost et al.'s pose clustering, applied to cv::ppf_match_3d's votes: poses by descending votes
+// join the first cluster whose first pose is within `max_translation` (mm) and `max_angle` (rad,
+// geodesic angle of the relative rotation); a cluster's pose is the vote-weighted mean of its
+// members (quaternions sign-aligned to the first), its votes their sum. Clusters by descending
+// votes.
+std::vector<VotedPose> ClusterVotedPoses(std::vector<VotedPose> poses, double max_translation,
+                                         double max_angle);
+
 // Peak resident set size of this process (getrusage ru_maxrss, kB).
 long PeakRssKb();
 

@@ -20,6 +20,41 @@ namespace {
 namespace fs = std::filesystem;
 constexpr double kDeg = M_PI / 180;
 
+Rigid3d PoseAt(const Eigen::Vector3d& axis, double angle, const Eigen::Vector3d& t) {
+  Rigid3d p;
+  p.rotation = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
+  p.translation = t;
+  return p;
+}
+
+// Drost et al.'s clustering of PPF votes: near poses merge into a vote-weighted mean with summed
+// votes; poses far apart in translation, or rotated by the same angle about another axis (which
+// OpenCV's own clustering merges, comparing angles alone), stay apart.
+TEST(Peers, PoseClusteringMergesNearPosesOnly) {
+  const Eigen::Vector3d t(10, -20, 800), z = Eigen::Vector3d::UnitZ();
+  std::vector<VotedPose> poses = {
+      {PoseAt(z, 0.50, t), 10},
+      {PoseAt(z, 0.54, t + Eigen::Vector3d(4, 0, 0)), 30},  // the strongest vote
+      {PoseAt(z, 0.46, t - Eigen::Vector3d(0, 4, 0)), 20},
+      {PoseAt(Eigen::Vector3d::UnitX(), 0.50, t), 25},       // same angle, other axis
+      {PoseAt(z, 0.50, t + Eigen::Vector3d(0, 0, 50)), 15},  // 50 mm away
+  };
+  const std::vector<VotedPose> clusters = ClusterVotedPoses(poses, 10.0, 12 * kDeg);
+  ASSERT_EQ(clusters.size(), 3u);
+  EXPECT_DOUBLE_EQ(clusters[0].votes, 60);
+  EXPECT_DOUBLE_EQ(clusters[1].votes, 25);
+  EXPECT_DOUBLE_EQ(clusters[2].votes, 15);
+  // Weighted mean of the three: angle (10*0.50 + 30*0.54 + 20*0.46) / 60, translation likewise.
+  const Eigen::AngleAxisd mean(clusters[0].pose.rotation);
+  EXPECT_NEAR(mean.angle(), (10 * 0.50 + 30 * 0.54 + 20 * 0.46) / 60, 1e-3);
+  EXPECT_NEAR(std::abs(mean.axis().dot(z)), 1.0, 1e-9);
+  EXPECT_NEAR((clusters[0].pose.translation - (t + Eigen::Vector3d(2, -4.0 / 3, 0))).norm(), 0,
+              1e-9);
+  EXPECT_NEAR(clusters[1].pose.rotation(1, 2), -std::sin(0.5), 1e-9);  // about x
+  EXPECT_NEAR(clusters[2].pose.translation.z(), 850, 1e-9);
+  EXPECT_TRUE(ClusterVotedPoses({}, 10.0, 0.2).empty());
+}
+
 TEST(Peers, EveryMethodReturnsPosesAndTheReportIsWritten) {
   const fs::path models = fs::path(CASCADE_SHARED_DATA_DIR) / "lmo" / "models";
   if (!fs::exists(models)) GTEST_SKIP() << "LM-O models not found at " << models;
