@@ -4,7 +4,8 @@
 //
 //   bench_peers [--dataset BOP_DIR] [--objects ids] [--out DIR] [--frames N]
 //               [--scaling 1,4,8] [--scaling-frames K] [--methods cascade,cascade-pyramid,...]
-//               [--models DIR] [--cache DIR] [--pyramid-radius MIN,MAX,STEP] [--coarse]
+//               [--models DIR] [--cache DIR] [--pyramid-radius MIN,MAX,STEP]
+//               [--pyramid-inplane MIN,MAX,STEP] [--coarse]
 //               [--threads T] [--seed S] [--config FILE] [--no-isolate] [--synth-only]
 //               [--quiet]
 //
@@ -84,7 +85,7 @@ int main(int argc, char** argv) {
   fs::path dataset, out = "peers_out", models_dir = "../shared/data/lmo/models",
                     cache = "bench_cache", config_path, child_result;
   std::string objects_text, scaling_text = "1,4,8", methods_text, child_method,
-                            radius_text = "500,1100,100";
+                            radius_text = "500,1100,100", inplane_text = "0,0,10";
   int frames = 50, scaling_frames = 10, threads = 2, child_loaded = 0, child_frames = 0;
   uint64_t seed = 1;
   bool coarse = false, isolate = true, quiet = false, synth_only = false;
@@ -117,6 +118,8 @@ int main(int argc, char** argv) {
       cache = next();
     else if (a == "--pyramid-radius")
       radius_text = next();
+    else if (a == "--pyramid-inplane")
+      inplane_text = next();
     else if (a == "--coarse")
       coarse = true;
     else if (a == "--threads")
@@ -144,7 +147,8 @@ int main(int argc, char** argv) {
           stderr,
           "usage: bench_peers [--dataset BOP_DIR] [--objects ids] [--out DIR] "
           "[--frames N] [--scaling 1,4,8] [--scaling-frames K] [--methods list] "
-          "[--models DIR] [--cache DIR] [--pyramid-radius MIN,MAX,STEP] [--coarse] "
+          "[--models DIR] [--cache DIR] [--pyramid-radius MIN,MAX,STEP] "
+          "[--pyramid-inplane MIN,MAX,STEP (deg)] [--coarse] "
           "[--threads T] [--seed S] [--config FILE] [--no-isolate] [--synth-only] [--quiet]\n");
       return a == "--help" ? 0 : 2;
     }
@@ -180,6 +184,13 @@ int main(int argc, char** argv) {
       options.pyramid.grid.radius_min = r[0];
       options.pyramid.grid.radius_max = r[1];
       options.pyramid.grid.radius_step = r[2];
+      // The pyramid's optional 4th dimension, the in-plane angle (degrees; min = max: none).
+      const std::vector<int> a = ParseIds(inplane_text);
+      if (a.size() != 3 || a[0] > a[1] || a[2] <= 0)
+        throw InputError("--pyramid-inplane: MIN,MAX,STEP in degrees, MIN <= MAX, STEP > 0");
+      options.pyramid.grid.inplane_min = a[0] * M_PI / 180;
+      options.pyramid.grid.inplane_max = a[1] * M_PI / 180;
+      options.pyramid.grid.inplane_step = a[2] * M_PI / 180;
     }
     if (!config_path.empty()) {
       const Config config = Config::Load(config_path);
@@ -295,7 +306,8 @@ int main(int argc, char** argv) {
          << (coarse ? "coarse (40 deg steps)" : "2,916 views per object")
          << " for the cascade and cv::linemod (same views, renderer and training distance); "
             "pyramid radius "
-         << radius_text << " mm; PSO `PsoOptions::Fast()` for cascade and linemod+pso. "
+         << radius_text << " mm, in-plane " << inplane_text
+         << " deg; PSO `PsoOptions::Fast()` for cascade and linemod+pso. "
          << "Recognition: ADD (ADI for symmetric objects) < 0.1 d over the targets of the loaded "
             "objects, the mean over objects and pooled. Time: wall time per frame. Peak RSS: "
          << (isolate ? "ru_maxrss of the method's own child process (setup + frames + detection)"

@@ -110,6 +110,10 @@ std::vector<PeerRun> RunCascade(bool pyramid, const std::vector<ObjectModel>& lo
     std::ostringstream tag;
     tag << "peers_" << options.cache_tag << "_pyr_r" << g.radius_min << "-" << g.radius_max << "-"
         << g.radius_step;
+    if (g.inplane_max > g.inplane_min)
+      tag << "_ip" << std::lround(g.inplane_min * 180 / M_PI) << "-"
+          << std::lround(g.inplane_max * 180 / M_PI) << "-"
+          << std::lround(g.inplane_step * 180 / M_PI);
     std::vector<std::shared_ptr<const TemplatePyramid>> pyramids;
     Renderer renderer;
     for (const ObjectModel& m : loaded) {
