@@ -312,6 +312,15 @@ Rigid3d FromMatx(const cv::Matx44d& m) {
   return r;
 }
 
+cv::Matx44d ToMatx(const Rigid3d& pose) {
+  cv::Matx44d m = cv::Matx44d::eye();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) m(i, j) = pose.rotation(i, j);
+    m(i, 3) = pose.translation[i];
+  }
+  return m;
+}
+
 std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
                             const std::vector<PeerFrame>& frames, const PeerOptions& options) {
   namespace ppf = cv::ppf_match_3d;
@@ -384,11 +393,7 @@ std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
         results.clear();
         for (const VotedPose& v : voted) {
           if (static_cast<int>(results.size()) >= std::max(1, options.ppf_icp_poses)) break;
-          cv::Matx44d m = cv::Matx44d::eye();
-          for (int i = 0; i < 3; ++i) {
-            for (int j = 0; j < 3; ++j) m(i, j) = v.pose.rotation(i, j);
-            m(i, 3) = v.pose.translation[i];
-          }
+          cv::Matx44d m = ToMatx(v.pose);
           auto pose = cv::makePtr<ppf::Pose3D>(0.0, 0, static_cast<size_t>(v.votes));
           pose->updatePose(m);
           results.push_back(pose);
