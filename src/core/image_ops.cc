@@ -148,10 +148,14 @@ uint8_t QuantizeGradient(float gx, float gy) {
 
 ColorGradients ComputeColorGradients(const cv::Mat& bgr, const GradientOptions& options) {
   CASCADE_CHECK(bgr.type() == CV_8UC3, "ComputeColorGradients needs a CV_8UC3 image");
-  cv::Mat smoothed = bgr;
+  // The blur goes into a buffer of its own: `smoothed = bgr` would share the caller's pixels and
+  // GaussianBlur would then overwrite the input image.
+  cv::Mat smoothed;
   if (options.blur_size > 1) {
     cv::GaussianBlur(bgr, smoothed, cv::Size(options.blur_size, options.blur_size), 0, 0,
                      cv::BORDER_REPLICATE);
+  } else {
+    smoothed = bgr;
   }
   cv::Mat gx, gy;
   cv::Sobel(smoothed, gx, CV_32F, 1, 0, 3, 1.0, 0.0, cv::BORDER_REPLICATE);

@@ -275,10 +275,12 @@ PyramidScene ComputePyramidScene(const RgbdFrame& frame, const TemplatePyramid& 
   const ColorGradients g = ComputeColorGradients(frame.rgb, fo.gradients);
   cv::Mat keep;
   if (fo.edges == EdgeMode::kCanny) {
-    cv::Mat blurred = frame.rgb;
+    cv::Mat blurred;  // a buffer of its own: never blur the caller's image in place
     if (fo.gradients.blur_size > 1) {
       cv::GaussianBlur(frame.rgb, blurred, cv::Size(fo.gradients.blur_size, fo.gradients.blur_size),
                        0);
+    } else {
+      blurred = frame.rgb;
     }
     std::vector<cv::Mat> channels;
     cv::split(blurred, channels);

@@ -295,6 +295,33 @@ TEST(PyramidMatchTest, TemplateFindsItselfInItsOwnRendering) {
             0.99);
 }
 
+// The scene features leave the frame as it was: the gradients' blur and Canny's blur used to
+// write into the caller's image, so a second scene of the same frame (another pyramid height,
+// another object) saw a twice-blurred image and matched worse.
+TEST(PyramidMatchTest, SceneLeavesTheFrameUntouchedAndIsRepeatable) {
+  const TemplatePyramid& p = ReducedPyramid();
+  Renderer renderer;
+  const int index = renderer.AddModel(TestPart());
+  RenderOptions ro;
+  ro.outputs = kRenderColor | kRenderDepth;
+  const Rendering r = renderer.Render(index, p.templates[p.levels[0].size() / 3].cam_from_model,
+                                      p.camera, {}, ro);
+  RgbdFrame frame;
+  frame.rgb = r.color;
+  frame.depth = r.depth;
+  frame.camera = p.camera;
+  const cv::Mat original = frame.rgb.clone();
+  for (EdgeMode edges : {EdgeMode::kCanny, EdgeMode::kThick}) {
+    TemplatePyramid q = p;
+    q.options.features.edges = edges;
+    const PyramidScene a = ComputePyramidScene(frame, q, q.options.search, true);
+    EXPECT_EQ(cv::norm(frame.rgb, original, cv::NORM_INF), 0.0) << "the frame's image changed";
+    const PyramidScene b = ComputePyramidScene(frame, q, q.options.search, true);
+    EXPECT_EQ(cv::norm(a.gradient_bits, b.gradient_bits, cv::NORM_INF), 0.0);
+    EXPECT_GT(cv::countNonZero(a.gradient_bits), 100);
+  }
+}
+
 struct Agreement {
   int frames = 0;
   int exhaustive_found = 0;  // frames where exhaustive search has a template >= S_1
@@ -387,14 +414,13 @@ TEST(PyramidMatchTest, PyramidAgreesWithExhaustiveSearchThickEdges) {
   EXPECT_GE(a.agree, 0.9 * a.exhaustive_found);
 }
 
-// The paper's thin (Canny) edges lose some contour pixels, and the coarse top level then
-// misses the object's branch more often (measured: 26 of 29 frames, 89.7 %; one frame has no
-// exhaustive result >= S_1 and three no pyramid result): the bound is 85 %.
+// The paper's thin (Canny) edges: the same bound (measured: 29 of 29 frames; one frame has no
+// exhaustive result >= S_1, its Canny contour being too broken for S_1 = 80 %).
 TEST(PyramidMatchTest, PyramidAgreesWithExhaustiveSearchCannyEdges) {
   const Agreement a = MeasureAgreement(EdgeMode::kCanny);
   EXPECT_GE(a.exhaustive_found, 0.9 * a.frames);
   EXPECT_GE(a.near_truth, 0.9 * a.exhaustive_found) << "exhaustive search finds the object";
-  EXPECT_GE(a.agree, 0.85 * a.exhaustive_found);
+  EXPECT_GE(a.agree, 0.9 * a.exhaustive_found);
 }
 
 }  // namespace

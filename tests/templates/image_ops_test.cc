@@ -162,6 +162,18 @@ TEST(ImageOps, ColorGradientsUseTheStrongestChannel) {
   EXPECT_EQ(ComputeColorGradients(bgr, strict).orientation.at<uint8_t>(16, 4), kInvalidBin);
 }
 
+TEST(ImageOps, ColorGradientsLeaveTheInputUntouched) {
+  cv::Mat bgr(32, 32, CV_8UC3, cv::Scalar(10, 20, 30));
+  bgr(cv::Rect(12, 8, 10, 14)).setTo(cv::Scalar(200, 150, 40));
+  const cv::Mat original = bgr.clone();
+  const GradientOptions blurred;  // the default blurs before the Sobel filters
+  ASSERT_GT(blurred.blur_size, 1);
+  const ColorGradients a = ComputeColorGradients(bgr, blurred);
+  EXPECT_EQ(cv::norm(bgr, original, cv::NORM_INF), 0.0) << "the input image was modified";
+  const ColorGradients b = ComputeColorGradients(bgr, blurred);
+  EXPECT_EQ(cv::norm(a.magnitude, b.magnitude, cv::NORM_INF), 0.0);
+}
+
 TEST(ImageOps, DepthEdgesAtStepsAndHoles) {
   cv::Mat depth(20, 20, CV_32F, cv::Scalar(500));
   depth(cv::Rect(10, 0, 10, 20)).setTo(540);  // a 40 mm step
