@@ -45,6 +45,8 @@ hashing:                       # hashing/hashing.h HashingOptions (paper Sec. II
   max_candidates: 100          # N (paper: 100)
   normal_probe_margin_deg: 8   # multi-probe: normals this close to a bin boundary probe both
   depth_probe_margin: 3.0      # mm, multi-probe for relative depths near a bin boundary
+  max_bin_fraction: 0.005      # a probed bin holding more than this fraction of all templates
+                               # (and more than 16) does not vote (not in the paper; 1 = off)
   depth_gate: 1.0              # window votes for an object only if its central depth is within
                                # test I's band widened by depth_gate x bounding radius (0 = off)
 

@@ -101,6 +101,9 @@ void HashingOptions::Check() const {
                       "hashing.max_candidates must be >= 1 (got " << max_candidates << ")");
   CASCADE_INPUT_CHECK(depth_probe_margin >= 0, "hashing.depth_probe_margin must be >= 0 mm (got "
                                                    << depth_probe_margin << ")");
+  CASCADE_INPUT_CHECK(
+      max_bin_fraction > 0 && max_bin_fraction <= 1,
+      "hashing.max_bin_fraction must be in (0, 1] (got " << max_bin_fraction << ")");
 }
 
 HashTables::HashTables(int grid_size, int depth_bins, std::vector<HashTable> tables,
@@ -480,6 +483,11 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
   s.touched.clear();
   const int depth_bins = tables.depth_bins();
   const float margin = static_cast<float>(options.depth_probe_margin);
+  const size_t max_bin =
+      options.max_bin_fraction >= 1.0
+          ? tables.num_templates()
+          : std::max<size_t>(kMinCappedBin, static_cast<size_t>(options.max_bin_fraction *
+                                                                tables.num_templates()));
   // The depth bins to probe for a relative depth: its own and, near a boundary, the other.
   auto depth_probes = [&](const std::vector<float>& bounds, float value, int* out) {
     const int q = DepthBin(bounds, value);
@@ -520,6 +528,7 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
                   nc[ic];
               const uint32_t* begin = table.ids.data() + table.offsets[key];
               const uint32_t* end = table.ids.data() + table.offsets[key + 1];
+              if (static_cast<size_t>(end - begin) > max_bin) continue;
               if (ranges == nullptr) {
                 for (const uint32_t* p = begin; p < end; ++p)
                   if (s.counts[*p]++ == 0) s.touched.push_back(*p);

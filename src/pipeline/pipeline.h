@@ -69,6 +69,8 @@ struct DetectorOptions {
   // depth-bin boundary the neighbouring depth bin. 0 and 0 = the paper's single probe.
   double normal_probe_margin = 8.0 * M_PI / 180;  // rad
   double depth_probe_margin = 3.0;                // mm
+  // Bins holding more than this fraction of all templates do not vote (see HashingOptions).
+  double max_bin_fraction = 0.005;
   // Depth gate before voting (test I moved to the window; not in the paper): at scale s an object
   // centred in the window lies at Z_e = Z_t / s within the factor sqrt f of test I, so its surface
   // at the window's centre is within its bounding radius R of that band. A window votes only for

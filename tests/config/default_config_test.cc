@@ -92,6 +92,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_DOUBLE_EQ(d.min_score, d0.min_score);
   EXPECT_NEAR(d.normal_probe_margin, d0.normal_probe_margin, 1e-12);
   EXPECT_DOUBLE_EQ(d.depth_probe_margin, d0.depth_probe_margin);
+  EXPECT_DOUBLE_EQ(d.max_bin_fraction, d0.max_bin_fraction);
   EXPECT_DOUBLE_EQ(d.depth_gate, d0.depth_gate);
   EXPECT_EQ(d.pyramid_levels, d0.pyramid_levels);
   EXPECT_TRUE(d.candidates == d0.candidates);

@@ -2,9 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numeric>
 
 #include "../templates/test_object.h"
 #include "core/errors.h"
@@ -76,8 +78,8 @@ TEST(Hashing, KeyLayout) {
   spec.bounds2 = {-10, -1, 1, 10};
   spec.bounds3 = {-10, -1, 1, 10};
   grid[0] = {500, 1, true};
-  grid[1] = {505, 2, true};   // d2 - d1 = 5: bin 3
-  grid[2] = {480, 7, true};   // d3 - d1 = -20: bin 0
+  grid[1] = {505, 2, true};  // d2 - d1 = 5: bin 3
+  grid[2] = {480, 7, true};  // d3 - d1 = -20: bin 0
   EXPECT_EQ(HashKey(spec, 5, grid.data()), ((3 * 5 + 0) * 8 + 1) * 64 + 2 * 8 + 7);
   grid[2].valid = false;
   EXPECT_EQ(HashKey(spec, 5, grid.data()), kInvalidKey);
@@ -113,8 +115,8 @@ TEST_F(TrainedDb, NoTemplateEnteredWithAPointOutsideItsMask) {
     for (uint32_t id : t.ids) ++entered[id];
     for (size_t i = 0; i < db_->templates.size(); ++i) {
       const auto& g = db_->templates[i].grid;
-      const bool valid = g[t.spec.points[0]].valid && g[t.spec.points[1]].valid &&
-                         g[t.spec.points[2]].valid;
+      const bool valid =
+          g[t.spec.points[0]].valid && g[t.spec.points[1]].valid && g[t.spec.points[2]].valid;
       EXPECT_EQ(entered[i], valid ? 1 : 0);
     }
   }
@@ -174,6 +176,71 @@ TEST_F(TrainedDb, VoteRespectsMinVotesAndMaxCandidates) {
   for (const auto& c : candidates) EXPECT_GE(c.votes, 3);
   std::vector<GridSample> empty(144);
   EXPECT_TRUE(Vote(db_->tables, empty, vote).empty());
+}
+
+// Bins that hold more than max_bin_fraction of the templates (and more than kMinCappedBin) do
+// not vote. Three tables over the same triplet, 100 templates; the grid's key holds templates
+// 0-39 in table 0, 0-9 in table 1 and 50-65 (kMinCappedBin of them) in table 2.
+TEST(Hashing, LargeBinsDoNotVote) {
+  constexpr int kDepthBins = 5;
+  std::vector<GridSample> grid(144);
+  for (GridSample& g : grid) {
+    g.depth = 500;
+    g.normal_bin = 2;
+    g.valid = true;
+  }
+  std::vector<HashTable> tables(3);
+  const std::vector<std::vector<uint32_t>> bins = {[] {
+                                                     std::vector<uint32_t> v(40);
+                                                     std::iota(v.begin(), v.end(), 0u);
+                                                     return v;
+                                                   }(),
+                                                   [] {
+                                                     std::vector<uint32_t> v(10);
+                                                     std::iota(v.begin(), v.end(), 0u);
+                                                     return v;
+                                                   }(),
+                                                   [] {
+                                                     std::vector<uint32_t> v(kMinCappedBin);
+                                                     std::iota(v.begin(), v.end(), 50u);
+                                                     return v;
+                                                   }()};
+  for (int k = 0; k < 3; ++k) {
+    HashTable& h = tables[k];
+    h.spec.points = {0, 5, 77};
+    h.spec.bounds2 = h.spec.bounds3 = {-20, -5, 5, 20};
+    const uint16_t key = HashKey(h.spec, kDepthBins, grid.data());
+    ASSERT_NE(key, kInvalidKey);
+    const int num_bins =
+        kDepthBins * kDepthBins * kHashNormalBins * kHashNormalBins * kHashNormalBins;
+    h.offsets.assign(num_bins + 1, 0);
+    for (int b = key + 1; b <= num_bins; ++b) h.offsets[b] = static_cast<uint32_t>(bins[k].size());
+    h.ids = bins[k];
+  }
+  const HashTables db(12, kDepthBins, tables, 100);
+  HashingOptions vote;
+  vote.depth_probe_margin = 0;
+  vote.min_votes = 1;
+  auto votes = [&](double fraction) {
+    vote.max_bin_fraction = fraction;
+    std::vector<int> out(100, 0);
+    for (const VoteCandidate& c : Vote(db, grid, vote)) out[c.template_id] = c.votes;
+    return out;
+  };
+  const std::vector<int> all = votes(1.0);  // off
+  EXPECT_EQ(all[0], 2);
+  EXPECT_EQ(all[20], 1);
+  EXPECT_EQ(all[50], 1);
+  const std::vector<int> capped = votes(0.2);  // bins of more than 20 templates are skipped
+  EXPECT_EQ(capped[0], 1);
+  EXPECT_EQ(capped[20], 0);
+  EXPECT_EQ(capped[50], 1);
+  const std::vector<int> floor = votes(0.01);  // 1 template, raised to kMinCappedBin
+  EXPECT_EQ(floor[0], 1);
+  EXPECT_EQ(floor[20], 0);
+  EXPECT_EQ(floor[50], 1) << "a bin of kMinCappedBin templates always votes";
+  vote.max_bin_fraction = 0;
+  EXPECT_THROW(vote.Check(), InputError);
 }
 
 TEST_F(TrainedDb, EntropySelectionBeatsRandomTriplets) {

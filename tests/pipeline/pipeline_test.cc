@@ -148,7 +148,8 @@ TEST_F(PipelineTest, SingleObjectInitialPoseWithinQuarterDiameter) {
 }
 
 // A target of the detection issue that the cascade does not meet yet: measured 15 of 20 empty
-// frames clean with the defaults (17 of 20 with hashing.max_candidates 25), 19 needed. The false
+// frames clean with the defaults, before and after hashing.max_bin_fraction (17 of 20 with
+// hashing.max_candidates 25), 19 needed. The false
 // detections are the small grey box connector (part 8, 25-35 px at 0.8-1 m) and the bracket
 // matched on a patch of a larger clutter box's face, scores 0.80-0.83. detect.min_score 0.84
 // would pass (19 of 20), but on 18 frames of the three parts with the same clutter it finds 45
@@ -170,6 +171,9 @@ TEST_F(PipelineTest, DISABLED_EmptySceneHasNoDetections) {
       const DetectionOutput out = detector.Detect(ToFrame(f));
       ++frames;
       if (out.detections.empty()) ++clean;
+      for (const Detection& d : out.detections)
+        std::printf("scene %d image %d: false detection of object %d, score %.3f, %dx%d px\n",
+                    scene_id, im, d.obj_id, d.score, d.bbox.width, d.bbox.height);
     }
   }
   EXPECT_GE(clean, 0.95 * frames) << clean << " of " << frames;
