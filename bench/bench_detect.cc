@@ -1,23 +1,18 @@
-// Detection benchmark (Hodan et al. 2015, Sec. III; the scalability claim of
-// Fig. 6 bottom): the same synthetic VGA frames detected with the templates of
-// one object (2,916 templates) and of eight objects (23,328 templates), per
-// stage.
+// Detection benchmark (Hodan et al. 2015, Sec. III; the scalability claim of Fig. 6 bottom): the
+// same synthetic VGA frames detected with the templates of one object (2,916 templates) and of
+// eight objects (23,328 templates), per stage.
 //
-//   bench_detect [--frames N] [--objects 9,5,8,1,2,3,6,7] [--models DIR]
-//   [--cache DIR]
+//   bench_detect [--frames N] [--objects 9,5,8,1,2,3,6,7] [--models DIR] [--cache DIR]
 //                [--threads T] [--seed S] [--config FILE] [--quiet]
 //
-// Objects: the embedded default parts (or the meshes of a BOP models folder
-// given with
-// --models); the first id is the one-object DB, all ids the multi-object DB.
-// Frames: the first three ids as targets on a support plane with box and
-// cylinder clutter, camera at 500-1100 mm, 30-70 deg elevation, Kinect-like
-// noise (seeded). Template DBs are cached under --cache (default bench_cache/)
-// and retrained when absent. Prints per-stage wall time (ms/frame), the counts
-// of the paper's Fig. 2, the recall of the target instances of the loaded
-// objects (a detection of the right object within 0.1 d of the true centre) and
-// the false detections per frame, then the ratio of the multi-object time to
-// the one-object time, measured in the same run. Run with
+// Objects: the embedded default parts (or the meshes of a BOP models folder given with --models);
+// the first id is the one-object DB, all ids the multi-object DB. Frames: the first three ids as
+// targets on a support plane with box and cylinder clutter, camera at 500-1100 mm, 30-70 deg
+// elevation, Kinect-like noise (seeded). Template DBs are cached under --cache (default
+// bench_cache/) and retrained when absent. Prints per-stage wall time (ms/frame), the counts of
+// the paper's Fig. 2, the recall of the target instances of the loaded objects (a detection of
+// the right object within 0.1 d of the true centre) and the false detections per frame, then the
+// ratio of the multi-object time to the one-object time, measured in the same run. Run with
 // OMP_WAIT_POLICY=passive on a shared machine.
 #include <omp.h>
 #include <time.h>
