@@ -51,11 +51,12 @@ struct HashingOptions {
   // quantisation boundary still vote. A template is in one bin per table, so it still gets
   // at most one vote per table. 0 and no alt bins = the paper's single probe.
   double depth_probe_margin = 3.0;
-  // Uninformative bins (detection only, not in the paper): a probed bin that holds more than
-  // this fraction of all templates is skipped. Such bins hold the keys of flat, fronto-parallel
-  // patches that most views share; their votes are mostly chance and cost the most. Bins of up
-  // to kMinCappedBin templates always vote (in a small DB every bin is informative). 1 = off.
-  double max_bin_fraction = 1.0;
+  // Uninformative bins (detection only, not stored in the DB; not in the paper): a probed bin
+  // that holds more than this fraction of all templates is skipped. Its key is one that many
+  // views share, so its votes are mostly chance agreements, and it costs the most to count.
+  // Bins of up to kMinCappedBin templates always vote (in a small DB every bin is informative).
+  // 1 = off (the paper).
+  double max_bin_fraction = 0.005;
 
   void Check() const;
 };

@@ -146,6 +146,7 @@ TEST_F(TrainedDb, EqualFrequencyDepthBins) {
 TEST_F(TrainedDb, OwnGridVotesForItsTemplate) {
   HashingOptions vote = db_->hashing;
   vote.max_candidates = 100;
+  vote.max_bin_fraction = 1.0;  // every bin votes (LargeBinsDoNotVote tests the cap)
   VoteScratch scratch;
   for (size_t i = 0; i < db_->templates.size(); ++i) {
     const Template& t = db_->templates[i];
