@@ -191,21 +191,12 @@ TEST(Hashing, LargeBinsDoNotVote) {
     g.valid = true;
   }
   std::vector<HashTable> tables(3);
-  const std::vector<std::vector<uint32_t>> bins = {[] {
-                                                     std::vector<uint32_t> v(40);
-                                                     std::iota(v.begin(), v.end(), 0u);
-                                                     return v;
-                                                   }(),
-                                                   [] {
-                                                     std::vector<uint32_t> v(10);
-                                                     std::iota(v.begin(), v.end(), 0u);
-                                                     return v;
-                                                   }(),
-                                                   [] {
-                                                     std::vector<uint32_t> v(kMinCappedBin);
-                                                     std::iota(v.begin(), v.end(), 50u);
-                                                     return v;
-                                                   }()};
+  auto ids = [](uint32_t first, size_t n) {
+    std::vector<uint32_t> v(n);
+    std::iota(v.begin(), v.end(), first);
+    return v;
+  };
+  const std::vector<std::vector<uint32_t>> bins = {ids(0, 40), ids(0, 10), ids(50, kMinCappedBin)};
   for (int k = 0; k < 3; ++k) {
     HashTable& h = tables[k];
     h.spec.points = {0, 5, 77};

@@ -149,12 +149,13 @@ TEST_F(PipelineTest, SingleObjectInitialPoseWithinQuarterDiameter) {
 
 // A target of the detection issue that the cascade does not meet yet: measured 15 of 20 empty
 // frames clean with the defaults, before and after hashing.max_bin_fraction (17 of 20 with
-// hashing.max_candidates 25), 19 needed. The false
-// detections are the small grey box connector (part 8, 25-35 px at 0.8-1 m) and the bracket
-// matched on a patch of a larger clutter box's face, scores 0.80-0.83. detect.min_score 0.84
-// would pass (19 of 20), but on 18 frames of the three parts with the same clutter it finds 45
-// instead of 48 of the 54 objects (false detections 66 instead of 229); counting test VI's
-// fraction into the score found 39 of 54. Disabled until it is met.
+// hashing.max_candidates 25), 19 needed. The false detections are the small grey box connector
+// (part 8, 23-36 px), e.g. on a grey clutter cube of about its size and on a box's top face,
+// and the bracket on patches of clutter box faces, scores 0.80-0.83; test VI at 30 % instead of
+// 10 % keeps all of them. Before the bin cap, detect.min_score 0.84 passed (19 of 20) but on 18
+// frames of the three parts with the same clutter found 45 instead of 48 of the 54 objects
+// (false detections 66 instead of 229), and counting test VI's fraction into the score found 39
+// of 54. Disabled until it is met.
 TEST_F(PipelineTest, DISABLED_EmptySceneHasNoDetections) {
   const Detector detector(FullDb(), {}, DetectorOptions());
   SynthOptions o = Scenes({kBracket}, 4, 21);

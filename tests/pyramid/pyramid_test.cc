@@ -304,8 +304,8 @@ TEST(PyramidMatchTest, SceneLeavesTheFrameUntouchedAndIsRepeatable) {
   const int index = renderer.AddModel(TestPart());
   RenderOptions ro;
   ro.outputs = kRenderColor | kRenderDepth;
-  const Rendering r = renderer.Render(index, p.templates[p.levels[0].size() / 3].cam_from_model,
-                                      p.camera, {}, ro);
+  const Rendering r =
+      renderer.Render(index, p.templates[p.levels[0].size() / 3].cam_from_model, p.camera, {}, ro);
   RgbdFrame frame;
   frame.rgb = r.color;
   frame.depth = r.depth;
@@ -414,8 +414,8 @@ TEST(PyramidMatchTest, PyramidAgreesWithExhaustiveSearchThickEdges) {
   EXPECT_GE(a.agree, 0.9 * a.exhaustive_found);
 }
 
-// The paper's thin (Canny) edges: the same bound (measured: 29 of 29 frames; one frame has no
-// exhaustive result >= S_1, its Canny contour being too broken for S_1 = 80 %).
+// The paper's thin (Canny) edges: the same bound (measured: 29 of 29 frames; in one frame
+// exhaustive search finds nothing >= S_1).
 TEST(PyramidMatchTest, PyramidAgreesWithExhaustiveSearchCannyEdges) {
   const Agreement a = MeasureAgreement(EdgeMode::kCanny);
   EXPECT_GE(a.exhaustive_found, 0.9 * a.frames);
