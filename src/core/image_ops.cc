@@ -107,6 +107,7 @@ uint8_t QuantizeNormal(float nx, float ny, float nz) {
 cv::Mat QuantizeNormals(const cv::Mat& normals) {
   CASCADE_CHECK(normals.type() == CV_32FC3, "QuantizeNormals needs a CV_32FC3 image");
   cv::Mat bins(normals.size(), CV_8U);
+#pragma omp parallel for schedule(static) if (normals.rows * normals.cols > 40000)
   for (int v = 0; v < normals.rows; ++v) {
     const cv::Vec3f* n = normals.ptr<cv::Vec3f>(v);
     uint8_t* b = bins.ptr<uint8_t>(v);
@@ -115,21 +116,59 @@ cv::Mat QuantizeNormals(const cv::Mat& normals) {
   return bins;
 }
 
+namespace {
+
+// The neighbouring bin for an orientation `angle` in [0, 2 pi) that lies in `bin`.
+inline uint8_t NeighbourOfAngle(double angle, int bin, double margin) {
+  const double width = 2 * M_PI / kNumOrientationBins;
+  const double offset = angle - bin * width;
+  if (offset < margin)
+    return static_cast<uint8_t>((bin + kNumOrientationBins - 1) % kNumOrientationBins);
+  if (offset > width - margin) return static_cast<uint8_t>((bin + 1) % kNumOrientationBins);
+  return kInvalidBin;
+}
+
+}  // namespace
+
 uint8_t NeighbourNormalBin(float nx, float ny, float nz, double margin) {
   if (nx == 0 && ny == 0 && nz == 0) return kInvalidBin;
   double angle = std::atan2(static_cast<double>(ny), static_cast<double>(nx));
   if (angle < 0) angle += 2 * M_PI;
   const double width = 2 * M_PI / kNumOrientationBins;
   const int bin = std::min(static_cast<int>(angle / width), kNumOrientationBins - 1);
-  const double offset = angle - bin * width;
-  if (offset < margin) return static_cast<uint8_t>((bin + kNumOrientationBins - 1) % kNumOrientationBins);
-  if (offset > width - margin) return static_cast<uint8_t>((bin + 1) % kNumOrientationBins);
-  return kInvalidBin;
+  return NeighbourOfAngle(angle, bin, margin);
+}
+
+void QuantizeNormals(const cv::Mat& normals, double margin, cv::Mat* bins, cv::Mat* alt_bins) {
+  CASCADE_CHECK(normals.type() == CV_32FC3, "QuantizeNormals needs a CV_32FC3 image");
+  bins->create(normals.size(), CV_8U);
+  alt_bins->create(normals.size(), CV_8U);
+  const double width = 2 * M_PI / kNumOrientationBins;
+#pragma omp parallel for schedule(static) if (normals.rows * normals.cols > 40000)
+  for (int v = 0; v < normals.rows; ++v) {
+    const cv::Vec3f* n = normals.ptr<cv::Vec3f>(v);
+    uint8_t* b = bins->ptr<uint8_t>(v);
+    uint8_t* a = alt_bins->ptr<uint8_t>(v);
+    for (int u = 0; u < normals.cols; ++u) {
+      // As QuantizeNormal and NeighbourNormalBin, with one atan2.
+      const float nx = n[u][0], ny = n[u][1], nz = n[u][2];
+      if (nx == 0 && ny == 0 && nz == 0) {
+        b[u] = a[u] = kInvalidBin;
+        continue;
+      }
+      double angle = std::atan2(static_cast<double>(ny), static_cast<double>(nx));
+      if (angle < 0) angle += 2 * M_PI;
+      const int bin = std::min(static_cast<int>(angle / width), kNumOrientationBins - 1);
+      b[u] = static_cast<uint8_t>(bin);
+      a[u] = margin > 0 ? NeighbourOfAngle(angle, bin, margin) : kInvalidBin;
+    }
+  }
 }
 
 cv::Mat NeighbourNormalBins(const cv::Mat& normals, double margin) {
   CASCADE_CHECK(normals.type() == CV_32FC3, "NeighbourNormalBins needs a CV_32FC3 image");
   cv::Mat bins(normals.size(), CV_8U);
+#pragma omp parallel for schedule(static) if (normals.rows * normals.cols > 40000)
   for (int v = 0; v < normals.rows; ++v) {
     const cv::Vec3f* n = normals.ptr<cv::Vec3f>(v);
     uint8_t* b = bins.ptr<uint8_t>(v);
@@ -149,22 +188,28 @@ uint8_t QuantizeGradient(float gx, float gy) {
 ColorGradients ComputeColorGradients(const cv::Mat& bgr, const GradientOptions& options) {
   CASCADE_CHECK(bgr.type() == CV_8UC3, "ComputeColorGradients needs a CV_8UC3 image");
   // The blur goes into a buffer of its own: `smoothed = bgr` would share the caller's pixels and
-  // GaussianBlur would then overwrite the input image.
+  // GaussianBlur would then overwrite the input image. The intermediate images are kept per
+  // thread between calls: a VGA frame's Sobel images take 7 MB, and fresh allocations of that size
+  // are fresh pages (page faults and zeroing) on every frame.
+  // (Thread-local, so the parallel loop below reads them through the local headers gx and gy.)
+  thread_local cv::Mat blurred, gx_buffer, gy_buffer;
   cv::Mat smoothed;
   if (options.blur_size > 1) {
-    cv::GaussianBlur(bgr, smoothed, cv::Size(options.blur_size, options.blur_size), 0, 0,
+    cv::GaussianBlur(bgr, blurred, cv::Size(options.blur_size, options.blur_size), 0, 0,
                      cv::BORDER_REPLICATE);
+    smoothed = blurred;
   } else {
     smoothed = bgr;
   }
-  cv::Mat gx, gy;
-  cv::Sobel(smoothed, gx, CV_32F, 1, 0, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
-  cv::Sobel(smoothed, gy, CV_32F, 0, 1, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
+  cv::Sobel(smoothed, gx_buffer, CV_32F, 1, 0, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
+  cv::Sobel(smoothed, gy_buffer, CV_32F, 0, 1, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
+  const cv::Mat gx = gx_buffer, gy = gy_buffer;
   ColorGradients out;
   out.magnitude.create(bgr.size(), CV_32F);
   out.orientation.create(bgr.size(), CV_8U);
   const float threshold_sq =
       static_cast<float>(options.magnitude_threshold * options.magnitude_threshold);
+#pragma omp parallel for schedule(static) if (bgr.rows * bgr.cols > 40000)
   for (int v = 0; v < bgr.rows; ++v) {
     const cv::Vec3f* x = gx.ptr<cv::Vec3f>(v);
     const cv::Vec3f* y = gy.ptr<cv::Vec3f>(v);

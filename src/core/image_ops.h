@@ -51,6 +51,9 @@ cv::Mat QuantizeNormals(const cv::Mat& normals);
 uint8_t NeighbourNormalBin(float nx, float ny, float nz, double margin);
 // Per pixel NeighbourNormalBin; CV_8U result.
 cv::Mat NeighbourNormalBins(const cv::Mat& normals, double margin);
+// QuantizeNormals and NeighbourNormalBins in one pass (one orientation per pixel); the same
+// results. margin <= 0: *alt_bins is all kInvalidBin.
+void QuantizeNormals(const cv::Mat& normals, double margin, cv::Mat* bins, cv::Mat* alt_bins);
 
 struct GradientOptions {
   // Pixels whose gradient magnitude is below this get kInvalidBin (Sobel 3x3 magnitude on

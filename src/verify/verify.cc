@@ -120,9 +120,7 @@ SceneFeatures ComputeSceneFeatures(const RgbdFrame& frame, const NormalEstimatio
   f.camera = frame.camera;
   f.depth = frame.depth.empty() ? cv::Mat(frame.rgb.size(), CV_32F, cv::Scalar(0)) : frame.depth;
   const cv::Mat n = EstimateNormals(f.depth, frame.camera, normals);
-  f.normal_bins = QuantizeNormals(n);
-  f.normal_alt_bins = normal_probe_margin > 0 ? NeighbourNormalBins(n, normal_probe_margin)
-                                              : cv::Mat(n.size(), CV_8U, cv::Scalar(kInvalidBin));
+  QuantizeNormals(n, normal_probe_margin, &f.normal_bins, &f.normal_alt_bins);
   f.gradient_bins = ComputeColorGradients(frame.rgb, gradients).orientation;
   f.hsv = BgrToHsv(frame.rgb);
   std::vector<int> sizes = spread_sizes;

@@ -129,6 +129,35 @@ TEST(ImageOps, NormalQuantisationBins) {
   }
 }
 
+// The one-pass quantisation of the scene features (bins and multi-probe neighbour bins) must give
+// exactly what the per-pixel functions give, zero normals and bin boundaries included, at a size
+// where it runs in parallel.
+TEST(ImageOps, OnePassNormalQuantisationMatchesThePerPixelOne) {
+  cv::Mat normals(240, 320, CV_32FC3);
+  cv::RNG rng(5);
+  for (int v = 0; v < normals.rows; ++v) {
+    for (int u = 0; u < normals.cols; ++u) {
+      cv::Vec3f& n = normals.at<cv::Vec3f>(v, u);
+      if ((u + v) % 17 == 0) {
+        n = cv::Vec3f(0, 0, 0);
+      } else if ((u + 3 * v) % 29 == 0) {
+        const double a = (u % 8) * M_PI / 4;  // on a bin boundary
+        n = cv::Vec3f(static_cast<float>(std::cos(a)), static_cast<float>(std::sin(a)), -1.0f);
+      } else {
+        n = cv::Vec3f(rng.uniform(-1.f, 1.f), rng.uniform(-1.f, 1.f), -rng.uniform(0.1f, 1.f));
+      }
+    }
+  }
+  const double margin = 8.0 * M_PI / 180;
+  cv::Mat bins, alt;
+  QuantizeNormals(normals, margin, &bins, &alt);
+  EXPECT_EQ(cv::countNonZero(bins != QuantizeNormals(normals)), 0);
+  EXPECT_EQ(cv::countNonZero(alt != NeighbourNormalBins(normals, margin)), 0);
+  EXPECT_GT(cv::countNonZero(alt != kInvalidBin), 1000);  // the margin is exercised
+  QuantizeNormals(normals, 0.0, &bins, &alt);
+  EXPECT_EQ(cv::countNonZero(alt != kInvalidBin), 0);
+}
+
 TEST(ImageOps, GradientQuantisationIgnoresPolarity) {
   for (int k = 0; k < 8; ++k) {
     const double a = (k + 0.5) * M_PI / 8;
