@@ -1,8 +1,11 @@
-// cascade info: checks and summarises a frame folder, a BOP dataset or a models folder.
+// cascade info: checks and summarises a frame folder, a BOP dataset, a models folder or a
+// template DB.
+#include <algorithm>
 #include <cstdio>
 
 #include "commands.h"
 #include "core/errors.h"
+#include "hashing/hashing.h"
 #include "io/io.h"
 
 namespace cascade::tools {
@@ -13,13 +16,15 @@ struct InfoFlags {
   std::string dataset;
   std::string split = "test";
   std::string models;
+  std::string templates;
   CommonFlags common;
 };
 
 void RunInfo(const InfoFlags& f) {
   ApplyCommonFlags(f.common);
-  CASCADE_INPUT_CHECK(!f.rgbd.empty() || !f.dataset.empty() || !f.models.empty(),
-                      "info: give --rgbd, --dataset or --models");
+  CASCADE_INPUT_CHECK(
+      !f.rgbd.empty() || !f.dataset.empty() || !f.models.empty() || !f.templates.empty(),
+      "info: give --rgbd, --dataset, --models or --templates");
   if (!f.rgbd.empty()) {
     const RgbdFrame frame = ReadFrameFolder(f.rgbd);
     int valid = frame.HasDepth() ? cv::countNonZero(frame.depth > 0) : 0;
@@ -34,6 +39,35 @@ void RunInfo(const InfoFlags& f) {
       std::printf("obj %2d: %7zu vertices %7zu faces, diameter %.2f mm, %zu symmetries%s\n",
                   m.id, m.mesh.vertices.size(), m.mesh.triangles.size(), m.diameter,
                   m.symmetries.size(), m.IsSymmetric() ? " (symmetric)" : "");
+    }
+  }
+  if (!f.templates.empty()) {
+    const TemplateDb db = LoadTemplateDb(f.templates, /*with_masks=*/false);
+    std::printf("templates %s: %zu templates of %zu objects, %dx%d px, grid %d, %zu tables, "
+                "theta_e %.2f mm, camera fx %.2f fy %.2f\n",
+                f.templates.c_str(), db.templates.size(), db.objects.size(),
+                db.training.template_size, db.training.template_size, db.training.grid_size,
+                db.tables.size(), db.theta_e, db.camera.fx(), db.camera.fy());
+    // Tables each template is entered in (all three points of the table's triplet on it).
+    std::vector<int> entered(db.templates.size(), 0);
+    for (const HashTable& table : db.tables.tables())
+      for (uint32_t id : table.ids) ++entered[id];
+    for (const ObjectEntry& e : db.objects) {
+      double tables_sum = 0;
+      int tables_min = static_cast<int>(db.tables.size());
+      for (uint32_t i = e.first_template; i < e.first_template + e.num_templates; ++i) {
+        tables_sum += entered[i];
+        tables_min = std::min(tables_min, entered[i]);
+      }
+      int max_edges = 0;
+      for (uint32_t i = e.first_template; i < e.first_template + e.num_templates; ++i)
+        max_edges = std::max(max_edges, db.templates[i].depth_edge_count);
+      std::printf("obj %2d: %5u templates, diameter %.2f mm, Z_t %.1f mm, bounding radius %.2f mm, "
+                  "depth edges %d..%d px, in %.1f tables (least %d)%s\n",
+                  e.obj_id, e.num_templates, e.diameter, e.z_t, e.bounding_radius,
+                  e.min_depth_edge_count, max_edges,
+                  e.num_templates ? tables_sum / e.num_templates : 0.0, tables_min,
+                  e.symmetric ? " (symmetric)" : "");
     }
   }
   if (!f.dataset.empty()) {
@@ -56,11 +90,13 @@ void RunInfo(const InfoFlags& f) {
 CASCADE_REGISTER_COMMAND(info, 70) {
   auto flags = std::make_shared<InfoFlags>();
   CLI::App* sub = app.add_subcommand(
-      "info", "Check and summarise a frame folder, a BOP dataset or a models folder");
+      "info",
+      "Check and summarise a frame folder, a BOP dataset, a models folder or a template DB");
   sub->add_option("--rgbd", flags->rgbd, "frame folder (rgb.png, depth.png, camera.json)");
   sub->add_option("--dataset", flags->dataset, "BOP dataset folder");
   sub->add_option("--split", flags->split, "split of --dataset")->capture_default_str();
   sub->add_option("--models", flags->models, "BOP models folder (models_info.json, obj_*.ply)");
+  sub->add_option("--templates", flags->templates, "template DB written by cascade train");
   AddCommonFlags(sub, &flags->common);
   sub->callback([flags] { RunInfo(*flags); });
 }

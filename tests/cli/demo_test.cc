@@ -121,6 +121,16 @@ TEST(CliDemo, TinyRunWritesEveryOutputAndPrintsTheTable) {
   std::ifstream report(out / "eval" / "recognition.md");
   const std::string md((std::istreambuf_iterator<char>(report)), std::istreambuf_iterator<char>());
   EXPECT_TRUE(Contains(md, "0.30")) << md;
+  // The DB the demo trained, summarised: one object, its training distance and table coverage.
+  const Result info = RunCascade("info --templates " + (out / "templates.db").string());
+  ASSERT_EQ(info.code, 0) << info.output;
+  EXPECT_TRUE(Contains(info.output, "templates of 1 objects")) << info.output;
+  EXPECT_TRUE(Contains(info.output, "obj  9:")) << info.output;
+  EXPECT_TRUE(Contains(info.output, "Z_t ")) << info.output;
+  EXPECT_TRUE(Contains(info.output, " tables (least ")) << info.output;
+  const Result bad = RunCascade("info --templates " + (out / "eval" / "report.md").string());
+  EXPECT_NE(bad.code, 0);
+  EXPECT_TRUE(Contains(bad.output, "report.md")) << bad.output;
 }
 
 }  // namespace
