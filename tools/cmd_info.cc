@@ -54,14 +54,12 @@ void RunInfo(const InfoFlags& f) {
       for (uint32_t id : table.ids) ++entered[id];
     for (const ObjectEntry& e : db.objects) {
       double tables_sum = 0;
-      int tables_min = static_cast<int>(db.tables.size());
+      int tables_min = static_cast<int>(db.tables.size()), max_edges = 0;
       for (uint32_t i = e.first_template; i < e.first_template + e.num_templates; ++i) {
         tables_sum += entered[i];
         tables_min = std::min(tables_min, entered[i]);
-      }
-      int max_edges = 0;
-      for (uint32_t i = e.first_template; i < e.first_template + e.num_templates; ++i)
         max_edges = std::max(max_edges, db.templates[i].depth_edge_count);
+      }
       std::printf("obj %2d: %5u templates, diameter %.2f mm, Z_t %.1f mm, bounding radius %.2f mm, "
                   "depth edges %d..%d px, in %.1f tables (least %d)%s\n",
                   e.obj_id, e.num_templates, e.diameter, e.z_t, e.bounding_radius,
