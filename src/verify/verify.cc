@@ -240,9 +240,38 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
     return result;
   }
 
-  // Frame positions of the normal features (used by tests I, II, IV, V).
   thread_local PlacementLut lut;
   lut.Update(placement, cols, rows);
+  double sum = 0.0;
+  int tests_run = 0;
+  // Test III runs first. Whether a candidate passes does not depend on the order (it must pass
+  // every test, and the score sums them all), only the cost does: on the cluttered frames of
+  // bench_detect III rejects nearly every candidate that passes I and II, and it exits after 41
+  // of its 100 points, while I always maps and reads all 100 normal features.
+  // III: colour gradients.
+  if (options.test_gradients && n_gradients > 0) {
+    const cv::Mat& spread_g = scene.SpreadGradients(spread);
+    const int needed = static_cast<int>(std::ceil(options.theta_c * n_gradients));
+    const int allowed_misses = n_gradients - needed;
+    int matched = 0, missed = 0;
+    for (int i = 0; i < n_gradients && missed <= allowed_misses; ++i) {
+      const FeaturePoint& g = t.gradient_features[i];
+      const MappedPoint m = lut.Map(placement, g.x, g.y);
+      if (m.inside && g.bin < 8 && (spread_g.at<uint8_t>(m.v, m.u) & (1u << g.bin))) {
+        ++matched;
+      } else {
+        ++missed;
+      }
+    }
+    if (missed > allowed_misses) {
+      result.failed_test = 3;
+      return result;
+    }
+    result.fractions[1] = static_cast<double>(matched) / n_gradients;
+    sum += result.fractions[1];
+    ++tests_run;
+  }
+  // Frame positions of the normal features (used by tests I, II, IV, V).
   thread_local std::vector<MappedPoint> mapped;
   mapped.resize(n_normals);
   for (int i = 0; i < n_normals; ++i)
@@ -284,8 +313,6 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
     return result.measured_distance;
   };
 
-  double sum = 0.0;
-  int tests_run = 0;
   // II: normals.
   if (options.test_normals) {
     const cv::Mat& spread_n = scene.SpreadNormals(spread);
@@ -306,29 +333,6 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
     }
     result.fractions[0] = static_cast<double>(matched) / n_normals;
     sum += result.fractions[0];
-    ++tests_run;
-  }
-  // III: colour gradients.
-  if (options.test_gradients && n_gradients > 0) {
-    const cv::Mat& spread_g = scene.SpreadGradients(spread);
-    const int needed = static_cast<int>(std::ceil(options.theta_c * n_gradients));
-    const int allowed_misses = n_gradients - needed;
-    int matched = 0, missed = 0;
-    for (int i = 0; i < n_gradients && missed <= allowed_misses; ++i) {
-      const FeaturePoint& g = t.gradient_features[i];
-      const MappedPoint m = lut.Map(placement, g.x, g.y);
-      if (m.inside && g.bin < 8 && (spread_g.at<uint8_t>(m.v, m.u) & (1u << g.bin))) {
-        ++matched;
-      } else {
-        ++missed;
-      }
-    }
-    if (missed > allowed_misses) {
-      result.failed_test = 3;
-      return result;
-    }
-    result.fractions[1] = static_cast<double>(matched) / n_gradients;
-    sum += result.fractions[1];
     ++tests_run;
   }
   // VI: silhouette on depth discontinuities.

@@ -156,15 +156,20 @@ TEST_F(VerifyScene, TemplateOnItsOwnRenderingPassesEveryTest) {
 
 TEST_F(VerifyScene, MisplacedOrMisscaledWindowsFail) {
   const Template& t = templates_->front();
-  // The object 1.5 times farther than the window's scale expects: test I.
+  // The object 1.5 times farther than the window's scale expects: test I. Test III runs first
+  // and rejects it as well (the silhouette is smaller), so it is switched off to reach test I.
   Rigid3d far = t.cam_from_model;
   far.translation *= 1.5;
   WindowPlacement p;
   p.x0 = t.offset.x;
   p.y0 = t.offset.y;
-  VerifyResult r = VerifyCandidate(Scene(far), t, model_->diameter, p, VerifyOptions());
+  VerifyOptions no_gradients;
+  no_gradients.test_gradients = false;
+  VerifyResult r = VerifyCandidate(Scene(far), t, model_->diameter, p, no_gradients);
   EXPECT_FALSE(r.passed);
   EXPECT_EQ(r.failed_test, 1);
+  r = VerifyCandidate(Scene(far), t, model_->diameter, p, VerifyOptions());
+  EXPECT_FALSE(r.passed);
   // With test I off the same candidate still fails a later test (the silhouette
   // is smaller).
   VerifyOptions no_size;
