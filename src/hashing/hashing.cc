@@ -136,7 +136,12 @@ bool HashTables::operator==(const HashTables& o) const {
 }
 
 int DepthBin(const std::vector<float>& bounds, float value) {
-  return static_cast<int>(std::upper_bound(bounds.begin(), bounds.end(), value) - bounds.begin());
+  // The number of boundaries <= value, i.e. std::upper_bound's index, by a linear scan: there are
+  // depth_bins - 1 (4) of them, and this runs twice per table and window.
+  const size_t n = bounds.size();
+  size_t q = 0;
+  while (q < n && !(value < bounds[q])) ++q;
+  return static_cast<int>(q);
 }
 
 uint16_t HashKey(const TableSpec& spec, int depth_bins, const GridSample* grid) {

@@ -577,6 +577,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     {
       VoteScratch scratch;
       std::vector<GridSample> grid(grid_points.size());
+      std::vector<int> columns(grid_size), grid_rows(grid_size);
       std::vector<uint8_t> allowed(db.objects.size(), 0);
       std::vector<std::pair<uint32_t, uint32_t>> ranges;
       ranges.reserve(db.objects.size());
@@ -585,11 +586,16 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
       for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
         const Window& win = windows[w];
         const double s = out.scales[win.scale_index];
-        const WindowPlacement placement{win.x0, win.y0, s, ratio, SpreadFor(s)};
+        const WindowPlacement placement{win.x0, win.y0, s, ratio, 0};
+        // The grid's points take grid_size distinct x and y values (row-major, see GridPoints):
+        // frame columns and rows once per window.
+        for (int i = 0; i < grid_size; ++i) {
+          const cv::Point2d p = placement.Map(grid_points[i].x, grid_points[i * grid_size].y);
+          columns[i] = std::clamp(static_cast<int>(std::lround(p.x)), 0, scene.depth.cols - 1);
+          grid_rows[i] = std::clamp(static_cast<int>(std::lround(p.y)), 0, scene.depth.rows - 1);
+        }
         for (size_t g = 0; g < grid_points.size(); ++g) {
-          const cv::Point2d p = placement.Map(grid_points[g].x, grid_points[g].y);
-          const int u = std::clamp(static_cast<int>(std::lround(p.x)), 0, scene.depth.cols - 1);
-          const int v = std::clamp(static_cast<int>(std::lround(p.y)), 0, scene.depth.rows - 1);
+          const int u = columns[g % grid_size], v = grid_rows[g / grid_size];
           GridSample& sample = grid[g];
           sample.depth = scene.depth.at<float>(v, u);
           sample.normal_bin = scene.normal_bins.at<uint8_t>(v, u);
@@ -649,7 +655,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
       const Window& win = windows[w];
       const double s = out.scales[win.scale_index];
-      const WindowPlacement placement{win.x0, win.y0, s, ratio, SpreadFor(s)};
+      const WindowPlacement placement{win.x0, win.y0, s, ratio, spreads[win.scale_index]};
       for (const VoteCandidate& vc : votes[w]) {
         const Template& t = db.templates[vc.template_id];
         const ObjectEntry& object = db.objects[template_object_[vc.template_id]];
