@@ -95,30 +95,21 @@ cv::Mat EstimateNormals(const cv::Mat& depth, const Camera& camera,
   return normals;
 }
 
-uint8_t QuantizeNormal(float nx, float ny, float nz) {
+namespace {
+
+// Bin of a normal's orientation around the optical axis (the angle of its (x, y) component in
+// [0, 2 pi), returned in *angle), kInvalidBin for a zero normal. A normal exactly along the
+// optical axis has no orientation; it goes to bin 0.
+inline uint8_t NormalBin(float nx, float ny, float nz, double* angle) {
   if (nx == 0 && ny == 0 && nz == 0) return kInvalidBin;
-  // A normal exactly along the optical axis has no orientation; it goes to bin 0.
-  double angle = std::atan2(static_cast<double>(ny), static_cast<double>(nx));
-  if (angle < 0) angle += 2 * M_PI;
-  int bin = static_cast<int>(angle / (2 * M_PI / kNumOrientationBins));
+  *angle = std::atan2(static_cast<double>(ny), static_cast<double>(nx));
+  if (*angle < 0) *angle += 2 * M_PI;
+  const int bin = static_cast<int>(*angle / (2 * M_PI / kNumOrientationBins));
   return static_cast<uint8_t>(std::min(bin, kNumOrientationBins - 1));
 }
 
-cv::Mat QuantizeNormals(const cv::Mat& normals) {
-  CASCADE_CHECK(normals.type() == CV_32FC3, "QuantizeNormals needs a CV_32FC3 image");
-  cv::Mat bins(normals.size(), CV_8U);
-#pragma omp parallel for schedule(static) if (normals.rows * normals.cols > 40000)
-  for (int v = 0; v < normals.rows; ++v) {
-    const cv::Vec3f* n = normals.ptr<cv::Vec3f>(v);
-    uint8_t* b = bins.ptr<uint8_t>(v);
-    for (int u = 0; u < normals.cols; ++u) b[u] = QuantizeNormal(n[u][0], n[u][1], n[u][2]);
-  }
-  return bins;
-}
-
-namespace {
-
-// The neighbouring bin for an orientation `angle` in [0, 2 pi) that lies in `bin`.
+// The neighbouring bin for an orientation `angle` that lies in `bin` (valid), kInvalidBin when
+// the angle is not within `margin` of either boundary.
 inline uint8_t NeighbourOfAngle(double angle, int bin, double margin) {
   const double width = 2 * M_PI / kNumOrientationBins;
   const double offset = angle - bin * width;
@@ -130,51 +121,44 @@ inline uint8_t NeighbourOfAngle(double angle, int bin, double margin) {
 
 }  // namespace
 
+uint8_t QuantizeNormal(float nx, float ny, float nz) {
+  double angle = 0;
+  return NormalBin(nx, ny, nz, &angle);
+}
+
 uint8_t NeighbourNormalBin(float nx, float ny, float nz, double margin) {
-  if (nx == 0 && ny == 0 && nz == 0) return kInvalidBin;
-  double angle = std::atan2(static_cast<double>(ny), static_cast<double>(nx));
-  if (angle < 0) angle += 2 * M_PI;
-  const double width = 2 * M_PI / kNumOrientationBins;
-  const int bin = std::min(static_cast<int>(angle / width), kNumOrientationBins - 1);
-  return NeighbourOfAngle(angle, bin, margin);
+  double angle = 0;
+  const uint8_t bin = NormalBin(nx, ny, nz, &angle);
+  return bin == kInvalidBin ? kInvalidBin : NeighbourOfAngle(angle, bin, margin);
 }
 
 void QuantizeNormals(const cv::Mat& normals, double margin, cv::Mat* bins, cv::Mat* alt_bins) {
   CASCADE_CHECK(normals.type() == CV_32FC3, "QuantizeNormals needs a CV_32FC3 image");
   bins->create(normals.size(), CV_8U);
   alt_bins->create(normals.size(), CV_8U);
-  const double width = 2 * M_PI / kNumOrientationBins;
 #pragma omp parallel for schedule(static) if (normals.rows * normals.cols > 40000)
   for (int v = 0; v < normals.rows; ++v) {
     const cv::Vec3f* n = normals.ptr<cv::Vec3f>(v);
     uint8_t* b = bins->ptr<uint8_t>(v);
     uint8_t* a = alt_bins->ptr<uint8_t>(v);
     for (int u = 0; u < normals.cols; ++u) {
-      // As QuantizeNormal and NeighbourNormalBin, with one atan2.
-      const float nx = n[u][0], ny = n[u][1], nz = n[u][2];
-      if (nx == 0 && ny == 0 && nz == 0) {
-        b[u] = a[u] = kInvalidBin;
-        continue;
-      }
-      double angle = std::atan2(static_cast<double>(ny), static_cast<double>(nx));
-      if (angle < 0) angle += 2 * M_PI;
-      const int bin = std::min(static_cast<int>(angle / width), kNumOrientationBins - 1);
-      b[u] = static_cast<uint8_t>(bin);
-      a[u] = margin > 0 ? NeighbourOfAngle(angle, bin, margin) : kInvalidBin;
+      double angle = 0;
+      b[u] = NormalBin(n[u][0], n[u][1], n[u][2], &angle);
+      a[u] = b[u] == kInvalidBin ? kInvalidBin : NeighbourOfAngle(angle, b[u], margin);
     }
   }
 }
 
-cv::Mat NeighbourNormalBins(const cv::Mat& normals, double margin) {
-  CASCADE_CHECK(normals.type() == CV_32FC3, "NeighbourNormalBins needs a CV_32FC3 image");
-  cv::Mat bins(normals.size(), CV_8U);
-#pragma omp parallel for schedule(static) if (normals.rows * normals.cols > 40000)
-  for (int v = 0; v < normals.rows; ++v) {
-    const cv::Vec3f* n = normals.ptr<cv::Vec3f>(v);
-    uint8_t* b = bins.ptr<uint8_t>(v);
-    for (int u = 0; u < normals.cols; ++u) b[u] = NeighbourNormalBin(n[u][0], n[u][1], n[u][2], margin);
-  }
+cv::Mat QuantizeNormals(const cv::Mat& normals) {
+  cv::Mat bins, alt_bins;
+  QuantizeNormals(normals, 0.0, &bins, &alt_bins);
   return bins;
+}
+
+cv::Mat NeighbourNormalBins(const cv::Mat& normals, double margin) {
+  cv::Mat bins, alt_bins;
+  QuantizeNormals(normals, margin, &bins, &alt_bins);
+  return alt_bins;
 }
 
 uint8_t QuantizeGradient(float gx, float gy) {

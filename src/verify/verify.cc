@@ -244,6 +244,17 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
   lut.Update(placement, cols, rows);
   double sum = 0.0;
   int tests_run = 0;
+  // Tests III and VI: the gradient (contour) features for which `match` holds at their frame
+  // position (inside the frame), counted until more than allowed_misses have failed.
+  auto count_gradient_matches = [&](int allowed_misses, auto match) {
+    int matched = 0, missed = 0;
+    for (int i = 0; i < n_gradients && missed <= allowed_misses; ++i) {
+      const FeaturePoint& g = t.gradient_features[i];
+      const MappedPoint m = lut.Map(placement, g.x, g.y);
+      (m.inside && match(g, m)) ? ++matched : ++missed;
+    }
+    return std::pair<int, int>{matched, missed};
+  };
   // Test III runs first. Whether a candidate passes does not depend on the order (it must pass
   // every test, and the score sums them all), only the cost does: on the cluttered frames of
   // bench_detect III rejects nearly every candidate that passes I and II, and it exits after 41
@@ -253,16 +264,10 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
     const cv::Mat& spread_g = scene.SpreadGradients(spread);
     const int needed = static_cast<int>(std::ceil(options.theta_c * n_gradients));
     const int allowed_misses = n_gradients - needed;
-    int matched = 0, missed = 0;
-    for (int i = 0; i < n_gradients && missed <= allowed_misses; ++i) {
-      const FeaturePoint& g = t.gradient_features[i];
-      const MappedPoint m = lut.Map(placement, g.x, g.y);
-      if (m.inside && g.bin < 8 && (spread_g.at<uint8_t>(m.v, m.u) & (1u << g.bin))) {
-        ++matched;
-      } else {
-        ++missed;
-      }
-    }
+    const auto [matched, missed] = count_gradient_matches(
+        allowed_misses, [&](const FeaturePoint& g, const MappedPoint& m) {
+          return g.bin < 8 && (spread_g.at<uint8_t>(m.v, m.u) & (1u << g.bin));
+        });
     if (missed > allowed_misses) {
       result.failed_test = 3;
       return result;
@@ -340,16 +345,10 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
   if (options.test_silhouette && n_gradients > 0 && !spread_e.empty()) {
     const int needed = static_cast<int>(std::ceil(options.silhouette_fraction * n_gradients));
     const int allowed_misses = n_gradients - needed;
-    int matched = 0, missed = 0;
-    for (int i = 0; i < n_gradients && missed <= allowed_misses; ++i) {
-      const FeaturePoint& g = t.gradient_features[i];
-      const MappedPoint m = lut.Map(placement, g.x, g.y);
-      if (m.inside && spread_e.at<uint8_t>(m.v, m.u)) {
-        ++matched;
-      } else {
-        ++missed;
-      }
-    }
+    const auto [matched, missed] =
+        count_gradient_matches(allowed_misses, [&](const FeaturePoint&, const MappedPoint& m) {
+          return spread_e.at<uint8_t>(m.v, m.u) != 0;
+        });
     result.silhouette_fraction = static_cast<double>(matched) / n_gradients;
     if (missed > allowed_misses) {
       result.failed_test = 6;
