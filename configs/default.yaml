@@ -47,6 +47,8 @@ hashing:                       # hashing/hashing.h HashingOptions (paper Sec. II
   depth_probe_margin: 3.0      # mm, multi-probe for relative depths near a bin boundary
   max_bin_fraction: 0.005      # a probed bin holding more than this fraction of all templates
                                # (and more than 16) does not vote (not in the paper; 1 = off)
+  votes_per_table: 0.1         # a template in n tables needs max(v, round(0.1 n)) votes
+                               # (not in the paper; 0 = the fixed v)
   depth_gate: 1.0              # window votes for an object only if its central depth is within
                                # test I's band widened by depth_gate x bounding radius (0 = off)
 

@@ -104,6 +104,9 @@ void HashingOptions::Check() const {
   CASCADE_INPUT_CHECK(
       max_bin_fraction > 0 && max_bin_fraction <= 1,
       "hashing.max_bin_fraction must be in (0, 1] (got " << max_bin_fraction << ")");
+  CASCADE_INPUT_CHECK(
+      votes_per_table >= 0 && votes_per_table <= 1,
+      "hashing.votes_per_table must be in [0, 1] (got " << votes_per_table << ")");
 }
 
 HashTables::HashTables(int grid_size, int depth_bins, std::vector<HashTable> tables,
@@ -118,6 +121,10 @@ HashTables::HashTables(int grid_size, int depth_bins, std::vector<HashTable> tab
       for (uint32_t i = table.offsets[k] + 1; i < table.offsets[k + 1]; ++i)
         CASCADE_CHECK(table.ids[i - 1] < table.ids[i], "hash table bin " << k << " is not sorted");
   }
+  tables_per_template_.assign(num_templates_, 0);
+  for (const HashTable& table : tables_)
+    for (uint32_t id : table.ids)
+      if (id < num_templates_) ++tables_per_template_[id];
 }
 
 bool HashTables::operator==(const HashTables& o) const {
@@ -477,6 +484,11 @@ HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size
   return tables;
 }
 
+int MinVotesFor(const HashingOptions& options, int tables_entered) {
+  return std::max(options.min_votes,
+                  static_cast<int>(std::lround(options.votes_per_table * tables_entered)));
+}
+
 std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<GridSample>& grid,
                                 const HashingOptions& options, VoteScratch* scratch,
                                 const VoteFilter* filter) {
@@ -549,8 +561,9 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
   }
   std::vector<VoteCandidate> out;
   const bool filtered = filter != nullptr && filter->template_object && filter->object_allowed;
+  const std::vector<uint16_t>& entered = tables.tables_per_template();
   for (uint32_t id : s.touched) {
-    if (s.counts[id] >= options.min_votes &&
+    if (s.counts[id] >= MinVotesFor(options, entered[id]) &&
         (!filtered || filter->object_allowed[filter->template_object[id]]))
       out.push_back({id, s.counts[id]});
     s.counts[id] = 0;

@@ -57,6 +57,13 @@ struct HashingOptions {
   // Bins of up to kMinCappedBin templates always vote (in a small DB every bin is informative).
   // 1 = off (the paper).
   double max_bin_fraction = 0.005;
+  // Vote threshold per template (detection only, not stored in the DB; not in the paper): a
+  // template entered in n of the tables needs max(min_votes, round(votes_per_table * n)) votes.
+  // Templates differ widely in n (a thin part's views are valid in few triplets, a bulky one's
+  // in most: 6-77 of 100 on the parts and LM-O meshes), and the chance agreements a wrong
+  // template collects grow with n, so one fixed v either lets bulky views flood the N slots or
+  // loses thin ones. 0 = the paper's fixed v.
+  double votes_per_table = 0.1;
 
   void Check() const;
 };
@@ -93,6 +100,8 @@ class HashTables {
   }
   uint32_t num_templates() const { return num_templates_; }
   const std::vector<HashTable>& tables() const { return tables_; }
+  // Per template: the number of tables it is entered in (derived from the tables).
+  const std::vector<uint16_t>& tables_per_template() const { return tables_per_template_; }
   size_t size() const { return tables_.size(); }
 
   bool operator==(const HashTables& other) const;
@@ -102,6 +111,7 @@ class HashTables {
   int depth_bins_ = 5;
   uint32_t num_templates_ = 0;
   std::vector<HashTable> tables_;
+  std::vector<uint16_t> tables_per_template_;
 };
 
 // The key of a grid (grid_size^2 samples) in a table, kInvalidKey when a point is invalid.
@@ -186,9 +196,12 @@ struct VoteFilter {
   int num_ranges = 0;
 };
 
+// The votes a template entered in `tables_entered` tables needs (see votes_per_table).
+int MinVotesFor(const HashingOptions& options, int tables_entered);
+
 // Hashes a window's grid samples (grid_size^2, row-major) into every table and returns up to
-// options.max_candidates templates with at least options.min_votes votes, most votes first (ties:
-// lower id first); with a filter, only templates of allowed objects compete.
+// options.max_candidates templates with at least MinVotesFor(options, tables it is in) votes, most
+// votes first (ties: lower id first); with a filter, only templates of allowed objects compete.
 std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<GridSample>& grid,
                                 const HashingOptions& options, VoteScratch* scratch = nullptr,
                                 const VoteFilter* filter = nullptr);

@@ -86,6 +86,9 @@ void DetectorOptions::Check() const {
   CASCADE_INPUT_CHECK(
       max_bin_fraction > 0 && max_bin_fraction <= 1,
       "hashing.max_bin_fraction must be in (0, 1] (got " << max_bin_fraction << ")");
+  CASCADE_INPUT_CHECK(
+      votes_per_table >= 0 && votes_per_table <= 1,
+      "hashing.votes_per_table must be in [0, 1] (got " << votes_per_table << ")");
   CASCADE_INPUT_CHECK(depth_gate >= 0 && depth_gate <= 3,
                       "hashing.depth_gate must be in [0, 3] (got " << depth_gate << ")");
   CASCADE_INPUT_CHECK(pyramid_levels >= 1 && pyramid_levels <= 10,
@@ -115,6 +118,7 @@ void ApplyConfig(const Config& config, DetectorOptions* o) {
   hashing.GetDegrees("normal_probe_margin_deg", &o->normal_probe_margin);
   hashing.Get("depth_probe_margin", &o->depth_probe_margin);
   hashing.Get("max_bin_fraction", &o->max_bin_fraction);
+  hashing.Get("votes_per_table", &o->votes_per_table);
   hashing.Get("depth_gate", &o->depth_gate);
   const ConfigSection verify = config.Section("verify");
   verify.Get("theta_c", &o->verify.theta_c);
@@ -546,6 +550,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     vote_options.max_candidates = options_.max_candidates;
     vote_options.depth_probe_margin = options_.depth_probe_margin;
     vote_options.max_bin_fraction = options_.max_bin_fraction;
+    vote_options.votes_per_table = options_.votes_per_table;
     // Per scale and enabled object: the depth band of the gate.
     struct GateBand {
       int object;

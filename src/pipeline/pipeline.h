@@ -71,6 +71,9 @@ struct DetectorOptions {
   double depth_probe_margin = 3.0;                // mm
   // Bins holding more than this fraction of all templates do not vote (see HashingOptions).
   double max_bin_fraction = 0.005;
+  // A template in n tables needs max(min_votes, round(votes_per_table * n)) votes (see
+  // HashingOptions; 0 = the paper's fixed v).
+  double votes_per_table = 0.1;
   // Depth gate before voting (test I moved to the window; not in the paper): at scale s an object
   // centred in the window lies at Z_e = Z_t / s within the factor sqrt f of test I, so its surface
   // at the window's centre is within its bounding radius R of that band. A window votes only for

@@ -36,6 +36,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   d.min_score = -1;
   d.normal_probe_margin = -1;
   d.depth_gate = -1;
+  d.votes_per_table = -1;
   d.pyramid_levels = 99;
   d.candidates = CandidateSource::kExhaustive;
   d.verify.silhouette_fraction = -1;
@@ -94,6 +95,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_DOUBLE_EQ(d.depth_probe_margin, d0.depth_probe_margin);
   EXPECT_DOUBLE_EQ(d.max_bin_fraction, d0.max_bin_fraction);
   EXPECT_DOUBLE_EQ(d.depth_gate, d0.depth_gate);
+  EXPECT_DOUBLE_EQ(d.votes_per_table, d0.votes_per_table);
   EXPECT_EQ(d.pyramid_levels, d0.pyramid_levels);
   EXPECT_TRUE(d.candidates == d0.candidates);
   EXPECT_DOUBLE_EQ(d.verify.silhouette_fraction, d0.verify.silhouette_fraction);

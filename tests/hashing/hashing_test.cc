@@ -235,6 +235,61 @@ TEST(Hashing, LargeBinsDoNotVote) {
   EXPECT_THROW(vote.Check(), InputError);
 }
 
+// The vote threshold grows with the number of tables a template is entered in. 40 tables over
+// the same triplet: template 0 is in all of them, template 1 in 5; the grid's key holds both in
+// tables 0-2, and template 0 sits in another bin of the other 37 tables.
+TEST(Hashing, TemplatesInManyTablesNeedMoreVotes) {
+  constexpr int kDepthBins = 5, kTables = 40;
+  std::vector<GridSample> grid(144);
+  for (GridSample& g : grid) {
+    g.depth = 500;
+    g.normal_bin = 2;
+    g.valid = true;
+  }
+  const int num_bins = kDepthBins * kDepthBins * kHashNormalBins * kHashNormalBins * kHashNormalBins;
+  std::vector<HashTable> tables(kTables);
+  for (int k = 0; k < kTables; ++k) {
+    HashTable& h = tables[k];
+    h.spec.points = {0, 5, 77};
+    h.spec.bounds2 = h.spec.bounds3 = {-20, -5, 5, 20};
+    const uint16_t key = HashKey(h.spec, kDepthBins, grid.data());
+    ASSERT_NE(key, kInvalidKey);
+    ASSERT_LT(key + 1, num_bins);
+    h.offsets.assign(num_bins + 1, 0);
+    if (k < 3) {
+      h.ids = {0, 1};
+      for (int b = key + 1; b <= num_bins; ++b) h.offsets[b] = 2;
+    } else {
+      // Template 0 in bin key + 1; template 1 (tables 3 and 4 only) in bin key + 1 too.
+      h.ids = k < 5 ? std::vector<uint32_t>{0, 1} : std::vector<uint32_t>{0};
+      for (int b = key + 2; b <= num_bins; ++b) h.offsets[b] = static_cast<uint32_t>(h.ids.size());
+    }
+  }
+  const HashTables db(12, kDepthBins, tables, 2);
+  ASSERT_EQ(db.tables_per_template()[0], kTables);
+  ASSERT_EQ(db.tables_per_template()[1], 5);
+  HashingOptions vote;
+  vote.depth_probe_margin = 0;
+  vote.max_bin_fraction = 1.0;
+  vote.min_votes = 3;
+  EXPECT_EQ(MinVotesFor(vote, 40), 4);
+  EXPECT_EQ(MinVotesFor(vote, 5), 3);
+  auto returned = [&](double votes_per_table) {
+    vote.votes_per_table = votes_per_table;
+    std::vector<int> out(2, 0);
+    for (const VoteCandidate& c : Vote(db, grid, vote)) out[c.template_id] = c.votes;
+    return out;
+  };
+  const std::vector<int> fixed = returned(0.0);  // the paper's fixed v = 3
+  EXPECT_EQ(fixed[0], 3);
+  EXPECT_EQ(fixed[1], 3);
+  const std::vector<int> scaled = returned(0.1);  // template 0 needs round(0.1 x 40) = 4
+  EXPECT_EQ(scaled[0], 0);
+  EXPECT_EQ(scaled[1], 3);
+  vote.votes_per_table = 1.5;
+  EXPECT_THROW(vote.Check(), InputError);
+}
+
 TEST_F(TrainedDb, EntropySelectionBeatsRandomTriplets) {
   const auto all = All();
   const int depth_bins = db_->tables.depth_bins();
