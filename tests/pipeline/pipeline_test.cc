@@ -148,7 +148,8 @@ TEST_F(PipelineTest, SingleObjectInitialPoseWithinQuarterDiameter) {
 }
 
 // A target of the detection issue that the cascade does not meet yet: measured 15 of 20 empty
-// frames clean with the defaults, before and after hashing.max_bin_fraction (17 of 20 with
+// frames clean with the defaults, before and after hashing.max_bin_fraction and
+// hashing.votes_per_table (the false detections are of thin parts, which keep v = 3) (17 of 20 with
 // hashing.max_candidates 25), 19 needed. The false detections are the small grey box connector
 // (part 8, 23-36 px), e.g. on a grey clutter cube of about its size and on a box's top face,
 // and the bracket on patches of clutter box faces, scores 0.80-0.83; test VI at 30 % instead of
