@@ -104,9 +104,8 @@ void HashingOptions::Check() const {
   CASCADE_INPUT_CHECK(
       max_bin_fraction > 0 && max_bin_fraction <= 1,
       "hashing.max_bin_fraction must be in (0, 1] (got " << max_bin_fraction << ")");
-  CASCADE_INPUT_CHECK(
-      votes_per_table >= 0 && votes_per_table <= 1,
-      "hashing.votes_per_table must be in [0, 1] (got " << votes_per_table << ")");
+  CASCADE_INPUT_CHECK(votes_per_table >= 0 && votes_per_table <= 1,
+                      "hashing.votes_per_table must be in [0, 1] (got " << votes_per_table << ")");
 }
 
 HashTables::HashTables(int grid_size, int depth_bins, std::vector<HashTable> tables,

@@ -86,9 +86,8 @@ void DetectorOptions::Check() const {
   CASCADE_INPUT_CHECK(
       max_bin_fraction > 0 && max_bin_fraction <= 1,
       "hashing.max_bin_fraction must be in (0, 1] (got " << max_bin_fraction << ")");
-  CASCADE_INPUT_CHECK(
-      votes_per_table >= 0 && votes_per_table <= 1,
-      "hashing.votes_per_table must be in [0, 1] (got " << votes_per_table << ")");
+  CASCADE_INPUT_CHECK(votes_per_table >= 0 && votes_per_table <= 1,
+                      "hashing.votes_per_table must be in [0, 1] (got " << votes_per_table << ")");
   CASCADE_INPUT_CHECK(depth_gate >= 0 && depth_gate <= 3,
                       "hashing.depth_gate must be in [0, 3] (got " << depth_gate << ")");
   CASCADE_INPUT_CHECK(pyramid_levels >= 1 && pyramid_levels <= 10,

@@ -246,7 +246,8 @@ TEST(Hashing, TemplatesInManyTablesNeedMoreVotes) {
     g.normal_bin = 2;
     g.valid = true;
   }
-  const int num_bins = kDepthBins * kDepthBins * kHashNormalBins * kHashNormalBins * kHashNormalBins;
+  const int num_bins =
+      kDepthBins * kDepthBins * kHashNormalBins * kHashNormalBins * kHashNormalBins;
   std::vector<HashTable> tables(kTables);
   for (int k = 0; k < kTables; ++k) {
     HashTable& h = tables[k];
