@@ -3,7 +3,7 @@
 // eight objects (23,328 templates), per stage.
 //
 //   bench_detect [--frames N] [--objects 9,5,8,1,2,3,6,7] [--models DIR] [--cache DIR]
-//                [--threads T] [--seed S] [--config FILE] [--quiet]
+//                [--threads T] [--seed S] [--config FILE] [--quiet] [--vote-diagnostics]
 //
 // Objects: the embedded default parts (or the meshes of a BOP models folder given with --models);
 // the first id is the one-object DB, all ids the multi-object DB. Frames: the first three ids as
@@ -13,7 +13,10 @@
 // the paper's Fig. 2, the recall of the target instances of the loaded objects (a detection of
 // the right object within 0.1 d of the true centre) and the false detections per frame, then the
 // ratio of the multi-object time to the one-object time, measured in the same run. Run with
-// OMP_WAIT_POLICY=passive on a shared machine.
+// OMP_WAIT_POLICY=passive on a shared machine. --vote-diagnostics adds, for the detections that
+// found an instance, how their templates' votes came about (ExplainVote at the detection's window:
+// tables the template is in, window points valid, which part of the key missed); it recomputes
+// the scene features of each frame outside the timed detection.
 #include <omp.h>
 #include <time.h>
 
@@ -60,6 +63,8 @@ struct Totals {
   StageStats sum;
   int instances = 0, found = 0, false_detections = 0;
   double cpu_ms = 0;  // process CPU time over the frames (all threads)
+  VoteBreakdown votes;  // --vote-diagnostics: summed over the found instances' detections
+  int explained = 0;
 };
 
 void Add(StageStats* a, const StageStats& b) {
@@ -102,6 +107,16 @@ void Print(const Totals& t) {
   std::printf("%-26s recall %d/%d (%.1f %%), false detections %.2f/frame\n", "", t.found,
               t.instances, t.instances ? 100.0 * t.found / t.instances : 0.0,
               t.false_detections / n);
+  if (t.explained > 0) {
+    const VoteBreakdown& v = t.votes;
+    const double e = t.explained;
+    std::printf(
+        "%-26s votes of the %d found: template in %.1f tables, window valid in %.1f, key agrees "
+        "in %.1f (misses: d2 %.1f, d3 %.1f, normals %.1f); a point's normal misses %.1f %%\n",
+        "", t.explained, v.tables / e, v.window_valid / e, v.votes / e, v.depth2_misses / e,
+        v.depth3_misses / e, v.normal_misses / e,
+        v.points ? 100.0 * v.point_normal_misses / v.points : 0.0);
+  }
 }
 
 }  // namespace
@@ -112,7 +127,7 @@ int main(int argc, char** argv) {
   fs::path models_dir, cache = "bench_cache", config_path;
   int threads = 2;
   uint64_t seed = 7;
-  bool quiet = false;
+  bool quiet = false, vote_diagnostics = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -138,11 +153,13 @@ int main(int argc, char** argv) {
       config_path = next();
     else if (a == "--quiet")
       quiet = true;
+    else if (a == "--vote-diagnostics")
+      vote_diagnostics = true;
     else {
       std::fprintf(stderr,
                    "usage: bench_detect [--frames N] [--objects ids] [--models "
                    "DIR] [--cache DIR]"
-                   " [--threads T] [--seed S] [--config FILE] [--quiet]\n");
+                   " [--threads T] [--seed S] [--config FILE] [--quiet] [--vote-diagnostics]\n");
       return a == "--help" ? 0 : 2;
     }
   }
@@ -245,6 +262,14 @@ int main(int argc, char** argv) {
         ++t.frames;
         Add(&t.sum, out.stats);
         std::vector<bool> used(out.detections.size(), false);
+        SceneFeatures scene;
+        if (vote_diagnostics)
+          scene = ComputeSceneFeatures(frame, run.db->training.normals, run.db->training.gradients,
+                                       {}, o.normal_probe_margin);
+        HashingOptions vote_options = run.db->hashing;
+        vote_options.depth_probe_margin = o.depth_probe_margin;
+        const std::vector<cv::Point> grid_points =
+            GridPoints(run.db->training.template_size, run.db->training.grid_size);
         for (size_t g = 0; g < f.gt.size(); ++g) {
           const GtInstance& gt = f.gt[g];
           const ObjectEntry* e = run.db->FindObject(gt.obj_id);
@@ -257,6 +282,13 @@ int main(int argc, char** argv) {
             if ((d.cam_from_model * e->center - c).norm() < 0.1 * e->diameter) {
               used[k] = true;
               ++t.found;
+              if (vote_diagnostics) {
+                std::vector<GridSample> grid;
+                SampleWindowGrid(scene, d.window, grid_points, run.db->training.grid_size, &grid);
+                t.votes += ExplainVote(run.db->tables, grid, run.db->templates[d.template_id].grid,
+                                       vote_options);
+                ++t.explained;
+              }
               break;
             }
           }

@@ -483,6 +483,23 @@ HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size
   return tables;
 }
 
+namespace {
+
+// The depth bins a window probes for a relative depth: its own and, within `margin` (mm) of a
+// boundary, the neighbouring one. Returns their number (1-3) in out[].
+int DepthProbes(const std::vector<float>& bounds, float value, float margin, int* out) {
+  const int q = DepthBin(bounds, value);
+  int n = 0;
+  out[n++] = q;
+  if (margin > 0) {
+    if (q > 0 && value - bounds[q - 1] < margin) out[n++] = q - 1;
+    if (q < static_cast<int>(bounds.size()) && bounds[q] - value <= margin) out[n++] = q + 1;
+  }
+  return n;
+}
+
+}  // namespace
+
 int MinVotesFor(const HashingOptions& options, int tables_entered) {
   return std::max(options.min_votes,
                   static_cast<int>(std::lround(options.votes_per_table * tables_entered)));
@@ -504,16 +521,8 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
           ? tables.num_templates()
           : std::max<size_t>(kMinCappedBin, static_cast<size_t>(options.max_bin_fraction *
                                                                 tables.num_templates()));
-  // The depth bins to probe for a relative depth: its own and, near a boundary, the other.
   auto depth_probes = [&](const std::vector<float>& bounds, float value, int* out) {
-    const int q = DepthBin(bounds, value);
-    int n = 0;
-    out[n++] = q;
-    if (margin > 0) {
-      if (q > 0 && value - bounds[q - 1] < margin) out[n++] = q - 1;
-      if (q < static_cast<int>(bounds.size()) && bounds[q] - value <= margin) out[n++] = q + 1;
-    }
-    return n;
+    return DepthProbes(bounds, value, margin, out);
   };
   const std::pair<uint32_t, uint32_t>* ranges =
       filter != nullptr && filter->num_ranges > 0 ? filter->ranges : nullptr;
@@ -575,6 +584,58 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
     out.resize(options.max_candidates);
   } else {
     std::sort(out.begin(), out.end(), better);
+  }
+  return out;
+}
+
+VoteBreakdown& VoteBreakdown::operator+=(const VoteBreakdown& o) {
+  tables += o.tables;
+  window_valid += o.window_valid;
+  depth2_misses += o.depth2_misses;
+  depth3_misses += o.depth3_misses;
+  normal_misses += o.normal_misses;
+  votes += o.votes;
+  points += o.points;
+  point_normal_misses += o.point_normal_misses;
+  return *this;
+}
+
+VoteBreakdown ExplainVote(const HashTables& tables, const std::vector<GridSample>& window,
+                          const std::vector<GridSample>& templ, const HashingOptions& options) {
+  const size_t points = static_cast<size_t>(tables.grid_size()) * tables.grid_size();
+  CASCADE_CHECK(window.size() == points && templ.size() == points,
+                "ExplainVote: grids of " << window.size() << " and " << templ.size()
+                                         << " samples, expected " << points);
+  const float margin = static_cast<float>(options.depth_probe_margin);
+  VoteBreakdown out;
+  for (const HashTable& table : tables.tables()) {
+    const auto& p = table.spec.points;
+    const GridSample* t[3] = {&templ[p[0]], &templ[p[1]], &templ[p[2]]};
+    if (!t[0]->valid || !t[1]->valid || !t[2]->valid) continue;
+    ++out.tables;
+    const GridSample* w[3] = {&window[p[0]], &window[p[1]], &window[p[2]]};
+    if (!w[0]->valid || !w[1]->valid || !w[2]->valid) continue;
+    ++out.window_valid;
+    auto depth_agrees = [&](const std::vector<float>& bounds, int k) {
+      int probes[3];
+      const int n = DepthProbes(bounds, w[k]->depth - w[0]->depth, margin, probes);
+      const int wanted = DepthBin(bounds, t[k]->depth - t[0]->depth);
+      return std::find(probes, probes + n, wanted) != probes + n;
+    };
+    const bool d2 = depth_agrees(table.spec.bounds2, 1);
+    const bool d3 = depth_agrees(table.spec.bounds3, 2);
+    bool normals = true;
+    for (int k = 0; k < 3; ++k) {
+      ++out.points;
+      if (t[k]->normal_bin != w[k]->normal_bin && t[k]->normal_bin != w[k]->alt_normal_bin) {
+        ++out.point_normal_misses;
+        normals = false;
+      }
+    }
+    out.depth2_misses += !d2;
+    out.depth3_misses += !d3;
+    out.normal_misses += !normals;
+    out.votes += d2 && d3 && normals;
   }
   return out;
 }

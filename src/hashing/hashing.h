@@ -206,6 +206,25 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
                                 const HashingOptions& options, VoteScratch* scratch = nullptr,
                                 const VoteFilter* filter = nullptr);
 
+// Why a template gets the votes it gets from a window: per table, the outcome of comparing the
+// window's probed keys with the template's key. Counts over the tables; `tables` >= window_valid
+// >= votes, and votes equals the votes Vote counts for the template (before the bin cap and the
+// threshold). A table where the window's key differs can miss in several parts at once.
+struct VoteBreakdown {
+  int tables = 0;         // tables the template is entered in
+  int window_valid = 0;   // of those, tables whose three window points are valid
+  int depth2_misses = 0;  // of those: d2 - d1 probes none of the template's depth bin
+  int depth3_misses = 0;  // d3 - d1 likewise
+  int normal_misses = 0;  // some point's normal bin (and its multi-probe bin) differs
+  int votes = 0;          // the template's key is among the probed keys
+  int points = 0;         // grid points of the window_valid tables (3 each)
+  int point_normal_misses = 0;  // of them, normal bin and multi-probe bin both differ
+
+  VoteBreakdown& operator+=(const VoteBreakdown& o);
+};
+VoteBreakdown ExplainVote(const HashTables& tables, const std::vector<GridSample>& window,
+                          const std::vector<GridSample>& templ, const HashingOptions& options);
+
 // ---------------------------------------------------------------------------------------
 // Template DB: one binary file.
 //

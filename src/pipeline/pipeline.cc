@@ -581,7 +581,6 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     {
       VoteScratch scratch;
       std::vector<GridSample> grid(grid_points.size());
-      std::vector<int> columns(grid_size), grid_rows(grid_size);
       std::vector<uint8_t> allowed(db.objects.size(), 0);
       std::vector<std::pair<uint32_t, uint32_t>> ranges;
       ranges.reserve(db.objects.size());
@@ -591,22 +590,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
         const Window& win = windows[w];
         const double s = out.scales[win.scale_index];
         const WindowPlacement placement{win.x0, win.y0, s, ratio, 0};
-        // The grid's points take grid_size distinct x and y values (row-major, see GridPoints):
-        // frame columns and rows once per window.
-        for (int i = 0; i < grid_size; ++i) {
-          const cv::Point2d p = placement.Map(grid_points[i].x, grid_points[i * grid_size].y);
-          columns[i] = std::clamp(static_cast<int>(std::lround(p.x)), 0, scene.depth.cols - 1);
-          grid_rows[i] = std::clamp(static_cast<int>(std::lround(p.y)), 0, scene.depth.rows - 1);
-        }
-        for (size_t g = 0; g < grid_points.size(); ++g) {
-          const int u = columns[g % grid_size], v = grid_rows[g / grid_size];
-          GridSample& sample = grid[g];
-          sample.depth = scene.depth.at<float>(v, u);
-          sample.normal_bin = scene.normal_bins.at<uint8_t>(v, u);
-          sample.alt_normal_bin = scene.normal_alt_bins.at<uint8_t>(v, u);
-          sample.valid = sample.depth > 0 && sample.normal_bin != kInvalidBin;
-          if (!sample.valid) sample.depth = 0;
-        }
+        SampleWindowGrid(scene, placement, grid_points, grid_size, &grid);
         bool any = false;
         if (options_.depth_gate > 0) {
           float depths[144];
@@ -717,6 +701,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     d.bbox = c.bbox;
     d.template_id = c.template_id;
     d.scale = c.placement.scale;
+    d.window = c.placement;
     d.initial_cam_from_model =
         InitialPose(t, object.center, c.placement, c.measured_distance, frame.camera);
     d.cam_from_model = d.initial_cam_from_model;

@@ -112,6 +112,7 @@ struct Detection {
   cv::Rect bbox;  // frame px
   uint32_t template_id = 0;
   double scale = 1.0;
+  WindowPlacement window;  // the sliding window it was verified in (x0, y0, scale; frame px)
   Rigid3d initial_cam_from_model;  // from the template (Sec. III-D)
   Rigid3d cam_from_model;          // refined, or the initial pose without refinement
   std::optional<RefineResult> refine;

@@ -226,6 +226,30 @@ bool MedianWithin(const std::vector<float>& values, float lo, float hi) {
   return below <= n / 2 && above <= n - 1 - n / 2;
 }
 
+void SampleWindowGrid(const SceneFeatures& scene, const WindowPlacement& placement,
+                      const std::vector<cv::Point>& grid_points, int grid_size,
+                      std::vector<GridSample>* grid) {
+  CASCADE_CHECK(static_cast<int>(grid_points.size()) == grid_size * grid_size,
+                "SampleWindowGrid: " << grid_points.size() << " points for grid " << grid_size);
+  int columns[256], rows[256];
+  CASCADE_CHECK(grid_size <= 256, "SampleWindowGrid: grid " << grid_size << " too large");
+  for (int i = 0; i < grid_size; ++i) {
+    const cv::Point2d p = placement.Map(grid_points[i].x, grid_points[i * grid_size].y);
+    columns[i] = std::clamp(static_cast<int>(std::lround(p.x)), 0, scene.depth.cols - 1);
+    rows[i] = std::clamp(static_cast<int>(std::lround(p.y)), 0, scene.depth.rows - 1);
+  }
+  grid->resize(grid_points.size());
+  for (size_t g = 0; g < grid_points.size(); ++g) {
+    const int u = columns[g % grid_size], v = rows[g / grid_size];
+    GridSample& sample = (*grid)[g];
+    sample.depth = scene.depth.at<float>(v, u);
+    sample.normal_bin = scene.normal_bins.at<uint8_t>(v, u);
+    sample.alt_normal_bin = scene.normal_alt_bins.at<uint8_t>(v, u);
+    sample.valid = sample.depth > 0 && sample.normal_bin != kInvalidBin;
+    if (!sample.valid) sample.depth = 0;
+  }
+}
+
 VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, double diameter,
                              const WindowPlacement& placement, const VerifyOptions& options) {
   VerifyResult result;

@@ -138,6 +138,14 @@ struct VerifyResult {
 // I's band check.
 bool MedianWithin(const std::vector<float>& values, float lo, float hi);
 
+// The hashing grid of a window: `grid_points` = GridPoints(template_size, grid_size) (row-major,
+// grid_size distinct x and y values), mapped by `placement` and read from the scene's depth,
+// normal bins and multi-probe bins (invalid where the depth or the normal is unknown). Each of
+// the grid_size columns and rows is rounded once. `grid` is resized.
+void SampleWindowGrid(const SceneFeatures& scene, const WindowPlacement& placement,
+                      const std::vector<cv::Point>& grid_points, int grid_size,
+                      std::vector<GridSample>* grid);
+
 // Runs tests I-V for template `t` (of an object of `diameter` mm) at `placement`.
 VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, double diameter,
                              const WindowPlacement& placement, const VerifyOptions& options);

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <random>
 
 #include "../templates/test_object.h"
 #include "core/errors.h"
@@ -166,6 +167,45 @@ TEST_F(TrainedDb, OwnGridVotesForItsTemplate) {
       EXPECT_GE(candidates[k - 1].votes, candidates[k].votes);
     }
   }
+}
+
+// ExplainVote's table-by-table account matches the votes Vote counts, on the template's own grid
+// (every table it is in votes) and on a perturbed one (depths shifted, some normals turned to a
+// neighbouring bin, some points lost).
+TEST_F(TrainedDb, ExplainVoteAccountsForEveryVote) {
+  HashingOptions vote = db_->hashing;
+  vote.min_votes = 1;
+  vote.votes_per_table = 0;
+  vote.max_candidates = 1 << 20;
+  vote.max_bin_fraction = 1.0;
+  std::mt19937 rng(5);
+  std::normal_distribution<float> noise(0.0f, 4.0f);
+  int explained = 0;
+  for (size_t i = 0; i < db_->templates.size(); i += 37) {
+    const Template& t = db_->templates[i];
+    const VoteBreakdown own = ExplainVote(db_->tables, t.grid, t.grid, vote);
+    EXPECT_EQ(own.tables, db_->tables.tables_per_template()[i]);
+    EXPECT_EQ(own.window_valid, own.tables);
+    EXPECT_EQ(own.votes, own.tables);
+    EXPECT_EQ(own.point_normal_misses, 0);
+    std::vector<GridSample> window = t.grid;
+    for (size_t g = 0; g < window.size(); ++g) {
+      if (!window[g].valid) continue;
+      window[g].depth += noise(rng);
+      if (g % 5 == 0) window[g].normal_bin = (window[g].normal_bin + 1) % kHashNormalBins;
+      if (g % 11 == 0) window[g].valid = false;
+    }
+    const VoteBreakdown b = ExplainVote(db_->tables, window, t.grid, vote);
+    int counted = 0;
+    for (const VoteCandidate& c : Vote(db_->tables, window, vote))
+      if (c.template_id == i) counted = c.votes;
+    EXPECT_EQ(b.votes, counted) << "template " << i;
+    EXPECT_LE(b.votes, b.window_valid);
+    EXPECT_LE(b.window_valid, b.tables);
+    EXPECT_EQ(b.points, 3 * b.window_valid);
+    explained += b.votes > 0;
+  }
+  EXPECT_GT(explained, 0);
 }
 
 TEST_F(TrainedDb, VoteRespectsMinVotesAndMaxCandidates) {
