@@ -188,6 +188,9 @@ int main(int argc, char** argv) {
       ApplyConfig(config, &training, &hashing);
       ApplyConfig(config, &options);
     }
+    if (vote_diagnostics && options.candidates != CandidateSource::kHashing)
+      throw InputError("--vote-diagnostics explains hashing votes; the config sets candidates: " +
+                       ToString(options.candidates));
     const Camera camera = Camera::KinectV1();
     fs::create_directories(cache);
     const std::string tag = models_dir.empty() ? "parts" : "models";

@@ -86,8 +86,8 @@ struct Groups {
 }  // namespace
 
 void HashingOptions::Check() const {
-  CASCADE_INPUT_CHECK(num_tables >= 1,
-                      "hashing.num_tables must be >= 1 (got " << num_tables << ")");
+  CASCADE_INPUT_CHECK(num_tables >= 1 && num_tables <= 65535,
+                      "hashing.num_tables must be in [1, 65535] (got " << num_tables << ")");
   CASCADE_INPUT_CHECK(num_candidates >= num_tables,
                       "hashing.num_candidates must be >= hashing.num_tables (got "
                           << num_candidates << " < " << num_tables << ")");
@@ -521,9 +521,6 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
           ? tables.num_templates()
           : std::max<size_t>(kMinCappedBin, static_cast<size_t>(options.max_bin_fraction *
                                                                 tables.num_templates()));
-  auto depth_probes = [&](const std::vector<float>& bounds, float value, int* out) {
-    return DepthProbes(bounds, value, margin, out);
-  };
   const std::pair<uint32_t, uint32_t>* ranges =
       filter != nullptr && filter->num_ranges > 0 ? filter->ranges : nullptr;
   const int num_ranges = ranges ? filter->num_ranges : 0;
@@ -533,8 +530,8 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
     const GridSample& c = grid[table.spec.points[2]];
     if (!a.valid || !b.valid || !c.valid) continue;
     int q2[3], q3[3];
-    const int n2 = depth_probes(table.spec.bounds2, b.depth - a.depth, q2);
-    const int n3 = depth_probes(table.spec.bounds3, c.depth - a.depth, q3);
+    const int n2 = DepthProbes(table.spec.bounds2, b.depth - a.depth, margin, q2);
+    const int n3 = DepthProbes(table.spec.bounds3, c.depth - a.depth, margin, q3);
     const uint8_t na[2] = {a.normal_bin, a.alt_normal_bin};
     const uint8_t nb[2] = {b.normal_bin, b.alt_normal_bin};
     const uint8_t nc[2] = {c.normal_bin, c.alt_normal_bin};
