@@ -251,6 +251,11 @@ int main(int argc, char** argv) {
       DetectorOptions o = options;
       o.refine = RefineMode::kNone;
       Detector detector(run.db, loaded, o);
+      // --vote-diagnostics: the detector's voting options and the DB's grid.
+      HashingOptions vote_options = run.db->hashing;
+      vote_options.depth_probe_margin = o.depth_probe_margin;
+      const std::vector<cv::Point> grid_points =
+          GridPoints(run.db->training.template_size, run.db->training.grid_size);
       Totals t;
       t.name = run.name;
       // One warm-up frame (page faults, thread start-up), not counted.
@@ -269,10 +274,6 @@ int main(int argc, char** argv) {
         if (vote_diagnostics)
           scene = ComputeSceneFeatures(frame, run.db->training.normals, run.db->training.gradients,
                                        {}, o.normal_probe_margin);
-        HashingOptions vote_options = run.db->hashing;
-        vote_options.depth_probe_margin = o.depth_probe_margin;
-        const std::vector<cv::Point> grid_points =
-            GridPoints(run.db->training.template_size, run.db->training.grid_size);
         for (size_t g = 0; g < f.gt.size(); ++g) {
           const GtInstance& gt = f.gt[g];
           const ObjectEntry* e = run.db->FindObject(gt.obj_id);
