@@ -568,7 +568,8 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
   const bool filtered = filter != nullptr && filter->template_object && filter->object_allowed;
   const std::vector<uint16_t>& entered = tables.tables_per_template();
   for (uint32_t id : s.touched) {
-    if (s.counts[id] >= MinVotesFor(options, entered[id]) &&
+    // MinVotesFor >= min_votes: most touched templates have fewer and need no rounding.
+    if (s.counts[id] >= options.min_votes && s.counts[id] >= MinVotesFor(options, entered[id]) &&
         (!filtered || filter->object_allowed[filter->template_object[id]]))
       out.push_back({id, s.counts[id]});
     s.counts[id] = 0;

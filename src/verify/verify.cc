@@ -158,15 +158,20 @@ inline MappedPoint MapPoint(const WindowPlacement& p, int tx, int ty, int cols, 
 }
 
 // MapPoint through per-axis tables: the candidates of one window share its placement, so the
-// rounding is done once per window (for template coordinates below kLutSize) instead of twice per
+// rounding is done once per window (for template coordinates inside the template) instead of twice per
 // feature point. Same results as MapPoint.
 class PlacementLut {
  public:
   static constexpr int kLutSize = 256;
-  void Update(const WindowPlacement& p, int cols, int rows) {
-    if (valid_ && p.x0 == x0_ && p.y0 == y0_ && p.scale == scale_ && cols == cols_ && rows == rows_)
+  // `extent`: template coordinates [0, extent) are tabulated (the template's side; only those
+  // are rounded, the rest take MapPoint).
+  void Update(const WindowPlacement& p, int cols, int rows, int extent) {
+    extent = std::clamp(extent, 0, kLutSize);
+    if (valid_ && p.x0 == x0_ && p.y0 == y0_ && p.scale == scale_ && cols == cols_ &&
+        rows == rows_ && extent <= extent_)
       return;
-    for (int i = 0; i < kLutSize; ++i) {
+    extent_ = extent;
+    for (int i = 0; i < extent; ++i) {
       const cv::Point2d q = p.Map(i, i);
       u_[i] = static_cast<int>(std::lround(q.x));
       v_[i] = static_cast<int>(std::lround(q.y));
@@ -175,7 +180,7 @@ class PlacementLut {
     valid_ = true;
   }
   MappedPoint Map(const WindowPlacement& p, int tx, int ty) const {
-    if (tx < 0 || ty < 0 || tx >= kLutSize || ty >= kLutSize)
+    if (tx < 0 || ty < 0 || tx >= extent_ || ty >= extent_)
       return MapPoint(p, tx, ty, cols_, rows_);
     const int u = u_[tx], v = v_[ty];
     return {u, v, u >= 0 && v >= 0 && u < cols_ && v < rows_};
@@ -183,7 +188,7 @@ class PlacementLut {
 
  private:
   bool valid_ = false;
-  int x0_ = 0, y0_ = 0, cols_ = 0, rows_ = 0;
+  int x0_ = 0, y0_ = 0, cols_ = 0, rows_ = 0, extent_ = 0;
   double scale_ = 0;
   int u_[kLutSize], v_[kLutSize];
 };
@@ -265,7 +270,8 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
   }
 
   thread_local PlacementLut lut;
-  lut.Update(placement, cols, rows);
+  lut.Update(placement, cols, rows,
+             t.mask.empty() ? PlacementLut::kLutSize : std::max(t.mask.cols, t.mask.rows));
   double sum = 0.0;
   int tests_run = 0;
   // Tests III and VI: the gradient (contour) features for which `match` holds at their frame
