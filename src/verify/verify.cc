@@ -158,8 +158,8 @@ inline MappedPoint MapPoint(const WindowPlacement& p, int tx, int ty, int cols, 
 }
 
 // MapPoint through per-axis tables: the candidates of one window share its placement, so the
-// rounding is done once per window (for template coordinates inside the template) instead of twice per
-// feature point. Same results as MapPoint.
+// rounding is done once per window (for template coordinates inside the template) instead of twice
+// per feature point. Same results as MapPoint.
 class PlacementLut {
  public:
   static constexpr int kLutSize = 256;
