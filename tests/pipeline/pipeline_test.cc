@@ -156,7 +156,12 @@ TEST_F(PipelineTest, SingleObjectInitialPoseWithinQuarterDiameter) {
 // 10 % keeps all of them. Before the bin cap, detect.min_score 0.84 passed (19 of 20) but on 18
 // frames of the three parts with the same clutter found 45 instead of 48 of the 54 objects
 // (false detections 66 instead of 229), and counting test VI's fraction into the score found 39
-// of 54. Disabled until it is met.
+// of 54. The connector is a grey 44 x 20 x 18 mm box with 4 mm pins: on a grey clutter box of
+// about its size nothing in the depth or the colour tells them apart, and 65-93 % of its contour
+// points lie on the box's depth edges (test VI). Whether the surface continues past the
+// template's contour (the scene depth a few pixels outside against the surface extrapolated from
+// inside) does not separate them either: 0.01-0.34 of the contour points for these false
+// detections, 0.01-0.35 for 59 true ones on bench_detect's frames. Disabled until it is met.
 TEST_F(PipelineTest, DISABLED_EmptySceneHasNoDetections) {
   const Detector detector(FullDb(), {}, DetectorOptions());
   SynthOptions o = Scenes({kBracket}, 4, 21);
