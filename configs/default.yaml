@@ -37,7 +37,7 @@ training:                      # templates/templates.h TrainingOptions (paper Se
 hashing:                       # hashing/hashing.h HashingOptions (paper Sec. III-B)
   num_candidates: 5000         # m, random triplets generated (paper: 5000)
   num_tables: 100              # |H|, kept by greedy joint entropy (paper: 100)
-  depth_bins: 5                # equal-frequency bins per relative depth (paper: 5)
+  depth_bins: 5                # equal-frequency bins per relative depth, 1-11 (paper: 5)
   selection_templates: 4096    # templates the entropy selection is computed on
   saturation_bits: 0.001       # joint-entropy gain below which a new table group starts
   seed: 1

@@ -91,8 +91,9 @@ void HashingOptions::Check() const {
   CASCADE_INPUT_CHECK(num_candidates >= num_tables,
                       "hashing.num_candidates must be >= hashing.num_tables (got "
                           << num_candidates << " < " << num_tables << ")");
-  CASCADE_INPUT_CHECK(depth_bins >= 1 && depth_bins <= 15,
-                      "hashing.depth_bins must be in [1, 15] (got " << depth_bins << ")");
+  CASCADE_INPUT_CHECK(depth_bins >= 1 && depth_bins <= kMaxDepthBins,
+                      "hashing.depth_bins must be in [1, " << kMaxDepthBins << "] (got " << depth_bins
+                                                           << "; hash keys are 16-bit)");
   CASCADE_INPUT_CHECK(selection_templates >= 16, "hashing.selection_templates must be >= 16 (got "
                                                      << selection_templates << ")");
   CASCADE_INPUT_CHECK(saturation_bits >= 0, "hashing.saturation_bits must be >= 0");
@@ -240,7 +241,7 @@ double TableEntropy(const TableSpec& spec, int depth_bins,
                     const std::vector<const Template*>& templates) {
   const std::vector<uint16_t> keys = KeyMatrix({spec}, depth_bins, templates);
   std::vector<uint32_t> counts;
-  const uint32_t bins = depth_bins * depth_bins * 512;
+  const uint32_t bins = depth_bins * depth_bins * kNormalTriples;
   return KeysEntropy(keys.data(), keys.size(), bins, counts);
 }
 
@@ -285,7 +286,7 @@ std::vector<TableSpec> SelectTables(const std::vector<TableSpec>& candidates, in
                                     const HashingOptions& options) {
   const size_t n = templates.size(), m = candidates.size();
   const int wanted = std::min<int>(options.num_tables, static_cast<int>(m));
-  const uint32_t num_bins = depth_bins * depth_bins * 512;
+  const uint32_t num_bins = depth_bins * depth_bins * kNormalTriples;
   const std::vector<uint16_t> keys = KeyMatrix(candidates, depth_bins, templates);
 
   std::vector<double> own(m);
@@ -388,7 +389,7 @@ std::vector<TableSpec> SelectTables(const std::vector<TableSpec>& candidates, in
 
 HashTables FillHashTables(const std::vector<TableSpec>& specs,
                           const std::vector<Template>& templates, int grid_size, int depth_bins) {
-  const uint32_t num_bins = depth_bins * depth_bins * 512;
+  const uint32_t num_bins = depth_bins * depth_bins * kNormalTriples;
   std::vector<HashTable> tables(specs.size());
 #pragma omp parallel for schedule(dynamic, 1)
   for (long h = 0; h < static_cast<long>(specs.size()); ++h) {

@@ -69,6 +69,11 @@ struct HashingOptions {
 };
 
 constexpr int kHashNormalBins = 8;
+constexpr int kNormalTriples = kHashNormalBins * kHashNormalBins * kHashNormalBins;
+// Keys are 16-bit with kInvalidKey reserved: a table's depth_bins^2 * kNormalTriples bins must
+// stay below it.
+constexpr int kMaxDepthBins = 11;
+static_assert(kMaxDepthBins * kMaxDepthBins * kNormalTriples < 0xffff);
 constexpr size_t kMinCappedBin = 16;  // see HashingOptions::max_bin_fraction
 constexpr uint16_t kInvalidKey = 0xffff;
 
@@ -96,7 +101,7 @@ class HashTables {
   int grid_size() const { return grid_size_; }
   int depth_bins() const { return depth_bins_; }
   int NumBins() const {
-    return depth_bins_ * depth_bins_ * kHashNormalBins * kHashNormalBins * kHashNormalBins;
+    return depth_bins_ * depth_bins_ * kNormalTriples;
   }
   uint32_t num_templates() const { return num_templates_; }
   const std::vector<HashTable>& tables() const { return tables_; }

@@ -407,9 +407,10 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
   const int grid_size = r.Pod<int32_t>(), depth_bins = r.Pod<int32_t>();
   const uint32_t table_templates = r.Pod<uint32_t>();
   const uint32_t num_tables = r.Pod<uint32_t>();
-  if (num_tables > 100000 || depth_bins < 1 || depth_bins > 15) r.Fail("bad table header");
+  if (num_tables > 100000 || depth_bins < 1 || depth_bins > kMaxDepthBins)
+    r.Fail("bad table header");
   std::vector<HashTable> tables(num_tables);
-  const uint32_t num_bins = depth_bins * depth_bins * 512;
+  const uint32_t num_bins = depth_bins * depth_bins * kNormalTriples;
   for (HashTable& h : tables) {
     for (int& p : h.spec.points) {
       p = r.Pod<int32_t>();

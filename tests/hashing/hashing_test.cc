@@ -54,6 +54,14 @@ TEST(Hashing, OptionsCheck) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("num_candidates"), std::string::npos);
   }
+  // Every key of the largest allowed depth_bins fits the 16-bit keys; one more does not.
+  o = HashingOptions();
+  o.depth_bins = kMaxDepthBins;
+  EXPECT_NO_THROW(o.Check());
+  EXPECT_LT(kMaxDepthBins * kMaxDepthBins * kNormalTriples, kInvalidKey);
+  o.depth_bins = kMaxDepthBins + 1;
+  EXPECT_GE(o.depth_bins * o.depth_bins * kNormalTriples, kInvalidKey);
+  EXPECT_THROW(o.Check(), InputError);
 }
 
 TEST(Hashing, RandomTripletsAreDistinctAndDeterministic) {
