@@ -49,6 +49,7 @@ if(CASCADE_BUILD_TESTS)
     cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
     add_executable(${name} ${ARG_SOURCES})
     target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+    target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
     target_compile_definitions(${name} PRIVATE
       CASCADE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
       CASCADE_TEST_OUTPUT_DIR="${PROJECT_BINARY_DIR}/test_output")

@@ -1,42 +1,21 @@
 // The `cascade` binary as a user meets it: help, exit codes, one-line errors on bad input.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 
+#include "support/run_cascade.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code = -1;
-  std::string output;  // stdout and stderr together
-};
+using cascade::test::RunCascade;
+using Result = cascade::test::CommandResult;
 
-Result RunCascade(const std::string& args) {
-  const std::string command = std::string(CASCADE_BINARY) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) r.output.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::path(CASCADE_TEST_OUTPUT_DIR) / "cli" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+fs::path TempDir(const std::string& name) { return cascade::test::FreshDir("cli", name); }
 
 void WriteFile(const fs::path& path, const std::string& text) {
   std::ofstream(path) << text;

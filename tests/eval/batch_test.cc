@@ -2,10 +2,7 @@
 // templates, a few frames), `cascade eval` as a user runs it, --resume after an interruption, a
 // broken image, a T-LESS-like camera, and the LM-O sample's real models.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -16,6 +13,7 @@
 #include "hashing/hashing.h"
 #include "io/io.h"
 #include "pipeline/pipeline.h"
+#include "support/run_cascade.h"
 #include "synth/synth.h"
 
 namespace cascade {
@@ -25,30 +23,10 @@ namespace fs = std::filesystem;
 
 constexpr int kTPipe = 5, kBracket = 9;
 
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::path(CASCADE_TEST_OUTPUT_DIR) / "eval_batch" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+fs::path TempDir(const std::string& name) { return test::FreshDir("eval_batch", name); }
 
-struct Result {
-  int code = -1;
-  std::string output;
-};
-
-Result RunCascade(const std::string& args) {
-  const std::string command = std::string(CASCADE_BINARY) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) r.output.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using test::RunCascade;
+using Result = test::CommandResult;
 
 std::vector<std::string> Lines(const fs::path& path) {
   std::ifstream in(path);
