@@ -27,4 +27,10 @@ struct Mesh {
   void Validate() const;
 };
 
+// An icosahedron about the origin subdivided `levels` times (each triangle into four, the new
+// vertices projected onto the unit sphere): unit vertices (the 12 of the icosahedron first, then
+// the midpoints in the order they are made) and triangles counter-clockwise seen from outside.
+void SubdividedIcosahedron(int levels, std::vector<Eigen::Vector3d>* vertices,
+                           std::vector<Eigen::Vector3i>* triangles);
+
 }  // namespace cascade
