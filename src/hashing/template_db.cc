@@ -203,6 +203,7 @@ void ReadTemplate(Reader& r, Template& t, bool with_masks, MaskStorage& storage,
   t.offset.y = r.Pod<int32_t>();
   const int cols = r.Pod<int32_t>(), rows = r.Pod<int32_t>();
   if (cols < 0 || rows < 0 || cols > 4096 || rows > 4096) r.Fail("bad mask size");
+  t.size = cv::Size(cols, rows);
   const std::vector<uint32_t> runs = r.Vector<uint32_t>();
   if (with_masks && cols > 0 && rows > 0) {
     t.mask = storage.Get(index, rows, cols);

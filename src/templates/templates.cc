@@ -153,6 +153,7 @@ void ExtractTemplateFeatures(const TemplateImage& image, const Camera& crop_came
   cv::Mat mask = image.mask.clone();
   mask.setTo(0, depth <= 0);
   out->mask = mask;
+  out->size = mask.size();
   out->area = cv::countNonZero(mask);
   out->mask_box = out->area > 0 ? cv::boundingRect(mask) : cv::Rect();
 
@@ -334,7 +335,7 @@ bool Template::operator==(const Template& o) const {
     return a.x == b.x && a.y == b.y && a.bin == b.bin;
   };
   if (obj_id != o.obj_id || view_index != o.view_index || z_t != o.z_t || center != o.center ||
-      offset != o.offset || area != o.area || mask_box != o.mask_box ||
+      offset != o.offset || size != o.size || area != o.area || mask_box != o.mask_box ||
       depth_edge_count != o.depth_edge_count || median_depth != o.median_depth) {
     return false;
   }

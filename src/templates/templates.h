@@ -147,6 +147,7 @@ struct Template {
   // Offset of the template's top-left corner in the full camera image (px).
   cv::Point offset;
   cv::Mat mask;          // CV_8U template_size^2, 255 on the object
+  cv::Size size;         // of the template image (px); known also when the mask is not loaded
   int area = 0;          // mask pixels
   cv::Rect mask_box;     // bounding box of the mask in the template
   int depth_edge_count = 0;  // DepthEdges pixels at theta_e

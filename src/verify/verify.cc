@@ -271,7 +271,7 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
 
   thread_local PlacementLut lut;
   lut.Update(placement, cols, rows,
-             t.mask.empty() ? PlacementLut::kLutSize : std::max(t.mask.cols, t.mask.rows));
+             t.size.empty() ? PlacementLut::kLutSize : std::max(t.size.width, t.size.height));
   double sum = 0.0;
   int tests_run = 0;
   // Tests III and VI: the gradient (contour) features for which `match` holds at their frame
