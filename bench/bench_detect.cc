@@ -252,8 +252,7 @@ int main(int argc, char** argv) {
       o.refine = RefineMode::kNone;
       Detector detector(run.db, loaded, o);
       // --vote-diagnostics: the detector's voting options and the DB's grid.
-      HashingOptions vote_options = run.db->hashing;
-      vote_options.depth_probe_margin = o.depth_probe_margin;
+      const HashingOptions vote_options = o.VoteOptions(run.db->hashing);
       const std::vector<cv::Point> grid_points =
           GridPoints(run.db->training.template_size, run.db->training.grid_size);
       Totals t;

@@ -76,18 +76,10 @@ void DetectorOptions::Check() const {
   verify.Check();
   nms.Check();
   pso.Check();
-  CASCADE_INPUT_CHECK(min_votes >= 1, "hashing.min_votes must be >= 1 (got " << min_votes << ")");
-  CASCADE_INPUT_CHECK(max_candidates >= 1,
-                      "hashing.max_candidates must be >= 1 (got " << max_candidates << ")");
+  // The voting fields, by HashingOptions' own checks (same keys and messages).
+  VoteOptions(HashingOptions()).Check();
   CASCADE_INPUT_CHECK(normal_probe_margin >= 0 && normal_probe_margin < M_PI / 8,
                       "hashing.normal_probe_margin_deg must be in [0, 22.5) degrees");
-  CASCADE_INPUT_CHECK(depth_probe_margin >= 0, "hashing.depth_probe_margin must be >= 0 mm (got "
-                                                   << depth_probe_margin << ")");
-  CASCADE_INPUT_CHECK(
-      max_bin_fraction > 0 && max_bin_fraction <= 1,
-      "hashing.max_bin_fraction must be in (0, 1] (got " << max_bin_fraction << ")");
-  CASCADE_INPUT_CHECK(votes_per_table >= 0 && votes_per_table <= 1,
-                      "hashing.votes_per_table must be in [0, 1] (got " << votes_per_table << ")");
   CASCADE_INPUT_CHECK(depth_gate >= 0 && depth_gate <= 3,
                       "hashing.depth_gate must be in [0, 3] (got " << depth_gate << ")");
   CASCADE_INPUT_CHECK(pyramid_levels >= 1 && pyramid_levels <= 10,
@@ -96,6 +88,16 @@ void DetectorOptions::Check() const {
                       "detect.min_score must be in [0, 1] (got " << min_score << ")");
   CASCADE_INPUT_CHECK(max_detections >= 0,
                       "detect.max_detections must be >= 0 (got " << max_detections << ")");
+}
+
+HashingOptions DetectorOptions::VoteOptions(const HashingOptions& hashing) const {
+  HashingOptions v = hashing;
+  v.min_votes = min_votes;
+  v.max_candidates = max_candidates;
+  v.depth_probe_margin = depth_probe_margin;
+  v.max_bin_fraction = max_bin_fraction;
+  v.votes_per_table = votes_per_table;
+  return v;
 }
 
 void ApplyConfig(const Config& config, DetectorOptions* o) {
@@ -544,12 +546,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     // Depth gate and hashing votes per window.
     timer.Restart();
     const std::vector<cv::Point> grid_points = GridPoints(tsize, grid_size);
-    HashingOptions vote_options = db.hashing;
-    vote_options.min_votes = options_.min_votes;
-    vote_options.max_candidates = options_.max_candidates;
-    vote_options.depth_probe_margin = options_.depth_probe_margin;
-    vote_options.max_bin_fraction = options_.max_bin_fraction;
-    vote_options.votes_per_table = options_.votes_per_table;
+    const HashingOptions vote_options = options_.VoteOptions(db.hashing);
     // Per scale and enabled object: the depth band of the gate.
     struct GateBand {
       int object;

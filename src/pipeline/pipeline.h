@@ -99,6 +99,9 @@ struct DetectorOptions {
   PsoOptions pso = PsoOptions::Fast();
 
   void Check() const;
+  // The vote options: the DB's trained `hashing` with this struct's detection-time fields
+  // (min_votes, max_candidates, depth_probe_margin, max_bin_fraction, votes_per_table).
+  HashingOptions VoteOptions(const HashingOptions& hashing) const;
 };
 
 // Reads the sections scales, prefilter, hashing (min_votes, max_candidates), verify, nms,
