@@ -198,7 +198,16 @@ int main(int argc, char** argv) {
       std::string name = tag;
       for (size_t i = 0; i < count; ++i) name += "_" + std::to_string(ids[i]);
       const fs::path path = cache / (name + ".tdb");
-      if (fs::exists(path)) return std::make_shared<TemplateDb>(LoadTemplateDb(path));
+      if (fs::exists(path)) {
+        // A cached DB of another format version or other training options is retrained.
+        try {
+          auto db = std::make_shared<TemplateDb>(LoadTemplateDb(path));
+          if (TrainedWith(*db, training, hashing)) return db;
+          std::fprintf(stderr, "%s: trained with other options; retraining\n", path.c_str());
+        } catch (const InputError& e) {
+          std::fprintf(stderr, "%s; retraining\n", e.what());
+        }
+      }
       Timer timer;
       const std::vector<ObjectModel> chosen(models.begin(), models.begin() + count);
       auto db = std::make_shared<TemplateDb>(TrainTemplateDb(chosen, camera, training, hashing));

@@ -43,8 +43,13 @@ hashing:                       # hashing/hashing.h HashingOptions (paper Sec. II
   seed: 1
   min_votes: 3                 # v (paper: 3)
   max_candidates: 100          # N (paper: 100)
-  normal_probe_margin_deg: 8   # multi-probe: normals this close to a bin boundary probe both
-  depth_probe_margin: 3.0      # mm, multi-probe for relative depths near a bin boundary
+  entry_depth_margin: 3.0      # mm, multi-entry (training, stored in the DB): a template whose
+                               # relative depth is this close to a depth-bin boundary is entered
+                               # in both bins (0 = the paper's one bin per table)
+  entry_normal_margin_deg: 12  # multi-entry likewise for grid normals near a normal-bin boundary
+  normal_probe_margin_deg: 0   # multi-probe (detection): scene normals this close to a boundary
+                               # probe both bins; must be 0 with a multi-entry DB
+  depth_probe_margin: 0        # mm, multi-probe for relative depths; 0 with a multi-entry DB
   max_bin_fraction: 0.005      # a probed bin holding more than this fraction of all templates
                                # (and more than 16) does not vote (not in the paper; 1 = off)
   votes_per_table: 0.1         # a template in n tables needs max(v, round(0.1 n)) votes

@@ -1,5 +1,6 @@
 #include "core/image_ops.h"
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
@@ -130,6 +131,20 @@ uint8_t NeighbourNormalBin(float nx, float ny, float nz, double margin) {
   double angle = 0;
   const uint8_t bin = NormalBin(nx, ny, nz, &angle);
   return bin == kInvalidBin ? kInvalidBin : NeighbourOfAngle(angle, bin, margin);
+}
+
+uint8_t NormalTurn(float nx, float ny, float nz) {
+  double angle = 0;
+  if (NormalBin(nx, ny, nz, &angle) == kInvalidBin) return 0;
+  return static_cast<uint8_t>(std::min(255.0, std::floor(angle * 256 / (2 * M_PI))));
+}
+
+uint8_t NeighbourBinOfTurn(uint8_t bin, uint8_t turn, double margin) {
+  if (bin >= kNumOrientationBins) return kInvalidBin;
+  // The turn's centre, kept inside the bin where rounding put it across the boundary.
+  constexpr double kTurn = 2 * M_PI / 256, kWidth = 2 * M_PI / kNumOrientationBins;
+  const double angle = std::clamp((turn + 0.5) * kTurn, bin * kWidth, (bin + 1) * kWidth);
+  return NeighbourOfAngle(angle, bin, margin);
 }
 
 void QuantizeNormals(const cv::Mat& normals, double margin, cv::Mat* bins, cv::Mat* alt_bins) {

@@ -51,6 +51,12 @@ cv::Mat QuantizeNormals(const cv::Mat& normals);
 uint8_t NeighbourNormalBin(float nx, float ny, float nz, double margin);
 // Per pixel NeighbourNormalBin; CV_8U result.
 cv::Mat NeighbourNormalBins(const cv::Mat& normals, double margin);
+// The orientation of a normal around the optical axis (the angle QuantizeNormal bins) in 1/256
+// of a turn, 0 for a zero normal. Its bin is turn / 32 but for rounding at a boundary.
+uint8_t NormalTurn(float nx, float ny, float nz);
+// The neighbouring bin of `bin` when an orientation of `turn` (NormalTurn of a normal in `bin`)
+// lies within `margin` (rad) of the boundary to it, else kInvalidBin (also for an invalid bin).
+uint8_t NeighbourBinOfTurn(uint8_t bin, uint8_t turn, double margin);
 // QuantizeNormals and NeighbourNormalBins in one pass (one orientation per pixel); the same
 // results. margin <= 0: *alt_bins is all kInvalidBin.
 void QuantizeNormals(const cv::Mat& normals, double margin, cv::Mat* bins, cv::Mat* alt_bins);

@@ -52,6 +52,8 @@ void ApplyConfig(const Config& config, TrainingOptions* t, HashingOptions* h) {
   hs.Get("seed", &h->seed);
   hs.Get("min_votes", &h->min_votes);
   hs.Get("max_candidates", &h->max_candidates);
+  hs.Get("entry_depth_margin", &h->entry_depth_margin);
+  hs.GetDegrees("entry_normal_margin_deg", &h->entry_normal_margin);
 }
 
 }  // namespace cascade

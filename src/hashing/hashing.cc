@@ -102,6 +102,17 @@ void HashingOptions::Check() const {
                       "hashing.max_candidates must be >= 1 (got " << max_candidates << ")");
   CASCADE_INPUT_CHECK(depth_probe_margin >= 0, "hashing.depth_probe_margin must be >= 0 mm (got "
                                                    << depth_probe_margin << ")");
+  CASCADE_INPUT_CHECK(entry_depth_margin >= 0 && entry_depth_margin <= 100,
+                      "hashing.entry_depth_margin must be in [0, 100] mm (got "
+                          << entry_depth_margin << ")");
+  CASCADE_INPUT_CHECK(entry_normal_margin >= 0 && entry_normal_margin < M_PI / 8,
+                      "hashing.entry_normal_margin_deg must be in [0, 22.5) degrees (got "
+                          << entry_normal_margin * 180 / M_PI << ")");
+  CASCADE_INPUT_CHECK(depth_probe_margin == 0 || (entry_depth_margin == 0 && entry_normal_margin == 0),
+                      "hashing.depth_probe_margin must be 0 with a multi-entry template DB "
+                      "(entry_depth_margin " << entry_depth_margin << " mm, entry_normal_margin_deg "
+                          << entry_normal_margin * 180 / M_PI
+                          << "): a template would get two votes from one table");
   CASCADE_INPUT_CHECK(
       max_bin_fraction > 0 && max_bin_fraction <= 1,
       "hashing.max_bin_fraction must be in (0, 1] (got " << max_bin_fraction << ")");
@@ -121,10 +132,15 @@ HashTables::HashTables(int grid_size, int depth_bins, std::vector<HashTable> tab
       for (uint32_t i = table.offsets[k] + 1; i < table.offsets[k + 1]; ++i)
         CASCADE_CHECK(table.ids[i - 1] < table.ids[i], "hash table bin " << k << " is not sorted");
   }
+  // A template entered in several bins of a table (multi-entry) counts once for the table.
   tables_per_template_.assign(num_templates_, 0);
-  for (const HashTable& table : tables_)
-    for (uint32_t id : table.ids)
-      if (id < num_templates_) ++tables_per_template_[id];
+  std::vector<uint32_t> last_table(num_templates_, 0);
+  for (uint32_t h = 0; h < tables_.size(); ++h)
+    for (uint32_t id : tables_[h].ids)
+      if (id < num_templates_ && last_table[id] != h + 1) {
+        last_table[id] = h + 1;
+        ++tables_per_template_[id];
+      }
 }
 
 bool HashTables::operator==(const HashTables& o) const {
@@ -387,26 +403,92 @@ std::vector<TableSpec> SelectTables(const std::vector<TableSpec>& candidates, in
   return selected;
 }
 
+namespace {
+
+// The depth bins a window probes for a relative depth: its own and, within `margin` (mm) of a
+// boundary, the neighbouring one. Returns their number (1-3) in out[].
+int DepthProbes(const std::vector<float>& bounds, float value, float margin, int* out) {
+  const int q = DepthBin(bounds, value);
+  int n = 0;
+  out[n++] = q;
+  if (margin > 0) {
+    if (q > 0 && value - bounds[q - 1] < margin) out[n++] = q - 1;
+    if (q < static_cast<int>(bounds.size()) && bounds[q] - value <= margin) out[n++] = q + 1;
+  }
+  return n;
+}
+
+// The keys of three grid points in a table, each point's normal in its bin or (when valid) its
+// alternative bin and each relative depth in its DepthProbes bins; distinct, in keys[]
+// (kMaxKeysPerTable room). Returns their number.
+int NeighbourKeys(const TableSpec& spec, int depth_bins, const GridSample& a, const GridSample& b,
+                  const GridSample& c, const uint8_t alt[3], float depth_margin, uint16_t* keys) {
+  int q2[3], q3[3];
+  const int n2 = DepthProbes(spec.bounds2, b.depth - a.depth, depth_margin, q2);
+  const int n3 = DepthProbes(spec.bounds3, c.depth - a.depth, depth_margin, q3);
+  const uint8_t na[2] = {a.normal_bin, alt[0]};
+  const uint8_t nb[2] = {b.normal_bin, alt[1]};
+  const uint8_t nc[2] = {c.normal_bin, alt[2]};
+  const int ka = alt[0] < kHashNormalBins ? 2 : 1;
+  const int kb = alt[1] < kHashNormalBins ? 2 : 1;
+  const int kc = alt[2] < kHashNormalBins ? 2 : 1;
+  int n = 0;
+  for (int i2 = 0; i2 < n2; ++i2)
+    for (int i3 = 0; i3 < n3; ++i3)
+      for (int ia = 0; ia < ka; ++ia)
+        for (int ib = 0; ib < kb; ++ib)
+          for (int ic = 0; ic < kc; ++ic)
+            keys[n++] = static_cast<uint16_t>(
+                (((q2[i2] * depth_bins + q3[i3]) * kHashNormalBins + na[ia]) * kHashNormalBins +
+                 nb[ib]) *
+                    kHashNormalBins +
+                nc[ic]);
+  return n;
+}
+
+}  // namespace
+
+int EntryKeys(const TableSpec& spec, int depth_bins, const GridSample* grid, double depth_margin,
+              double normal_margin, uint16_t* keys) {
+  const GridSample& a = grid[spec.points[0]];
+  const GridSample& b = grid[spec.points[1]];
+  const GridSample& c = grid[spec.points[2]];
+  if (!a.valid || !b.valid || !c.valid) return 0;
+  const uint8_t alt[3] = {NeighbourBinOfTurn(a.normal_bin, a.normal_turn, normal_margin),
+                          NeighbourBinOfTurn(b.normal_bin, b.normal_turn, normal_margin),
+                          NeighbourBinOfTurn(c.normal_bin, c.normal_turn, normal_margin)};
+  return NeighbourKeys(spec, depth_bins, a, b, c, alt, static_cast<float>(depth_margin), keys);
+}
+
 HashTables FillHashTables(const std::vector<TableSpec>& specs,
-                          const std::vector<Template>& templates, int grid_size, int depth_bins) {
+                          const std::vector<Template>& templates, int grid_size, int depth_bins,
+                          double entry_depth_margin, double entry_normal_margin) {
   const uint32_t num_bins = depth_bins * depth_bins * kNormalTriples;
   std::vector<HashTable> tables(specs.size());
 #pragma omp parallel for schedule(dynamic, 1)
   for (long h = 0; h < static_cast<long>(specs.size()); ++h) {
     HashTable& table = tables[h];
     table.spec = specs[h];
-    std::vector<uint16_t> keys(templates.size());
+    // Keys of template t: keys[first[t] .. first[t + 1]).
+    std::vector<uint16_t> keys;
+    std::vector<uint32_t> first(templates.size() + 1, 0);
     table.offsets.assign(num_bins + 1, 0);
+    uint16_t own[kMaxKeysPerTable];
     for (size_t t = 0; t < templates.size(); ++t) {
-      keys[t] = HashKey(table.spec, depth_bins, templates[t].grid.data());
-      if (keys[t] != kInvalidKey) ++table.offsets[keys[t] + 1];
+      const int n = EntryKeys(table.spec, depth_bins, templates[t].grid.data(), entry_depth_margin,
+                              entry_normal_margin, own);
+      for (int i = 0; i < n; ++i) {
+        keys.push_back(own[i]);
+        ++table.offsets[own[i] + 1];
+      }
+      first[t + 1] = static_cast<uint32_t>(keys.size());
     }
     for (uint32_t k = 0; k < num_bins; ++k) table.offsets[k + 1] += table.offsets[k];
     table.ids.resize(table.offsets[num_bins]);
     std::vector<uint32_t> fill(table.offsets.begin(), table.offsets.end() - 1);
-    for (size_t t = 0; t < templates.size(); ++t) {
-      if (keys[t] != kInvalidKey) table.ids[fill[keys[t]]++] = static_cast<uint32_t>(t);
-    }
+    for (size_t t = 0; t < templates.size(); ++t)
+      for (uint32_t i = first[t]; i < first[t + 1]; ++i)
+        table.ids[fill[keys[i]]++] = static_cast<uint32_t>(t);
   }
   return HashTables(grid_size, depth_bins, std::move(tables),
                     static_cast<uint32_t>(templates.size()));
@@ -416,10 +498,11 @@ std::string HashingStats::Summary() const {
   char buf[512];
   std::snprintf(buf, sizeof(buf),
                 "%d tables over %u templates: %.1f %% of templates entered per table, "
-                "%.0f non-empty bins per table, bin length mean %.2f max %u; "
+                "in %.2f bins each, %.0f non-empty bins per table, bin length mean %.2f max %u; "
                 "table entropy %.2f bits, grouped joint entropy %.1f bits "
                 "(selection %.0f ms, fill %.0f ms)",
-                num_tables, num_templates, 100.0 * mean_valid_fraction, mean_nonempty_bins,
+                num_tables, num_templates, 100.0 * mean_valid_fraction, mean_bins_per_entry,
+                mean_nonempty_bins,
                 mean_bin_length, max_bin_length, mean_table_entropy, grouped_joint_entropy,
                 selection_ms, fill_ms);
   return buf;
@@ -455,7 +538,8 @@ HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size
   const double selection_ms = selection_timer.ElapsedMs();
 
   Timer fill_timer;
-  HashTables tables = FillHashTables(final_specs, templates, grid_size, options.depth_bins);
+  HashTables tables = FillHashTables(final_specs, templates, grid_size, options.depth_bins,
+                                     options.entry_depth_margin, options.entry_normal_margin);
   if (stats) {
     *stats = HashingStats();
     stats->selection_ms = selection_ms;
@@ -472,7 +556,10 @@ HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size
       }
     }
     const double nt = std::max<size_t>(1, tables.size());
-    stats->mean_valid_fraction = entries / (nt * templates.size());
+    double entered = 0;
+    for (uint16_t n : tables.tables_per_template()) entered += n;
+    stats->mean_valid_fraction = entered / (nt * templates.size());
+    stats->mean_bins_per_entry = entered > 0 ? entries / entered : 0.0;
     stats->mean_nonempty_bins = nonempty / nt;
     stats->mean_bin_length = nonempty > 0 ? entries / nonempty : 0.0;
     double own = 0;
@@ -483,23 +570,6 @@ HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size
   }
   return tables;
 }
-
-namespace {
-
-// The depth bins a window probes for a relative depth: its own and, within `margin` (mm) of a
-// boundary, the neighbouring one. Returns their number (1-3) in out[].
-int DepthProbes(const std::vector<float>& bounds, float value, float margin, int* out) {
-  const int q = DepthBin(bounds, value);
-  int n = 0;
-  out[n++] = q;
-  if (margin > 0) {
-    if (q > 0 && value - bounds[q - 1] < margin) out[n++] = q - 1;
-    if (q < static_cast<int>(bounds.size()) && bounds[q] - value <= margin) out[n++] = q + 1;
-  }
-  return n;
-}
-
-}  // namespace
 
 int MinVotesFor(const HashingOptions& options, int tables_entered) {
   return std::max(options.min_votes,
@@ -530,40 +600,25 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
     const GridSample& b = grid[table.spec.points[1]];
     const GridSample& c = grid[table.spec.points[2]];
     if (!a.valid || !b.valid || !c.valid) continue;
-    int q2[3], q3[3];
-    const int n2 = DepthProbes(table.spec.bounds2, b.depth - a.depth, margin, q2);
-    const int n3 = DepthProbes(table.spec.bounds3, c.depth - a.depth, margin, q3);
-    const uint8_t na[2] = {a.normal_bin, a.alt_normal_bin};
-    const uint8_t nb[2] = {b.normal_bin, b.alt_normal_bin};
-    const uint8_t nc[2] = {c.normal_bin, c.alt_normal_bin};
-    const int ka = a.alt_normal_bin < kHashNormalBins ? 2 : 1;
-    const int kb = b.alt_normal_bin < kHashNormalBins ? 2 : 1;
-    const int kc = c.alt_normal_bin < kHashNormalBins ? 2 : 1;
-    for (int i2 = 0; i2 < n2; ++i2)
-      for (int i3 = 0; i3 < n3; ++i3)
-        for (int ia = 0; ia < ka; ++ia)
-          for (int ib = 0; ib < kb; ++ib)
-            for (int ic = 0; ic < kc; ++ic) {
-              const int key =
-                  (((q2[i2] * depth_bins + q3[i3]) * kHashNormalBins + na[ia]) * kHashNormalBins +
-                   nb[ib]) *
-                      kHashNormalBins +
-                  nc[ic];
-              const uint32_t* begin = table.ids.data() + table.offsets[key];
-              const uint32_t* end = table.ids.data() + table.offsets[key + 1];
-              if (static_cast<size_t>(end - begin) > max_bin) continue;
-              if (ranges == nullptr) {
-                for (const uint32_t* p = begin; p < end; ++p)
-                  if (s.counts[*p]++ == 0) s.touched.push_back(*p);
-              } else {
-                const uint32_t* p = begin;
-                for (int r = 0; r < num_ranges && p < end; ++r) {
-                  p = std::lower_bound(p, end, ranges[r].first);
-                  for (; p < end && *p < ranges[r].second; ++p)
-                    if (s.counts[*p]++ == 0) s.touched.push_back(*p);
-                }
-              }
-            }
+    uint16_t keys[kMaxKeysPerTable];
+    const uint8_t alt[3] = {a.alt_normal_bin, b.alt_normal_bin, c.alt_normal_bin};
+    const int num_keys = NeighbourKeys(table.spec, depth_bins, a, b, c, alt, margin, keys);
+    for (int i = 0; i < num_keys; ++i) {
+      const uint32_t* begin = table.ids.data() + table.offsets[keys[i]];
+      const uint32_t* end = table.ids.data() + table.offsets[keys[i] + 1];
+      if (static_cast<size_t>(end - begin) > max_bin) continue;
+      if (ranges == nullptr) {
+        for (const uint32_t* p = begin; p < end; ++p)
+          if (s.counts[*p]++ == 0) s.touched.push_back(*p);
+      } else {
+        const uint32_t* p = begin;
+        for (int r = 0; r < num_ranges && p < end; ++r) {
+          p = std::lower_bound(p, end, ranges[r].first);
+          for (; p < end && *p < ranges[r].second; ++p)
+            if (s.counts[*p]++ == 0) s.touched.push_back(*p);
+        }
+      }
+    }
   }
   std::vector<VoteCandidate> out;
   const bool filtered = filter != nullptr && filter->template_object && filter->object_allowed;
@@ -606,6 +661,7 @@ VoteBreakdown ExplainVote(const HashTables& tables, const std::vector<GridSample
                 "ExplainVote: grids of " << window.size() << " and " << templ.size()
                                          << " samples, expected " << points);
   const float margin = static_cast<float>(options.depth_probe_margin);
+  const float entry_margin = static_cast<float>(options.entry_depth_margin);
   VoteBreakdown out;
   for (const HashTable& table : tables.tables()) {
     const auto& p = table.spec.points;
@@ -615,18 +671,27 @@ VoteBreakdown ExplainVote(const HashTables& tables, const std::vector<GridSample
     const GridSample* w[3] = {&window[p[0]], &window[p[1]], &window[p[2]]};
     if (!w[0]->valid || !w[1]->valid || !w[2]->valid) continue;
     ++out.window_valid;
+    // The window's probed bins against the template's entered bins (multi-probe, multi-entry).
     auto depth_agrees = [&](const std::vector<float>& bounds, int k) {
-      int probes[3];
+      int probes[3], entries[3];
       const int n = DepthProbes(bounds, w[k]->depth - w[0]->depth, margin, probes);
-      const int wanted = DepthBin(bounds, t[k]->depth - t[0]->depth);
-      return std::find(probes, probes + n, wanted) != probes + n;
+      const int m = DepthProbes(bounds, t[k]->depth - t[0]->depth, entry_margin, entries);
+      for (int i = 0; i < m; ++i)
+        if (std::find(probes, probes + n, entries[i]) != probes + n) return true;
+      return false;
     };
     const bool d2 = depth_agrees(table.spec.bounds2, 1);
     const bool d3 = depth_agrees(table.spec.bounds3, 2);
     bool normals = true;
     for (int k = 0; k < 3; ++k) {
       ++out.points;
-      if (t[k]->normal_bin != w[k]->normal_bin && t[k]->normal_bin != w[k]->alt_normal_bin) {
+      const uint8_t entered[2] = {
+          t[k]->normal_bin,
+          NeighbourBinOfTurn(t[k]->normal_bin, t[k]->normal_turn, options.entry_normal_margin)};
+      bool agrees = false;
+      for (uint8_t bin : entered)
+        agrees |= bin < kHashNormalBins && (bin == w[k]->normal_bin || bin == w[k]->alt_normal_bin);
+      if (!agrees) {
         ++out.point_normal_misses;
         normals = false;
       }

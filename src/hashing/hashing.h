@@ -21,6 +21,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -45,12 +46,22 @@ struct HashingOptions {
   // Voting (detection): at least `min_votes` votes (v), at most `max_candidates` (N).
   int min_votes = 3;
   int max_candidates = 100;
+  // Multi-entry (training, stored in the DB; not in the paper): a template whose relative depth
+  // lies within entry_depth_margin (mm) of a depth-bin boundary, or whose grid normal lies within
+  // entry_normal_margin (rad) of a normal-bin boundary, is entered in the neighbouring bin as
+  // well (in up to 3 x 3 x 2 x 2 x 2 bins of a table), so that a scene measurement just across
+  // the boundary still finds it with the one probe per table of the paper. A scene value and a
+  // template value that a boundary separates by less than the margin are matched whichever of
+  // the two lies nearer the boundary (multi-probe, below, covers the same pairs when the scene
+  // value does), at a tenth to a half of multi-probe's vote time. 0 and 0 = the paper.
+  double entry_depth_margin = 3.0;                // mm
+  double entry_normal_margin = 12.0 * M_PI / 180;  // rad, below 22.5 degrees (half a bin)
   // Multi-probe voting (detection only, not stored in the DB): a relative depth within this
   // distance (mm) of a bin boundary also probes the neighbouring depth bin, and a grid point
-  // with an alt_normal_bin also probes that normal bin, so that measurements next to a
-  // quantisation boundary still vote. A template is in one bin per table, so it still gets
-  // at most one vote per table. 0 and no alt bins = the paper's single probe.
-  double depth_probe_margin = 3.0;
+  // with an alt_normal_bin also probes that normal bin. A template is in one bin per table
+  // without multi-entry, so it still gets at most one vote per table; with multi-entry it could
+  // get two, so both margins must then be 0 (Check). 0 and no alt bins = the paper.
+  double depth_probe_margin = 0.0;
   // Uninformative bins (detection only, not stored in the DB; not in the paper): a probed bin
   // that holds more than this fraction of all templates is skipped. Its key is one that many
   // views share, so its votes are mostly chance agreements, and it costs the most to count.
@@ -121,6 +132,14 @@ class HashTables {
 
 // The key of a grid (grid_size^2 samples) in a table, kInvalidKey when a point is invalid.
 uint16_t HashKey(const TableSpec& spec, int depth_bins, const GridSample* grid);
+// The most keys one grid has in a table under multi-entry or multi-probe (3 x 3 x 2 x 2 x 2).
+constexpr int kMaxKeysPerTable = 72;
+// The keys of a template's grid in a table under multi-entry (HashingOptions::entry_depth_margin
+// and entry_normal_margin, from the normals' GridSample::normal_turn): its own key and those of
+// the neighbouring bins within the margins, distinct, in *keys (kMaxKeysPerTable room). Returns
+// their number, 0 when a point is invalid.
+int EntryKeys(const TableSpec& spec, int depth_bins, const GridSample* grid, double depth_margin,
+              double normal_margin, uint16_t* keys);
 // Index of `value` among equal-frequency bins with these boundaries.
 int DepthBin(const std::vector<float>& bounds, float value);
 // Equal-frequency boundaries (bins - 1) of `values` (reordered).
@@ -156,6 +175,7 @@ struct HashingStats {
   int num_tables = 0;
   uint32_t num_templates = 0;
   double mean_valid_fraction = 0.0;  // templates entered per table / templates
+  double mean_bins_per_entry = 0.0;  // bins a template entered in a table is in (multi-entry)
   double mean_bin_length = 0.0;      // over non-empty bins, all tables
   uint32_t max_bin_length = 0;
   double mean_nonempty_bins = 0.0;     // per table
@@ -170,9 +190,10 @@ struct HashingStats {
 // Generates candidates, selects and fills the tables; template ids index `templates`.
 HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size,
                            const HashingOptions& options, HashingStats* stats = nullptr);
-// Fills tables for given specs.
+// Fills tables for given specs, each template under its EntryKeys (margins 0: its one key).
 HashTables FillHashTables(const std::vector<TableSpec>& specs,
-                          const std::vector<Template>& templates, int grid_size, int depth_bins);
+                          const std::vector<Template>& templates, int grid_size, int depth_bins,
+                          double entry_depth_margin = 0.0, double entry_normal_margin = 0.0);
 
 // ---------------------------------------------------------------------------------------
 // Voting
@@ -218,12 +239,12 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
 struct VoteBreakdown {
   int tables = 0;         // tables the template is entered in
   int window_valid = 0;   // of those, tables whose three window points are valid
-  int depth2_misses = 0;  // of those: d2 - d1 probes none of the template's depth bin
+  int depth2_misses = 0;  // of those: d2 - d1 probes none of the template's entered depth bins
   int depth3_misses = 0;  // d3 - d1 likewise
-  int normal_misses = 0;  // some point's normal bin (and its multi-probe bin) differs
-  int votes = 0;          // the template's key is among the probed keys
+  int normal_misses = 0;  // some point's probed normal bins miss the template's entered ones
+  int votes = 0;          // one of the template's keys is among the probed keys
   int points = 0;         // grid points of the window_valid tables (3 each)
-  int point_normal_misses = 0;  // of them, normal bin and multi-probe bin both differ
+  int point_normal_misses = 0;  // of them, probed and entered normal bins disjoint
 
   VoteBreakdown& operator+=(const VoteBreakdown& o);
 };
@@ -238,7 +259,7 @@ VoteBreakdown ExplainVote(const HashTables& tables, const std::vector<GridSample
 // holds the training and hashing options, the camera, theta_e, the objects, the templates
 // (masks run-length encoded) and the hash tables. Written to a temporary file and renamed.
 
-constexpr uint32_t kTemplateDbVersion = 1;
+constexpr uint32_t kTemplateDbVersion = 2;
 
 struct ObjectEntry {
   int obj_id = 0;
@@ -272,6 +293,10 @@ void SaveTemplateDb(const std::filesystem::path& path, const TemplateDb& db);
 // another format version, truncated or corrupted (checksum). with_masks = false skips
 // decoding the template masks (Template::mask stays empty; area and mask_box are kept).
 TemplateDb LoadTemplateDb(const std::filesystem::path& path, bool with_masks = true);
+// Whether `db` was trained with these options: every field the DB stores, except the voting
+// fields that detection sets (min_votes, max_candidates).
+bool TrainedWith(const TemplateDb& db, const TrainingOptions& training,
+                 const HashingOptions& hashing);
 
 class Config;
 

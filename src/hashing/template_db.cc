@@ -83,6 +83,8 @@ void WriteOptions(Writer& w, const HashingOptions& o) {
   w.Pod<uint32_t>(o.seed);
   w.Pod<int32_t>(o.min_votes);
   w.Pod<int32_t>(o.max_candidates);
+  w.Pod<double>(o.entry_depth_margin);
+  w.Pod<double>(o.entry_normal_margin);
 }
 
 HashingOptions ReadHashingOptions(Reader& r) {
@@ -94,6 +96,8 @@ HashingOptions ReadHashingOptions(Reader& r) {
   o.seed = r.Pod<uint32_t>();
   o.min_votes = r.Pod<int32_t>();
   o.max_candidates = r.Pod<int32_t>();
+  o.entry_depth_margin = r.Pod<double>();
+  o.entry_normal_margin = r.Pod<double>();
   return o;
 }
 
@@ -159,6 +163,7 @@ void WriteTemplate(Writer& w, const Template& t) {
     w.Pod(g.depth);
     w.Pod(g.normal_bin);
     w.Pod<uint8_t>(g.valid ? 1 : 0);
+    w.Pod(g.normal_turn);
   }
 }
 
@@ -253,6 +258,7 @@ void ReadTemplate(Reader& r, Template& t, bool with_masks, MaskStorage& storage,
     g.depth = r.Pod<float>();
     g.normal_bin = r.Pod<uint8_t>();
     g.valid = r.Pod<uint8_t>() != 0;
+    g.normal_turn = r.Pod<uint8_t>();
   }
 }
 
@@ -269,6 +275,19 @@ const ObjectEntry* TemplateDb::FindObject(int obj_id) const {
     if (o.obj_id == obj_id) return &o;
   }
   return nullptr;
+}
+
+bool TrainedWith(const TemplateDb& db, const TrainingOptions& training,
+                 const HashingOptions& hashing) {
+  HashingOptions wanted = hashing;
+  wanted.min_votes = db.hashing.min_votes;
+  wanted.max_candidates = db.hashing.max_candidates;
+  Writer a, b;
+  WriteOptions(a, db.training);
+  WriteOptions(a, db.hashing);
+  WriteOptions(b, training);
+  WriteOptions(b, wanted);
+  return a.buffer() == b.buffer();
 }
 
 void SaveTemplateDb(const fs::path& path, const TemplateDb& db) {

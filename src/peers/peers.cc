@@ -90,8 +90,15 @@ std::vector<PeerRun> RunCascade(bool pyramid, const std::vector<ObjectModel>& lo
                                : options.cache / ("peers_" + options.cache_tag + "_" +
                                                   IdList(ModelIds(loaded)) + ".tdb");
   if (!db_path.empty() && fs::exists(db_path)) {
-    db = std::make_shared<TemplateDb>(LoadTemplateDb(db_path));
-  } else {
+    // A cached DB of another format version or other training options is retrained.
+    try {
+      db = std::make_shared<TemplateDb>(LoadTemplateDb(db_path));
+      if (!TrainedWith(*db, options.training, options.hashing)) db.reset();
+    } catch (const InputError&) {
+      db.reset();
+    }
+  }
+  if (!db) {
     db = std::make_shared<TemplateDb>(
         TrainTemplateDb(loaded, camera, options.training, options.hashing));
     if (!db_path.empty()) {

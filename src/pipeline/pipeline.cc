@@ -76,8 +76,11 @@ void DetectorOptions::Check() const {
   verify.Check();
   nms.Check();
   pso.Check();
-  // The voting fields, by HashingOptions' own checks (same keys and messages).
-  VoteOptions(HashingOptions()).Check();
+  // The voting fields, by HashingOptions' own checks (same keys and messages); the DB's entry
+  // margins are checked with them by the Detector.
+  HashingOptions single_entry;
+  single_entry.entry_depth_margin = single_entry.entry_normal_margin = 0;
+  VoteOptions(single_entry).Check();
   CASCADE_INPUT_CHECK(normal_probe_margin >= 0 && normal_probe_margin < M_PI / 8,
                       "hashing.normal_probe_margin_deg must be in [0, 22.5) degrees");
   CASCADE_INPUT_CHECK(depth_gate >= 0 && depth_gate <= 3,
@@ -194,6 +197,14 @@ Detector::Detector(std::shared_ptr<const TemplateDb> db, std::vector<ObjectModel
   options_.Check();
   CASCADE_INPUT_CHECK(!db_->objects.empty() && !db_->templates.empty(),
                       "the template DB holds no templates");
+  options_.VoteOptions(db_->hashing).Check();
+  const bool multi_entry = db_->hashing.entry_depth_margin > 0 || db_->hashing.entry_normal_margin > 0;
+  CASCADE_INPUT_CHECK(options_.normal_probe_margin == 0 || !multi_entry,
+                      "hashing.normal_probe_margin_deg must be 0 with a multi-entry template DB "
+                      "(trained with entry_normal_margin_deg "
+                          << db_->hashing.entry_normal_margin * 180 / M_PI << ", entry_depth_margin "
+                          << db_->hashing.entry_depth_margin
+                          << " mm): a template would get two votes from one table");
   object_enabled_.assign(db_->objects.size(), options_.objects.empty());
   for (int id : options_.objects) {
     bool found = false;

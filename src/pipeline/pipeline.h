@@ -66,9 +66,10 @@ struct DetectorOptions {
   int max_candidates = 100;
   // Multi-probe voting (see HashingOptions): scene normals within this angle of a bin
   // boundary also probe the neighbouring bin, relative depths within depth_probe_margin of a
-  // depth-bin boundary the neighbouring depth bin. 0 and 0 = the paper's single probe.
-  double normal_probe_margin = 8.0 * M_PI / 180;  // rad
-  double depth_probe_margin = 3.0;                // mm
+  // depth-bin boundary the neighbouring depth bin. 0 and 0 = the paper's single probe, which
+  // a multi-entry DB (the default; HashingOptions::entry_*) requires.
+  double normal_probe_margin = 0.0;  // rad
+  double depth_probe_margin = 0.0;   // mm
   // Bins holding more than this fraction of all templates do not vote (see HashingOptions).
   double max_bin_fraction = 0.005;
   // A template in n tables needs max(min_votes, round(votes_per_table * n)) votes (see

@@ -270,6 +270,8 @@ void ExtractTemplateFeatures(const TemplateImage& image, const Camera& crop_came
     if (mask.at<uint8_t>(p) && bin != kInvalidBin) {
       s.depth = depth.at<float>(p);
       s.normal_bin = bin;
+      const cv::Vec3f& n = normals.at<cv::Vec3f>(p);
+      s.normal_turn = NormalTurn(n[0], n[1], n[2]);
       s.valid = true;
     }
     out->grid.push_back(s);
@@ -361,7 +363,10 @@ bool Template::operator==(const Template& o) const {
   }
   for (size_t i = 0; i < grid.size(); ++i) {
     const GridSample &a = grid[i], &b = o.grid[i];
-    if (a.depth != b.depth || a.normal_bin != b.normal_bin || a.valid != b.valid) return false;
+    if (a.depth != b.depth || a.normal_bin != b.normal_bin || a.valid != b.valid ||
+        a.normal_turn != b.normal_turn) {
+      return false;
+    }
   }
   return true;
 }

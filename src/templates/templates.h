@@ -133,6 +133,9 @@ struct GridSample {
   // Scene windows only (never stored): the neighbouring bin when the normal lies close to a
   // bin boundary, probed as well by multi-probe voting; kInvalidBin otherwise.
   uint8_t alt_normal_bin = kInvalidBin;
+  // Templates only (stored): the normal's NormalTurn, from which the hash tables' multi-entry
+  // finds the templates whose normal lies close to a bin boundary.
+  uint8_t normal_turn = 0;
 };
 
 struct Template {

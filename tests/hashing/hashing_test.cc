@@ -62,6 +62,23 @@ TEST(Hashing, OptionsCheck) {
   o.depth_bins = kMaxDepthBins + 1;
   EXPECT_GE(o.depth_bins * o.depth_bins * kNormalTriples, kInvalidKey);
   EXPECT_THROW(o.Check(), InputError);
+  // Multi-probe on a multi-entry DB would count a template twice in a table.
+  o = HashingOptions();
+  o.depth_probe_margin = 3;
+  try {
+    o.Check();
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("multi-entry"), std::string::npos) << e.what();
+  }
+  o.entry_depth_margin = o.entry_normal_margin = 0;
+  EXPECT_NO_THROW(o.Check());
+  o = HashingOptions();
+  o.entry_normal_margin = 25 * kDeg;  // more than half a 45-degree bin
+  EXPECT_THROW(o.Check(), InputError);
+  o.entry_normal_margin = 0;
+  o.entry_depth_margin = -1;
+  EXPECT_THROW(o.Check(), InputError);
 }
 
 TEST(Hashing, RandomTripletsAreDistinctAndDeterministic) {
@@ -118,7 +135,14 @@ TEST_F(TrainedDb, CountsAndFillStatistics) {
   EXPECT_NEAR(db_->theta_e, 0.3 * db_->objects[0].diameter, 1e-9);
 }
 
-TEST_F(TrainedDb, NoTemplateEnteredWithAPointOutsideItsMask) {
+// Each template is in exactly the bins of its EntryKeys (multi-entry, the default margins) and in
+// none of a table whose three points are not all in its mask; a table counts once in
+// tables_per_template however many of its bins hold the template.
+TEST_F(TrainedDb, EachTemplateIsInTheBinsOfItsEntryKeysOnly) {
+  ASSERT_GT(db_->hashing.entry_depth_margin, 0);
+  ASSERT_GT(db_->hashing.entry_normal_margin, 0);
+  std::vector<int> tables_in(db_->templates.size(), 0);
+  int multi = 0;
   for (const HashTable& t : db_->tables.tables()) {
     std::vector<int> entered(db_->templates.size(), 0);
     for (uint32_t id : t.ids) ++entered[id];
@@ -126,9 +150,80 @@ TEST_F(TrainedDb, NoTemplateEnteredWithAPointOutsideItsMask) {
       const auto& g = db_->templates[i].grid;
       const bool valid =
           g[t.spec.points[0]].valid && g[t.spec.points[1]].valid && g[t.spec.points[2]].valid;
-      EXPECT_EQ(entered[i], valid ? 1 : 0);
+      uint16_t keys[kMaxKeysPerTable];
+      const int n = EntryKeys(t.spec, db_->tables.depth_bins(), g.data(),
+                              db_->hashing.entry_depth_margin, db_->hashing.entry_normal_margin, keys);
+      EXPECT_EQ(n > 0, valid);
+      ASSERT_EQ(entered[i], n) << "template " << i;
+      if (n > 0) {
+        EXPECT_EQ(keys[0], HashKey(t.spec, db_->tables.depth_bins(), g.data()));
+        ++tables_in[i];
+      }
+      multi += n > 1;
+      for (int k = 0; k < n; ++k) {
+        const uint32_t* begin = t.ids.data() + t.offsets[keys[k]];
+        const uint32_t* end = t.ids.data() + t.offsets[keys[k] + 1];
+        EXPECT_TRUE(std::binary_search(begin, end, static_cast<uint32_t>(i)));
+      }
     }
   }
+  EXPECT_GT(multi, 0);
+  for (size_t i = 0; i < db_->templates.size(); ++i)
+    EXPECT_EQ(db_->tables.tables_per_template()[i], tables_in[i]);
+}
+
+// Multi-entry: a template value within the margin of a bin boundary is entered on both sides, so
+// that a window measuring just across the boundary votes for it with one probe per table.
+TEST(Hashing, MultiEntryMatchesValuesAcrossABoundary) {
+  constexpr int kDepthBins = 5;
+  TableSpec spec;
+  spec.points = {0, 5, 77};
+  spec.bounds2 = spec.bounds3 = {-20, -5, 5, 20};
+  auto grid_with = [](float d2, uint8_t bin0, uint8_t turn0) {
+    std::vector<GridSample> g(144);
+    for (GridSample& s : g) {
+      s.depth = 500;
+      s.normal_bin = 2;
+      s.normal_turn = 2 * 32 + 16;  // mid-bin
+      s.valid = true;
+    }
+    g[5].depth = 500 + d2;
+    g[0].normal_bin = bin0;
+    g[0].normal_turn = turn0;
+    return g;
+  };
+  std::vector<Template> templates(2);
+  templates[0].grid = grid_with(4.0f, 2, 2 * 32 + 16);  // d2 1 mm below the boundary at 5 mm
+  templates[1].grid = grid_with(-10.0f, 2, 3 * 32 - 4);  // point 0: 4.9 degrees below bin 3
+  uint16_t keys[kMaxKeysPerTable];
+  EXPECT_EQ(EntryKeys(spec, kDepthBins, templates[0].grid.data(), 0, 0, keys), 1);
+  EXPECT_EQ(keys[0], HashKey(spec, kDepthBins, templates[0].grid.data()));
+  EXPECT_EQ(EntryKeys(spec, kDepthBins, templates[0].grid.data(), 3.0, 12 * kDeg, keys), 2);
+  EXPECT_EQ(EntryKeys(spec, kDepthBins, templates[1].grid.data(), 3.0, 12 * kDeg, keys), 2);
+  EXPECT_EQ(EntryKeys(spec, kDepthBins, templates[1].grid.data(), 3.0, 3 * kDeg, keys), 1);
+
+  HashingOptions vote;
+  vote.min_votes = 1;
+  vote.votes_per_table = 0;
+  vote.max_bin_fraction = 1.0;
+  auto votes = [&](const HashTables& tables, const std::vector<GridSample>& window) {
+    std::vector<int> out(2, 0);
+    for (const VoteCandidate& c : Vote(tables, window, vote)) out[c.template_id] = c.votes;
+    return out;
+  };
+  const std::vector<GridSample> deeper = grid_with(6.0f, 2, 2 * 32 + 16);  // d2 in bin 3
+  const std::vector<GridSample> turned = grid_with(-10.0f, 3, 3 * 32 + 2);  // normal in bin 3
+  const HashTables single = FillHashTables({spec}, templates, 12, kDepthBins);
+  EXPECT_EQ(votes(single, deeper), (std::vector<int>{0, 0}));
+  EXPECT_EQ(votes(single, turned), (std::vector<int>{0, 0}));
+  const HashTables multi = FillHashTables({spec}, templates, 12, kDepthBins, 3.0, 12 * kDeg);
+  EXPECT_EQ(multi.tables().front().ids.size(), 4u);
+  EXPECT_EQ(multi.tables_per_template(), (std::vector<uint16_t>{1, 1}));
+  EXPECT_EQ(votes(multi, deeper), (std::vector<int>{1, 0}));
+  EXPECT_EQ(votes(multi, turned), (std::vector<int>{0, 1}));
+  // Each template's own grid still gets its one vote, not two.
+  EXPECT_EQ(votes(multi, templates[0].grid), (std::vector<int>{1, 0}));
+  EXPECT_EQ(votes(multi, templates[1].grid), (std::vector<int>{0, 1}));
 }
 
 TEST_F(TrainedDb, EqualFrequencyDepthBins) {
@@ -414,6 +509,18 @@ TEST_F(DbFile, RoundTripIsIdentical) {
   EXPECT_EQ(loaded.training.min_feature_spacing, db_->training.min_feature_spacing);
   EXPECT_EQ(loaded.hashing.num_candidates, db_->hashing.num_candidates);
   EXPECT_EQ(loaded.hashing.seed, db_->hashing.seed);
+  EXPECT_EQ(loaded.hashing.entry_depth_margin, db_->hashing.entry_depth_margin);
+  EXPECT_EQ(loaded.hashing.entry_normal_margin, db_->hashing.entry_normal_margin);
+  EXPECT_EQ(loaded.templates[3].grid[70].normal_turn, db_->templates[3].grid[70].normal_turn);
+  EXPECT_TRUE(TrainedWith(loaded, db_->training, db_->hashing));
+  HashingOptions other = db_->hashing;
+  other.min_votes = 5;  // a detection field: same DB
+  EXPECT_TRUE(TrainedWith(loaded, db_->training, other));
+  other.entry_normal_margin = 0;
+  EXPECT_FALSE(TrainedWith(loaded, db_->training, other));
+  TrainingOptions coarser = db_->training;
+  coarser.grid_size = 10;
+  EXPECT_FALSE(TrainedWith(loaded, coarser, db_->hashing));
   // Saving the loaded DB gives the same bytes.
   const fs::path again = Path("roundtrip2.tdb");
   SaveTemplateDb(again, loaded);
@@ -458,7 +565,8 @@ TEST_F(DbFile, DamagedFilesAreRefusedWithTheirOwnMessage) {
   other[8] = static_cast<char>(kTemplateDbVersion + 1);
   Write(version, other);
   const std::string e4 = LoadError(version);
-  EXPECT_NE(e4.find("format version 2"), std::string::npos) << e4;
+  EXPECT_NE(e4.find("format version " + std::to_string(kTemplateDbVersion + 1)), std::string::npos)
+      << e4;
   EXPECT_NE(e4.find(version.string()), std::string::npos) << e4;
 
   const std::string e5 = LoadError(Path("does_not_exist.tdb"));

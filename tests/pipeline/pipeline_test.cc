@@ -123,6 +123,19 @@ TEST_F(PipelineTest, OptionsDefaultsPassAndBadValuesFail) {
   DetectorOptions unknown;
   unknown.objects = {42};
   EXPECT_THROW(Detector(BracketDb(), {}, unknown), InputError);
+  // Multi-probe on the multi-entry DB would count a template twice in a table.
+  ASSERT_GT(BracketDb()->hashing.entry_normal_margin, 0);
+  for (int which = 0; which < 2; ++which) {
+    DetectorOptions probe;
+    (which == 0 ? probe.normal_probe_margin : probe.depth_probe_margin) = 0.1;
+    EXPECT_NO_THROW(probe.Check());
+    try {
+      Detector(BracketDb(), {}, probe);
+      FAIL() << "probe margin " << which;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("multi-entry"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST_F(PipelineTest, SingleObjectInitialPoseWithinQuarterDiameter) {

@@ -129,6 +129,33 @@ TEST(ImageOps, NormalQuantisationBins) {
   }
 }
 
+// A normal's turn (1/256 of a turn) lies in its bin, and the neighbouring bin found from the turn
+// is the one found from the exact angle wherever the angle is more than a turn from the margin.
+TEST(ImageOps, NeighbourBinsFromTurnsMatchTheExactOnes) {
+  cv::RNG rng(9);
+  const double margin = 12.0 * M_PI / 180, turn = 2 * M_PI / 256, width = M_PI / 4;
+  int checked = 0, alternatives = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const float nx = rng.uniform(-1.f, 1.f), ny = rng.uniform(-1.f, 1.f);
+    const uint8_t bin = QuantizeNormal(nx, ny, -0.5f);
+    const uint8_t t = NormalTurn(nx, ny, -0.5f);
+    double angle = std::atan2(ny, nx);
+    if (angle < 0) angle += 2 * M_PI;
+    const double offset = angle - bin * width;
+    EXPECT_LE(std::abs(t / 32 - bin) % 7, 1);  // same bin, or across a boundary by rounding
+    if (std::abs(offset - margin) < turn || std::abs(width - offset - margin) < turn) continue;
+    const uint8_t exact = NeighbourNormalBin(nx, ny, -0.5f, margin);
+    EXPECT_EQ(NeighbourBinOfTurn(bin, t, margin), exact) << "angle " << angle;
+    ++checked;
+    alternatives += exact != kInvalidBin;
+  }
+  EXPECT_GT(checked, 17000);  // an eighth lies within a turn of the margin
+  EXPECT_GT(alternatives, 5000);
+  EXPECT_EQ(NeighbourBinOfTurn(kInvalidBin, 0, margin), kInvalidBin);
+  EXPECT_EQ(NeighbourBinOfTurn(3, 3 * 32 + 16, 0.0), kInvalidBin);
+  EXPECT_EQ(NormalTurn(0, 0, 0), 0);
+}
+
 // The one-pass quantisation of the scene features (bins and multi-probe neighbour bins) must give
 // exactly what the per-pixel functions give, zero normals and bin boundaries included, at a size
 // where it runs in parallel.
