@@ -48,11 +48,12 @@ hashing:                       # hashing/hashing.h HashingOptions (paper Sec. II
                                # in both bins (0 = the paper's one bin per table)
   entry_normal_margin_deg: 12  # multi-entry likewise for grid normals near a normal-bin boundary
   normal_probe_margin_deg: 0   # multi-probe (detection): scene normals this close to a boundary
-                               # probe both bins; must be 0 with a multi-entry DB
-  depth_probe_margin: 0        # mm, multi-probe for relative depths; 0 with a multi-entry DB
+                               # probe both bins; 0 when the DB's entry_normal_margin_deg is not
+  depth_probe_margin: 0        # mm, multi-probe for relative depths; 0 when entry_depth_margin
+                               # is not
   max_bin_fraction: 0.005      # a probed bin holding more than this fraction of all templates
                                # (and more than 16) does not vote (not in the paper; 1 = off)
-  votes_per_table: 0.1         # a template in n tables needs max(v, round(0.1 n)) votes
+  votes_per_table: 0.07        # a template in n tables needs max(v, round(0.07 n)) votes
                                # (not in the paper; 0 = the fixed v)
   depth_gate: 1.0              # window votes for an object only if its central depth is within
                                # test I's band widened by depth_gate x bounding radius (0 = off)

@@ -108,11 +108,11 @@ void HashingOptions::Check() const {
   CASCADE_INPUT_CHECK(entry_normal_margin >= 0 && entry_normal_margin < M_PI / 8,
                       "hashing.entry_normal_margin_deg must be in [0, 22.5) degrees (got "
                           << entry_normal_margin * 180 / M_PI << ")");
-  CASCADE_INPUT_CHECK(depth_probe_margin == 0 || (entry_depth_margin == 0 && entry_normal_margin == 0),
-                      "hashing.depth_probe_margin must be 0 with a multi-entry template DB "
-                      "(entry_depth_margin " << entry_depth_margin << " mm, entry_normal_margin_deg "
-                          << entry_normal_margin * 180 / M_PI
-                          << "): a template would get two votes from one table");
+  CASCADE_INPUT_CHECK(depth_probe_margin == 0 || entry_depth_margin == 0,
+                      "hashing.depth_probe_margin must be 0 with a template DB trained with "
+                      "multi-entry depths (entry_depth_margin "
+                          << entry_depth_margin << " mm): a template would get two votes from one "
+                          "table");
   CASCADE_INPUT_CHECK(
       max_bin_fraction > 0 && max_bin_fraction <= 1,
       "hashing.max_bin_fraction must be in (0, 1] (got " << max_bin_fraction << ")");

@@ -58,9 +58,11 @@ struct HashingOptions {
   double entry_normal_margin = 12.0 * M_PI / 180;  // rad, below 22.5 degrees (half a bin)
   // Multi-probe voting (detection only, not stored in the DB): a relative depth within this
   // distance (mm) of a bin boundary also probes the neighbouring depth bin, and a grid point
-  // with an alt_normal_bin also probes that normal bin. A template is in one bin per table
-  // without multi-entry, so it still gets at most one vote per table; with multi-entry it could
-  // get two, so both margins must then be 0 (Check). 0 and no alt bins = the paper.
+  // with an alt_normal_bin also probes that normal bin. A template then still gets at most one
+  // vote per table as long as no part of the key has both an entry and a probe margin (the
+  // probed and the entered bins then share one bin at most); depth_probe_margin with
+  // entry_depth_margin is refused here, the normal margins by the Detector. 0 and no alt bins =
+  // the paper.
   double depth_probe_margin = 0.0;
   // Uninformative bins (detection only, not stored in the DB; not in the paper): a probed bin
   // that holds more than this fraction of all templates is skipped. Its key is one that many
@@ -74,7 +76,7 @@ struct HashingOptions {
   // in most: 6-77 of 100 on the parts and LM-O meshes), and the chance agreements a wrong
   // template collects grow with n, so one fixed v either lets bulky views flood the N slots or
   // loses thin ones. 0 = the paper's fixed v.
-  double votes_per_table = 0.1;
+  double votes_per_table = 0.07;
 
   void Check() const;
 };

@@ -198,13 +198,11 @@ Detector::Detector(std::shared_ptr<const TemplateDb> db, std::vector<ObjectModel
   CASCADE_INPUT_CHECK(!db_->objects.empty() && !db_->templates.empty(),
                       "the template DB holds no templates");
   options_.VoteOptions(db_->hashing).Check();
-  const bool multi_entry = db_->hashing.entry_depth_margin > 0 || db_->hashing.entry_normal_margin > 0;
-  CASCADE_INPUT_CHECK(options_.normal_probe_margin == 0 || !multi_entry,
-                      "hashing.normal_probe_margin_deg must be 0 with a multi-entry template DB "
-                      "(trained with entry_normal_margin_deg "
-                          << db_->hashing.entry_normal_margin * 180 / M_PI << ", entry_depth_margin "
-                          << db_->hashing.entry_depth_margin
-                          << " mm): a template would get two votes from one table");
+  CASCADE_INPUT_CHECK(options_.normal_probe_margin == 0 || db_->hashing.entry_normal_margin == 0,
+                      "hashing.normal_probe_margin_deg must be 0 with a template DB trained with "
+                      "multi-entry normals (entry_normal_margin_deg "
+                          << db_->hashing.entry_normal_margin * 180 / M_PI
+                          << "): a template would get two votes from one table");
   object_enabled_.assign(db_->objects.size(), options_.objects.empty());
   for (int id : options_.objects) {
     bool found = false;

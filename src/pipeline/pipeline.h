@@ -66,15 +66,16 @@ struct DetectorOptions {
   int max_candidates = 100;
   // Multi-probe voting (see HashingOptions): scene normals within this angle of a bin
   // boundary also probe the neighbouring bin, relative depths within depth_probe_margin of a
-  // depth-bin boundary the neighbouring depth bin. 0 and 0 = the paper's single probe, which
-  // a multi-entry DB (the default; HashingOptions::entry_*) requires.
+  // depth-bin boundary the neighbouring depth bin. 0 and 0 = the paper's single probe. Each
+  // must be 0 when the DB has the same part of the key multi-entered (HashingOptions::entry_*,
+  // on by default).
   double normal_probe_margin = 0.0;  // rad
   double depth_probe_margin = 0.0;   // mm
   // Bins holding more than this fraction of all templates do not vote (see HashingOptions).
   double max_bin_fraction = 0.005;
   // A template in n tables needs max(min_votes, round(votes_per_table * n)) votes (see
   // HashingOptions; 0 = the paper's fixed v).
-  double votes_per_table = 0.1;
+  double votes_per_table = 0.07;
   // Depth gate before voting (test I moved to the window; not in the paper): at scale s an object
   // centred in the window lies at Z_e = Z_t / s within the factor sqrt f of test I, so its surface
   // at the window's centre is within its bounding radius R of that band. A window votes only for

@@ -69,9 +69,9 @@ TEST(Hashing, OptionsCheck) {
     o.Check();
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("multi-entry"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("multi-entry depths"), std::string::npos) << e.what();
   }
-  o.entry_depth_margin = o.entry_normal_margin = 0;
+  o.entry_depth_margin = 0;  // depths probed, normals multi-entered: still one vote per table
   EXPECT_NO_THROW(o.Check());
   o = HashingOptions();
   o.entry_normal_margin = 25 * kDeg;  // more than half a 45-degree bin
@@ -224,6 +224,12 @@ TEST(Hashing, MultiEntryMatchesValuesAcrossABoundary) {
   // Each template's own grid still gets its one vote, not two.
   EXPECT_EQ(votes(multi, templates[0].grid), (std::vector<int>{1, 0}));
   EXPECT_EQ(votes(multi, templates[1].grid), (std::vector<int>{0, 1}));
+  // Probing depths while only the normals are multi-entered still gives one vote per table.
+  const HashTables normals_only = FillHashTables({spec}, templates, 12, kDepthBins, 0.0, 12 * kDeg);
+  vote.depth_probe_margin = 3.0;
+  EXPECT_EQ(votes(normals_only, deeper), (std::vector<int>{1, 0}));  // by the depth probe
+  EXPECT_EQ(votes(normals_only, turned), (std::vector<int>{0, 1}));  // by the normal entry
+  EXPECT_EQ(votes(normals_only, templates[0].grid), (std::vector<int>{1, 0}));
 }
 
 TEST_F(TrainedDb, EqualFrequencyDepthBins) {
@@ -416,6 +422,7 @@ TEST(Hashing, TemplatesInManyTablesNeedMoreVotes) {
   vote.depth_probe_margin = 0;
   vote.max_bin_fraction = 1.0;
   vote.min_votes = 3;
+  vote.votes_per_table = 0.1;
   EXPECT_EQ(MinVotesFor(vote, 40), 4);
   EXPECT_EQ(MinVotesFor(vote, 5), 3);
   auto returned = [&](double votes_per_table) {

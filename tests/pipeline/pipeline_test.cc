@@ -160,8 +160,10 @@ TEST_F(PipelineTest, SingleObjectInitialPoseWithinQuarterDiameter) {
   EXPECT_GE(good, 0.9 * frames) << good << " of " << frames;
 }
 
-// A target of the detection issue that the cascade does not meet yet: measured 15 of 20 empty
-// frames clean with the defaults, before and after hashing.max_bin_fraction and
+// A target of the detection issue that the cascade does not meet yet: measured 18 of 20 empty
+// frames clean with the defaults (multi-entry tables; false detections of the bracket at 0.823 in
+// two frames, 36x32 and 38x35 px, and of the connector at 0.835). With multi-probe voting it was
+// 15 of 20, before and after hashing.max_bin_fraction and
 // hashing.votes_per_table (the false detections are of thin parts, which keep v = 3) (17 of 20 with
 // hashing.max_candidates 25), 19 needed. The false detections are the small grey box connector
 // (part 8, 23-36 px), e.g. on a grey clutter cube of about its size and on a box's top face,
@@ -237,7 +239,7 @@ TEST_F(PipelineTest, ThreeObjectsInOneFrameAreAllFound) {
 // The window-level filters before hashing (depth-edge count, then the depth gate) should let at
 // most 10 % of the windows vote. Not met yet, hence disabled: measured, the edge count alone
 // rejects 78-87 % on these frames (clutter has depth edges everywhere; the paper reports
-// 90-99 %), and 83-91 % of the windows do not vote after the depth gate.
+// 90-99 %), and after the depth gate 16.8 % and 11.6 % of the windows vote in two of the three.
 TEST_F(PipelineTest, DISABLED_PrefilterRejectsMostWindowsInClutter) {
   const Detector detector(FullDb(), {}, DetectorOptions());
   Synthesizer synth(Scenes({kTPipe, kConnector, kBracket}, 4, 41));
