@@ -595,14 +595,22 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
   const std::pair<uint32_t, uint32_t>* ranges =
       filter != nullptr && filter->num_ranges > 0 ? filter->ranges : nullptr;
   const int num_ranges = ranges ? filter->num_ranges : 0;
+  // Without multi-probe (no depth margin, no alternative normal bins) each table has one key.
+  bool single_probe = margin == 0;
+  for (const GridSample& g : grid) single_probe &= !g.valid || g.alt_normal_bin >= kHashNormalBins;
   for (const HashTable& table : tables.tables()) {
     const GridSample& a = grid[table.spec.points[0]];
     const GridSample& b = grid[table.spec.points[1]];
     const GridSample& c = grid[table.spec.points[2]];
     if (!a.valid || !b.valid || !c.valid) continue;
     uint16_t keys[kMaxKeysPerTable];
-    const uint8_t alt[3] = {a.alt_normal_bin, b.alt_normal_bin, c.alt_normal_bin};
-    const int num_keys = NeighbourKeys(table.spec, depth_bins, a, b, c, alt, margin, keys);
+    int num_keys = 1;
+    if (single_probe) {  // the default with multi-entry tables: the paper's one key
+      keys[0] = HashKey(table.spec, depth_bins, grid.data());
+    } else {
+      const uint8_t alt[3] = {a.alt_normal_bin, b.alt_normal_bin, c.alt_normal_bin};
+      num_keys = NeighbourKeys(table.spec, depth_bins, a, b, c, alt, margin, keys);
+    }
     for (int i = 0; i < num_keys; ++i) {
       const uint32_t* begin = table.ids.data() + table.offsets[keys[i]];
       const uint32_t* end = table.ids.data() + table.offsets[keys[i] + 1];
