@@ -53,7 +53,8 @@ struct HashingOptions {
   // the boundary still finds it with the one probe per table of the paper. A scene value and a
   // template value that a boundary separates by less than the margin are matched whichever of
   // the two lies nearer the boundary (multi-probe, below, covers the same pairs when the scene
-  // value does), at a tenth to a half of multi-probe's vote time. 0 and 0 = the paper.
+  // value does), in about 40 % of multi-probe's vote time (bench_detect, parts, 1 and 8
+  // objects). 0 and 0 = the paper.
   double entry_depth_margin = 3.0;                // mm
   double entry_normal_margin = 12.0 * M_PI / 180;  // rad, below 22.5 degrees (half a bin)
   // Multi-probe voting (detection only, not stored in the DB): a relative depth within this
