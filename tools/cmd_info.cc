@@ -1,6 +1,7 @@
 // cascade info: checks and summarises a frame folder, a BOP dataset, a models folder or a
 // template DB.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "commands.h"
@@ -43,28 +44,34 @@ void RunInfo(const InfoFlags& f) {
   }
   if (!f.templates.empty()) {
     const TemplateDb db = LoadTemplateDb(f.templates, /*with_masks=*/false);
-    std::printf("templates %s: %zu templates of %zu objects, %dx%d px, grid %d, %zu tables, "
-                "theta_e %.2f mm, camera fx %.2f fy %.2f\n",
+    std::printf("templates %s: %zu templates of %zu objects, %dx%d px, grid %d, %zu tables "
+                "(multi-entry margins %.1f mm, %.1f deg), theta_e %.2f mm, camera fx %.2f fy %.2f\n",
                 f.templates.c_str(), db.templates.size(), db.objects.size(),
                 db.training.template_size, db.training.template_size, db.training.grid_size,
-                db.tables.size(), db.theta_e, db.camera.fx(), db.camera.fy());
-    // Tables each template is entered in (all three points of the table's triplet on it).
-    std::vector<int> entered(db.templates.size(), 0);
+                db.tables.size(), db.hashing.entry_depth_margin,
+                db.hashing.entry_normal_margin * 180 / M_PI, db.theta_e, db.camera.fx(),
+                db.camera.fy());
+    // Tables each template is entered in (all three points of the table's triplet on it), and
+    // the bins it is in over them (more than the tables with multi-entry).
+    const std::vector<uint16_t>& tables_in = db.tables.tables_per_template();
+    std::vector<int> entries(db.templates.size(), 0);
     for (const HashTable& table : db.tables.tables())
-      for (uint32_t id : table.ids) ++entered[id];
+      for (uint32_t id : table.ids) ++entries[id];
     for (const ObjectEntry& e : db.objects) {
-      double tables_sum = 0;
+      double tables_sum = 0, entries_sum = 0;
       int tables_min = static_cast<int>(db.tables.size()), max_edges = 0;
       for (uint32_t i = e.first_template; i < e.first_template + e.num_templates; ++i) {
-        tables_sum += entered[i];
-        tables_min = std::min(tables_min, entered[i]);
+        tables_sum += tables_in[i];
+        entries_sum += entries[i];
+        tables_min = std::min<int>(tables_min, tables_in[i]);
         max_edges = std::max(max_edges, db.templates[i].depth_edge_count);
       }
       std::printf("obj %2d: %5u templates, diameter %.2f mm, Z_t %.1f mm, bounding radius %.2f mm, "
-                  "depth edges %d..%d px, in %.1f tables (least %d)%s\n",
+                  "depth edges %d..%d px, in %.1f tables (least %d), %.2f bins per table%s\n",
                   e.obj_id, e.num_templates, e.diameter, e.z_t, e.bounding_radius,
                   e.min_depth_edge_count, max_edges,
                   e.num_templates ? tables_sum / e.num_templates : 0.0, tables_min,
+                  tables_sum > 0 ? entries_sum / tables_sum : 0.0,
                   e.symmetric ? " (symmetric)" : "");
     }
   }
