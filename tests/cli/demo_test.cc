@@ -107,6 +107,13 @@ TEST(CliDemo, TinyRunWritesEveryOutputAndPrintsTheTable) {
   EXPECT_TRUE(Contains(info.output, "obj  9:")) << info.output;
   EXPECT_TRUE(Contains(info.output, "Z_t ")) << info.output;
   EXPECT_TRUE(Contains(info.output, " tables (least ")) << info.output;
+  // The tables a template is in, at most all 100 (multi-entry puts it in several bins of one).
+  const size_t in = info.output.find(", in ");
+  ASSERT_NE(in, std::string::npos) << info.output;
+  const double tables = std::stod(info.output.substr(in + 5));
+  EXPECT_GT(tables, 0);
+  EXPECT_LE(tables, 100) << info.output;
+  EXPECT_TRUE(Contains(info.output, " bins per table")) << info.output;
   const Result bad = RunCascade("info --templates " + (out / "eval" / "report.md").string());
   EXPECT_NE(bad.code, 0);
   EXPECT_TRUE(Contains(bad.output, "report.md")) << bad.output;
