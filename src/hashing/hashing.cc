@@ -595,37 +595,68 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
   const std::pair<uint32_t, uint32_t>* ranges =
       filter != nullptr && filter->num_ranges > 0 ? filter->ranges : nullptr;
   const int num_ranges = ranges ? filter->num_ranges : 0;
+  // Counts the ids of one bin, only those in the allowed ranges when there are ranges.
+  auto count_bin = [&](const uint32_t* begin, const uint32_t* end) {
+    if (static_cast<size_t>(end - begin) > max_bin || begin == end) return;
+    if (ranges == nullptr ||
+        (num_ranges == 1 && *begin >= ranges[0].first && end[-1] < ranges[0].second)) {
+      for (const uint32_t* p = begin; p < end; ++p)
+        if (s.counts[*p]++ == 0) s.touched.push_back(*p);
+      return;
+    }
+    const uint32_t* p = begin;
+    for (int r = 0; r < num_ranges && p < end; ++r) {
+      // Short bins are scanned (sequential reads), long ones searched.
+      if (end - p > kScanBin) {
+        p = std::lower_bound(p, end, ranges[r].first);
+      } else {
+        while (p < end && *p < ranges[r].first) ++p;
+      }
+      for (; p < end && *p < ranges[r].second; ++p)
+        if (s.counts[*p]++ == 0) s.touched.push_back(*p);
+    }
+  };
   // Without multi-probe (no depth margin, no alternative normal bins) each table has one key.
   bool single_probe = margin == 0;
   for (const GridSample& g : grid) single_probe &= !g.valid || g.alt_normal_bin >= kHashNormalBins;
-  for (const HashTable& table : tables.tables()) {
-    const GridSample& a = grid[table.spec.points[0]];
-    const GridSample& b = grid[table.spec.points[1]];
-    const GridSample& c = grid[table.spec.points[2]];
-    if (!a.valid || !b.valid || !c.valid) continue;
-    uint16_t keys[kMaxKeysPerTable];
-    int num_keys = 1;
-    if (single_probe) {  // the default with multi-entry tables: the paper's one key
-      keys[0] = HashKey(table.spec, depth_bins, grid.data());
-    } else {
-      const uint8_t alt[3] = {a.alt_normal_bin, b.alt_normal_bin, c.alt_normal_bin};
-      num_keys = NeighbourKeys(table.spec, depth_bins, a, b, c, alt, margin, keys);
+  const std::vector<HashTable>& all_tables = tables.tables();
+  if (single_probe) {  // the default with multi-entry tables: the paper's one key per table
+    // Three passes so that the memory reads of the tables overlap: the keys (prefetching their
+    // bin offsets), the bins (prefetching their first ids), then the counting.
+    const size_t n = all_tables.size();
+    s.keys.resize(n);
+    s.bins.resize(n);
+    for (size_t t = 0; t < n; ++t) {
+      const uint16_t key = HashKey(all_tables[t].spec, depth_bins, grid.data());
+      s.keys[t] = key;
+      if (key != kInvalidKey) __builtin_prefetch(all_tables[t].offsets.data() + key);
     }
-    for (int i = 0; i < num_keys; ++i) {
-      const uint32_t* begin = table.ids.data() + table.offsets[keys[i]];
-      const uint32_t* end = table.ids.data() + table.offsets[keys[i] + 1];
-      if (static_cast<size_t>(end - begin) > max_bin) continue;
-      if (ranges == nullptr) {
-        for (const uint32_t* p = begin; p < end; ++p)
-          if (s.counts[*p]++ == 0) s.touched.push_back(*p);
-      } else {
-        const uint32_t* p = begin;
-        for (int r = 0; r < num_ranges && p < end; ++r) {
-          p = std::lower_bound(p, end, ranges[r].first);
-          for (; p < end && *p < ranges[r].second; ++p)
-            if (s.counts[*p]++ == 0) s.touched.push_back(*p);
-        }
+    for (size_t t = 0; t < n; ++t) {
+      const uint16_t key = s.keys[t];
+      if (key == kInvalidKey) {
+        s.bins[t] = {0, 0};
+        continue;
       }
+      const HashTable& table = all_tables[t];
+      s.bins[t] = {table.offsets[key], table.offsets[key + 1]};
+      __builtin_prefetch(table.ids.data() + s.bins[t].first);
+    }
+    for (size_t t = 0; t < n; ++t) {
+      const uint32_t* ids = all_tables[t].ids.data();
+      count_bin(ids + s.bins[t].first, ids + s.bins[t].second);
+    }
+  } else {
+    for (const HashTable& table : all_tables) {
+      const GridSample& a = grid[table.spec.points[0]];
+      const GridSample& b = grid[table.spec.points[1]];
+      const GridSample& c = grid[table.spec.points[2]];
+      if (!a.valid || !b.valid || !c.valid) continue;
+      uint16_t keys[kMaxKeysPerTable];
+      const uint8_t alt[3] = {a.alt_normal_bin, b.alt_normal_bin, c.alt_normal_bin};
+      const int num_keys = NeighbourKeys(table.spec, depth_bins, a, b, c, alt, margin, keys);
+      for (int i = 0; i < num_keys; ++i)
+        count_bin(table.ids.data() + table.offsets[keys[i]],
+                  table.ids.data() + table.offsets[keys[i] + 1]);
     }
   }
   std::vector<VoteCandidate> out;

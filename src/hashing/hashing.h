@@ -89,6 +89,8 @@ constexpr int kNormalTriples = kHashNormalBins * kHashNormalBins * kHashNormalBi
 constexpr int kMaxDepthBins = 11;
 static_assert(kMaxDepthBins * kMaxDepthBins * kNormalTriples < 0xffff);
 constexpr size_t kMinCappedBin = 16;  // see HashingOptions::max_bin_fraction
+// Vote scans bins of at most this many ids for an allowed id range and searches longer ones.
+constexpr ptrdiff_t kScanBin = 32;
 constexpr uint16_t kInvalidKey = 0xffff;
 
 struct TableSpec {
@@ -210,14 +212,17 @@ struct VoteCandidate {
 struct VoteScratch {
   std::vector<uint16_t> counts;
   std::vector<uint32_t> touched;
+  std::vector<uint16_t> keys;                       // per table
+  std::vector<std::pair<uint32_t, uint32_t>> bins;  // per table: its probed bin's id range
 };
 
 // Restricts a vote to some objects. Template t may be returned only when
 // object_allowed[template_object[t]] is non-zero. With `ranges` (template id ranges [first, end)
 // of the allowed objects, ascending and disjoint), only those ids of each probed bin are counted
-// at all (ids in a bin are ascending, so each range is found by binary search): the vote then
-// costs in proportion to the templates of the allowed objects, not to all templates. All arrays
-// are owned by the caller.
+// at all (ids in a bin are ascending: a bin inside the one range is counted whole, otherwise each
+// range is found by a scan in short bins, by binary search in long ones): the vote then costs in
+// proportion to the templates of the allowed objects, not to all templates. All arrays are owned
+// by the caller.
 struct VoteFilter {
   const uint16_t* template_object = nullptr;  // per template: its object's index
   const uint8_t* object_allowed = nullptr;    // per object index

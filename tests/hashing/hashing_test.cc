@@ -317,6 +317,54 @@ TEST_F(TrainedDb, ExplainVoteAccountsForEveryVote) {
   EXPECT_GT(explained, 0);
 }
 
+// A vote restricted to template id ranges counts exactly the unrestricted votes of the ids in
+// the ranges, whether a bin lies inside one range, is cut by several, is scanned (at most
+// kScanBin ids) or searched (longer).
+TEST_F(TrainedDb, FilteredVoteCountsTheIdsOfTheAllowedRangesOnly) {
+  HashingOptions vote = db_->hashing;
+  vote.min_votes = 1;
+  vote.votes_per_table = 0;
+  vote.max_candidates = 1 << 20;
+  vote.max_bin_fraction = 1.0;
+  const uint32_t n = db_->tables.num_templates();
+  ASSERT_GT(n, 100u);
+  const std::vector<uint16_t> object(n, 0);
+  const uint8_t allowed = 1;
+  const std::vector<std::vector<std::pair<uint32_t, uint32_t>>> range_sets = {
+      {{0, n}},
+      {{0, n / 2}},
+      {{n / 3, n}},
+      {{5, 17}, {n / 4, n / 2}, {n - 9, n}},
+      {{n / 2, n / 2 + 1}}};
+  int short_bins = 0, long_bins = 0;
+  VoteScratch scratch;
+  for (size_t i = 0; i < db_->templates.size(); i += 29) {
+    const std::vector<GridSample>& grid = db_->templates[i].grid;
+    for (const HashTable& h : db_->tables.tables()) {
+      const uint16_t key = HashKey(h.spec, db_->tables.depth_bins(), grid.data());
+      if (key == kInvalidKey) continue;
+      const uint32_t length = h.offsets[key + 1] - h.offsets[key];
+      (length > kScanBin ? long_bins : short_bins) += length > 0;
+    }
+    std::vector<int> all(n, 0);
+    for (const VoteCandidate& c : Vote(db_->tables, grid, vote, &scratch))
+      all[c.template_id] = c.votes;
+    for (const auto& ranges : range_sets) {
+      const VoteFilter filter{object.data(), &allowed, ranges.data(),
+                              static_cast<int>(ranges.size())};
+      std::vector<int> expected(n, 0), got(n, 0);
+      for (const auto& [first, end] : ranges)
+        for (uint32_t id = first; id < end; ++id) expected[id] = all[id];
+      for (const VoteCandidate& c : Vote(db_->tables, grid, vote, &scratch, &filter))
+        got[c.template_id] = c.votes;
+      EXPECT_EQ(got, expected) << "template " << i << ", " << ranges.size() << " ranges";
+    }
+  }
+  // Both ways of finding a range in a bin were used.
+  EXPECT_GT(short_bins, 0);
+  EXPECT_GT(long_bins, 0);
+}
+
 TEST_F(TrainedDb, VoteRespectsMinVotesAndMaxCandidates) {
   HashingOptions vote;
   vote.min_votes = 3;
