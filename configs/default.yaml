@@ -79,7 +79,8 @@ verify:                        # verify/verify.h VerifyOptions (paper Sec. III-C
   depth_k: 0.05                # test IV: |d - d_m| < k D (paper: 0.05)
   hue_tolerance: 15.0          # test V, OpenCV hue units (0..180)
   min_saturation: 60           # test V: below this a colour counts as achromatic
-  min_value: 40
+  min_value: 40                # test V: below this a colour is dark (black)
+  achromatic_light: 120        # test V: from this an achromatic colour is light; dark and light do not match (256 = off)
   silhouette_fraction: 0.1     # test VI (not in the paper): contour points on depth edges
   silhouette_edge: 6.0         # test VI: mm per pixel step of a depth edge (at 1 m)
   test_size: true              # I

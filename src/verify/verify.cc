@@ -29,6 +29,9 @@ void VerifyOptions::Check() const {
   CASCADE_INPUT_CHECK(min_saturation >= 0 && min_saturation <= 255,
                       "verify.min_saturation must be in [0, 255]");
   CASCADE_INPUT_CHECK(min_value >= 0 && min_value <= 255, "verify.min_value must be in [0, 255]");
+  CASCADE_INPUT_CHECK(achromatic_light >= min_value && achromatic_light <= 256,
+                      "verify.achromatic_light must be in [verify.min_value, 256] (got "
+                          << achromatic_light << ", min_value " << min_value << ")");
 }
 
 void NmsOptions::Check() const {
@@ -423,6 +426,8 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
     for (int i = 0; i < n_normals && missed <= allowed_misses; ++i) {
       const cv::Vec3b& c = t.normal_features[i].hsv;
       const bool chromatic = c[1] >= options.min_saturation && c[2] >= options.min_value;
+      // An achromatic point: the scene values (V) it must not meet, black against white.
+      const bool dark = c[2] < options.min_value, light = c[2] >= options.achromatic_light;
       bool ok = false;
       for (const cv::Point& o : probes) {
         const int u = mapped[i].u + o.x, v = mapped[i].v + o.y;
@@ -430,7 +435,8 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
         const cv::Vec3b& s = scene.hsv.at<cv::Vec3b>(v, u);
         const bool scene_chromatic = s[1] >= options.min_saturation && s[2] >= options.min_value;
         if (chromatic ? (scene_chromatic && HueClose(c[0], s[0], options.hue_tolerance))
-                      : !scene_chromatic) {
+                      : (!scene_chromatic && !(dark && s[2] >= options.achromatic_light) &&
+                         !(light && s[2] < options.min_value))) {
           ok = true;
           break;
         }

@@ -43,10 +43,14 @@ struct VerifyOptions {
   // Test V, HSV as Hinterstoisser et al. (ACCV 2012): a chromatic point (S >= min_saturation
   // and V >= min_value, 8-bit HSV) matches a chromatic scene pixel whose hue differs by less
   // than hue_tolerance (OpenCV hue units, 0..180 = 0..360 deg); an achromatic point matches
-  // an achromatic scene pixel.
+  // an achromatic scene pixel, except that black and white do not match (Hinterstoisser et al.
+  // give them different hues): an achromatic point or pixel is dark below min_value and light
+  // from achromatic_light on, and a dark one does not match a light one. Between the two, shading
+  // may make a grey surface either, so it matches both. 256 = every achromatic pair matches.
   double hue_tolerance = 15.0;
   int min_saturation = 60;
   int min_value = 40;
+  int achromatic_light = 120;
   // Test VI, silhouette (not in the paper): the template's contour points (its gradient features)
   // must lie on depth discontinuities of the scene, within the tolerance neighbourhood, for at
   // least silhouette_fraction of them. A true object stands out of its surroundings along most of

@@ -160,24 +160,16 @@ TEST_F(PipelineTest, SingleObjectInitialPoseWithinQuarterDiameter) {
   EXPECT_GE(good, 0.9 * frames) << good << " of " << frames;
 }
 
-// A target of the detection issue that the cascade does not meet yet: measured 18 of 20 empty
-// frames clean with the defaults (multi-entry tables; false detections of the bracket at 0.823 in
-// two frames, 36x32 and 38x35 px, and of the connector at 0.835). With multi-probe voting it was
-// 15 of 20, before and after hashing.max_bin_fraction and
-// hashing.votes_per_table (the false detections are of thin parts, which keep v = 3) (17 of 20 with
-// hashing.max_candidates 25), 19 needed. The false detections are the small grey box connector
-// (part 8, 23-36 px), e.g. on a grey clutter cube of about its size and on a box's top face,
-// and the bracket on patches of clutter box faces, scores 0.80-0.83; test VI at 30 % instead of
-// 10 % keeps all of them. Before the bin cap, detect.min_score 0.84 passed (19 of 20) but on 18
-// frames of the three parts with the same clutter found 45 instead of 48 of the 54 objects
-// (false detections 66 instead of 229), and counting test VI's fraction into the score found 39
-// of 54. The connector is a grey 44 x 20 x 18 mm box with 4 mm pins: on a grey clutter box of
-// about its size nothing in the depth or the colour tells them apart, and 65-93 % of its contour
-// points lie on the box's depth edges (test VI). Whether the surface continues past the
-// template's contour (the scene depth a few pixels outside against the surface extrapolated from
-// inside) does not separate them either: 0.01-0.34 of the contour points for these false
-// detections, 0.01-0.35 for 59 true ones on bench_detect's frames. Disabled until it is met.
-TEST_F(PipelineTest, DISABLED_EmptySceneHasNoDetections) {
+// Plane and clutter only: at most one frame of 20 with a detection above the default threshold.
+// Measured 19 of 20 clean: the remaining frame has the bracket at 0.823 (a patch of a grey
+// clutter cube's face, 36x32 px) and the connector at 0.835 (a box top), indistinguishable in
+// normals, gradients and depth from true detections' fractions. The third false detection of
+// before (the bracket on a dark face of a clutter box, 0.823) went with test V's black/white
+// rule (verify.achromatic_light): the bracket's light zinc points no longer match black pixels.
+// Earlier measurements: 15 of 20 with multi-probe voting, 18 with the multi-entry tables;
+// detect.min_score 0.83 or 0.84 would clean more frames but finds fewer objects in the demo
+// (74.0 instead of 76.7 %), and test VI at 30 % instead of 10 % keeps the remaining two.
+TEST_F(PipelineTest, EmptySceneHasNoDetections) {
   const Detector detector(FullDb(), {}, DetectorOptions());
   SynthOptions o = Scenes({kBracket}, 4, 21);
   Synthesizer synth(o);

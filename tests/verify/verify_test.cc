@@ -219,6 +219,44 @@ TEST_F(VerifyScene, ColourTestRejectsWrongHue) {
   EXPECT_TRUE(VerifyCandidate(scene, t, model_->diameter, p, o).passed);
 }
 
+// The bracket is light grey zinc (achromatic). Its light points (V >= achromatic_light) do not
+// match black, and match a mid grey that shading could give them; with achromatic_light 256 any
+// achromatic pixel matches. (theta_c is lowered so that the fractions are reported.)
+TEST_F(VerifyScene, ColourTestTellsBlackFromWhite) {
+  const Template& t = templates_->front();
+  VerifyOptions o;
+  o.theta_c = 0.3;
+  const double n = static_cast<double>(t.normal_features.size());
+  int light = 0;
+  for (const NormalFeature& f : t.normal_features)
+    light += f.hsv[1] < o.min_saturation && f.hsv[2] >= o.achromatic_light;
+  ASSERT_GT(light, 0.2 * n) << "the template has too few light grey points";
+  RgbdFrame frame;
+  Scene(t.cam_from_model, &frame);
+  WindowPlacement p;
+  p.x0 = t.offset.x;
+  p.y0 = t.offset.y;
+  auto repainted = [&](int value) {
+    SceneFeatures scene =
+        ComputeSceneFeatures(frame, training_.normals, training_.gradients, {3, 5, 7});
+    for (int y = 0; y < frame.rgb.rows; ++y)
+      for (int x = 0; x < frame.rgb.cols; ++x)
+        if (frame.depth.at<float>(y, x) > 0)
+          scene.hsv.at<cv::Vec3b>(y, x) = {0, 0, static_cast<uint8_t>(value)};
+    return scene;
+  };
+  const SceneFeatures black = repainted(20), grey = repainted(80);
+  const VerifyResult on_grey = VerifyCandidate(grey, t, model_->diameter, p, o);
+  const VerifyResult on_black = VerifyCandidate(black, t, model_->diameter, p, o);
+  ASSERT_TRUE(on_grey.passed && on_black.passed);
+  EXPECT_GT(on_grey.fractions[3], 0.95);
+  EXPECT_LT(on_black.fractions[3], on_grey.fractions[3] - 0.8 * light / n);
+  o.achromatic_light = 256;
+  EXPECT_EQ(VerifyCandidate(black, t, model_->diameter, p, o).fractions[3], on_grey.fractions[3]);
+  o.achromatic_light = o.min_value - 1;
+  EXPECT_THROW(o.Check(), InputError);
+}
+
 TEST_F(VerifyScene, SilhouetteTestNeedsDepthEdgesOnTheContour) {
   // Only tests I and VI on: the template on its own rendering passes (its outline is a depth
   // edge against the empty background); on a frame whose depth is the object's front surface
