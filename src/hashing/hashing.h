@@ -302,7 +302,8 @@ void SaveTemplateDb(const std::filesystem::path& path, const TemplateDb& db);
 // decoding the template masks (Template::mask stays empty; area and mask_box are kept).
 TemplateDb LoadTemplateDb(const std::filesystem::path& path, bool with_masks = true);
 // Whether `db` was trained with these options: every field the DB stores, except the voting
-// fields that detection sets (min_votes, max_candidates).
+// fields that detection sets (min_votes, max_candidates) and the render batch size (which does
+// not change what is trained).
 bool TrainedWith(const TemplateDb& db, const TrainingOptions& training,
                  const HashingOptions& hashing);
 

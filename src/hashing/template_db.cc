@@ -282,10 +282,12 @@ bool TrainedWith(const TemplateDb& db, const TrainingOptions& training,
   HashingOptions wanted = hashing;
   wanted.min_votes = db.hashing.min_votes;
   wanted.max_candidates = db.hashing.max_candidates;
+  TrainingOptions wanted_training = training;
+  wanted_training.batch_size = db.training.batch_size;  // renders in other batches, same DB
   Writer a, b;
   WriteOptions(a, db.training);
   WriteOptions(a, db.hashing);
-  WriteOptions(b, training);
+  WriteOptions(b, wanted_training);
   WriteOptions(b, wanted);
   return a.buffer() == b.buffer();
 }

@@ -573,6 +573,9 @@ TEST_F(DbFile, RoundTripIsIdentical) {
   EXPECT_TRUE(TrainedWith(loaded, db_->training, other));
   other.entry_normal_margin = 0;
   EXPECT_FALSE(TrainedWith(loaded, db_->training, other));
+  TrainingOptions batched = db_->training;
+  batched.batch_size = 7;  // renders in other batches: same DB
+  EXPECT_TRUE(TrainedWith(loaded, batched, db_->hashing));
   TrainingOptions coarser = db_->training;
   coarser.grid_size = 10;
   EXPECT_FALSE(TrainedWith(loaded, coarser, db_->hashing));

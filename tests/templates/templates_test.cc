@@ -143,6 +143,19 @@ Renderer* TrainedTemplates::renderer_ = nullptr;
 TrainingOptions TrainedTemplates::options_;
 std::vector<Template>* TrainedTemplates::templates_ = nullptr;
 
+// The render batch size changes how views are grouped, not the templates (the template DB
+// cache relies on it, TrainedWith).
+TEST_F(TrainedTemplates, BatchSizeDoesNotChangeTheTemplates) {
+  TrainingOptions small = options_;
+  small.batch_size = 7;
+  ASSERT_GT(templates_->size(), 2u * small.batch_size);
+  const std::vector<Template> again = TrainObjectTemplates(
+      *model_, *renderer_, 0, Camera::KinectV1(), small, 0.3 * model_->diameter);
+  ASSERT_EQ(again.size(), templates_->size());
+  for (size_t i = 0; i < again.size(); ++i)
+    EXPECT_TRUE(again[i] == (*templates_)[i]) << "template " << i;
+}
+
 TEST_F(TrainedTemplates, CountsAndPoses) {
   ASSERT_EQ(templates_->size(), 108u);
   const Camera camera = Camera::KinectV1();
