@@ -93,6 +93,7 @@ verify:                        # verify/verify.h VerifyOptions (paper Sec. III-C
 nms:                           # paper Sec. III-D
   iou_threshold: 0.5
   across_objects: true
+  containment: 0.5             # same object: also removed at this overlap of the smaller box (not in the paper; 0 = off)
 
 detect:
   min_score: 0.8               # normalised score m / 4 below which detections are dropped

@@ -143,6 +143,7 @@ void ApplyConfig(const Config& config, DetectorOptions* o) {
   const ConfigSection nms = config.Section("nms");
   nms.Get("iou_threshold", &o->nms.iou_threshold);
   nms.Get("across_objects", &o->nms.across_objects);
+  nms.Get("containment", &o->nms.containment);
   const ConfigSection detect = config.Section("detect");
   detect.Get("min_score", &o->min_score);
   detect.Get("max_detections", &o->max_detections);

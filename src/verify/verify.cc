@@ -37,6 +37,8 @@ void VerifyOptions::Check() const {
 void NmsOptions::Check() const {
   CASCADE_INPUT_CHECK(iou_threshold > 0 && iou_threshold <= 1,
                       "nms.iou_threshold must be in (0, 1] (got " << iou_threshold << ")");
+  CASCADE_INPUT_CHECK(containment >= 0 && containment <= 1,
+                      "nms.containment must be in [0, 1] (got " << containment << ")");
 }
 
 // ---------------------------------------------------------------------------------------
@@ -481,7 +483,11 @@ std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
     for (size_t j = i + 1; j < candidates.size(); ++j) {
       if (removed[j]) continue;
       if (!options.across_objects && candidates[j].obj_id != candidates[i].obj_id) continue;
-      if (BoxIoU(candidates[i].bbox, candidates[j].bbox) >= options.iou_threshold)
+      const cv::Rect& a = candidates[i].bbox;
+      const cv::Rect& b = candidates[j].bbox;
+      if (BoxIoU(a, b) >= options.iou_threshold ||
+          (options.containment > 0 && candidates[j].obj_id == candidates[i].obj_id &&
+           (a & b).area() >= options.containment * std::min(a.area(), b.area())))
         removed[j] = true;
     }
   }

@@ -170,6 +170,11 @@ struct Candidate {
 struct NmsOptions {
   double iou_threshold = 0.5;  // a kept detection removes those overlapping it this much
   bool across_objects = true;  // false: only detections of the same object suppress each other
+  // A kept detection also removes the detections of its own object whose box and its box
+  // overlap by this fraction of the smaller box (intersection over the smaller area; not in the
+  // paper): a view of a part of the object found inside the whole, or the whole around a part,
+  // which IoU lets through when the sizes differ. 0 = off.
+  double containment = 0.5;
 
   void Check() const;
 };

@@ -89,6 +89,35 @@ TEST(Verify, NmsKeepsBestAndSuppressesOverlaps) {
   EXPECT_THROW(o.Check(), InputError);
 }
 
+// Boxes of one object that lie mostly inside each other suppress each other whatever their IoU;
+// those of another object only by IoU.
+TEST(Verify, NmsRemovesTheSameObjectInsideItself) {
+  auto candidate = [](int obj, cv::Rect box, double nms_score) {
+    Candidate c;
+    c.obj_id = obj;
+    c.bbox = box;
+    c.score = c.nms_score = nms_score;
+    return c;
+  };
+  const std::vector<Candidate> input = {
+      candidate(1, {0, 0, 100, 100}, 0.9),
+      candidate(1, {20, 20, 40, 40}, 0.8),    // inside the best, IoU 0.16: removed
+      candidate(2, {30, 30, 40, 40}, 0.7),    // another object inside: kept (IoU 0.16)
+      candidate(1, {80, 80, 100, 100}, 0.6),  // 400 of 10,000 px shared: kept
+      candidate(3, {300, 0, 50, 50}, 0.5),
+      candidate(3, {290, 0, 100, 100}, 0.4),  // around the better one of its object: removed
+  };
+  NmsOptions o;
+  std::vector<Candidate> kept = NonMaximaSuppression(input, o);
+  std::vector<double> scores;
+  for (const Candidate& c : kept) scores.push_back(c.nms_score);
+  EXPECT_EQ(scores, (std::vector<double>{0.9, 0.7, 0.6, 0.5}));
+  o.containment = 0;  // IoU only
+  EXPECT_EQ(NonMaximaSuppression(input, o).size(), input.size());
+  o.containment = 1.5;
+  EXPECT_THROW(o.Check(), InputError);
+}
+
 // A few templates of the bracket and frames rendered from their poses.
 class VerifyScene : public ::testing::Test {
  protected:
