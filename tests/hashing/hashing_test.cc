@@ -38,6 +38,16 @@ class TrainedDb : public ::testing::Test {
     for (const Template& t : db_->templates) all.push_back(&t);
     return all;
   }
+  // The DB's voting options with every vote reported: no threshold, no candidate limit, no bin
+  // cap.
+  static HashingOptions EveryVote() {
+    HashingOptions vote = db_->hashing;
+    vote.min_votes = 1;
+    vote.votes_per_table = 0;
+    vote.max_candidates = 1 << 20;
+    vote.max_bin_fraction = 1.0;
+    return vote;
+  }
   static TemplateDb* db_;
   static TrainReport report_;
 };
@@ -282,11 +292,7 @@ TEST_F(TrainedDb, OwnGridVotesForItsTemplate) {
 // (every table it is in votes) and on a perturbed one (depths shifted, some normals turned to a
 // neighbouring bin, some points lost).
 TEST_F(TrainedDb, ExplainVoteAccountsForEveryVote) {
-  HashingOptions vote = db_->hashing;
-  vote.min_votes = 1;
-  vote.votes_per_table = 0;
-  vote.max_candidates = 1 << 20;
-  vote.max_bin_fraction = 1.0;
+  const HashingOptions vote = EveryVote();
   std::mt19937 rng(5);
   std::normal_distribution<float> noise(0.0f, 4.0f);
   int explained = 0;
@@ -321,11 +327,7 @@ TEST_F(TrainedDb, ExplainVoteAccountsForEveryVote) {
 // the ranges, whether a bin lies inside one range, is cut by several, is scanned (at most
 // kScanBin ids) or searched (longer).
 TEST_F(TrainedDb, FilteredVoteCountsTheIdsOfTheAllowedRangesOnly) {
-  HashingOptions vote = db_->hashing;
-  vote.min_votes = 1;
-  vote.votes_per_table = 0;
-  vote.max_candidates = 1 << 20;
-  vote.max_bin_fraction = 1.0;
+  const HashingOptions vote = EveryVote();
   const uint32_t n = db_->tables.num_templates();
   ASSERT_GT(n, 100u);
   const std::vector<uint16_t> object(n, 0);
