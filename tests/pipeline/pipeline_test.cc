@@ -167,8 +167,8 @@ TEST_F(PipelineTest, SingleObjectInitialPoseWithinQuarterDiameter) {
 // before (the bracket on a dark face of a clutter box, 0.823) went with test V's black/white
 // rule (verify.achromatic_light): the bracket's light zinc points no longer match black pixels.
 // Earlier measurements: 15 of 20 with multi-probe voting, 18 with the multi-entry tables;
-// detect.min_score 0.83 or 0.84 would clean more frames but finds fewer objects in the demo
-// (74.0 instead of 76.7 %), and test VI at 30 % instead of 10 % keeps the remaining two.
+// detect.min_score 0.83 would clean more frames but found fewer objects in the demo (74.0
+// instead of 76.7 %), and test VI at 30 % instead of 10 % keeps the remaining two.
 TEST_F(PipelineTest, EmptySceneHasNoDetections) {
   const Detector detector(FullDb(), {}, DetectorOptions());
   SynthOptions o = Scenes({kBracket}, 4, 21);
