@@ -158,29 +158,6 @@ bool HashTables::operator==(const HashTables& o) const {
   return true;
 }
 
-int DepthBin(const std::vector<float>& bounds, float value) {
-  // The number of boundaries <= value, i.e. std::upper_bound's index, by a linear scan: there are
-  // depth_bins - 1 (4) of them, and this runs twice per table and window.
-  const size_t n = bounds.size();
-  size_t q = 0;
-  while (q < n && !(value < bounds[q])) ++q;
-  return static_cast<int>(q);
-}
-
-uint16_t HashKey(const TableSpec& spec, int depth_bins, const GridSample* grid) {
-  const GridSample& a = grid[spec.points[0]];
-  const GridSample& b = grid[spec.points[1]];
-  const GridSample& c = grid[spec.points[2]];
-  if (!a.valid || !b.valid || !c.valid) return kInvalidKey;
-  const int q2 = DepthBin(spec.bounds2, b.depth - a.depth);
-  const int q3 = DepthBin(spec.bounds3, c.depth - a.depth);
-  const int key =
-      (((q2 * depth_bins + q3) * kHashNormalBins + a.normal_bin) * kHashNormalBins + b.normal_bin) *
-          kHashNormalBins +
-      c.normal_bin;
-  return static_cast<uint16_t>(key);
-}
-
 std::vector<float> EqualFrequencyBounds(std::vector<float>& values, int bins) {
   std::vector<float> bounds;
   if (values.empty()) return std::vector<float>(bins - 1, 0.0f);

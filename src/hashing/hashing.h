@@ -135,8 +135,29 @@ class HashTables {
   std::vector<uint16_t> tables_per_template_;
 };
 
+// Index of `value` among equal-frequency bins with these (ascending) boundaries: the number of
+// boundaries <= value, i.e. std::upper_bound's index. Inline and without branches on the values:
+// it runs twice per table and window, over depth_bins - 1 (4) boundaries.
+inline int DepthBin(const std::vector<float>& bounds, float value) {
+  int q = 0;
+  for (const float b : bounds) q += !(value < b);
+  return q;
+}
+
 // The key of a grid (grid_size^2 samples) in a table, kInvalidKey when a point is invalid.
-uint16_t HashKey(const TableSpec& spec, int depth_bins, const GridSample* grid);
+inline uint16_t HashKey(const TableSpec& spec, int depth_bins, const GridSample* grid) {
+  const GridSample& a = grid[spec.points[0]];
+  const GridSample& b = grid[spec.points[1]];
+  const GridSample& c = grid[spec.points[2]];
+  if (!a.valid || !b.valid || !c.valid) return kInvalidKey;
+  const int q2 = DepthBin(spec.bounds2, b.depth - a.depth);
+  const int q3 = DepthBin(spec.bounds3, c.depth - a.depth);
+  const int key =
+      (((q2 * depth_bins + q3) * kHashNormalBins + a.normal_bin) * kHashNormalBins + b.normal_bin) *
+          kHashNormalBins +
+      c.normal_bin;
+  return static_cast<uint16_t>(key);
+}
 // The most keys one grid has in a table under multi-entry or multi-probe (3 x 3 x 2 x 2 x 2).
 constexpr int kMaxKeysPerTable = 72;
 // The keys of a template's grid in a table under multi-entry (HashingOptions::entry_depth_margin
@@ -145,8 +166,6 @@ constexpr int kMaxKeysPerTable = 72;
 // their number, 0 when a point is invalid.
 int EntryKeys(const TableSpec& spec, int depth_bins, const GridSample* grid, double depth_margin,
               double normal_margin, uint16_t* keys);
-// Index of `value` among equal-frequency bins with these boundaries.
-int DepthBin(const std::vector<float>& bounds, float value);
 // Equal-frequency boundaries (bins - 1) of `values` (reordered).
 std::vector<float> EqualFrequencyBounds(std::vector<float>& values, int bins);
 
