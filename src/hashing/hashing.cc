@@ -415,11 +415,7 @@ int NeighbourKeys(const TableSpec& spec, int depth_bins, const GridSample& a, co
       for (int ia = 0; ia < ka; ++ia)
         for (int ib = 0; ib < kb; ++ib)
           for (int ic = 0; ic < kc; ++ic)
-            keys[n++] = static_cast<uint16_t>(
-                (((q2[i2] * depth_bins + q3[i3]) * kHashNormalBins + na[ia]) * kHashNormalBins +
-                 nb[ib]) *
-                    kHashNormalBins +
-                nc[ic]);
+            keys[n++] = ComposeKey(depth_bins, q2[i2], q3[i3], na[ia], nb[ib], nc[ic]);
   return n;
 }
 

@@ -144,6 +144,13 @@ inline int DepthBin(const std::vector<float>& bounds, float value) {
   return q;
 }
 
+// The key of a table's bin: the two relative depths' bins and the three points' normal bins.
+inline uint16_t ComposeKey(int depth_bins, int q2, int q3, int na, int nb, int nc) {
+  return static_cast<uint16_t>(
+      (((q2 * depth_bins + q3) * kHashNormalBins + na) * kHashNormalBins + nb) * kHashNormalBins +
+      nc);
+}
+
 // The key of a grid (grid_size^2 samples) in a table, kInvalidKey when a point is invalid.
 inline uint16_t HashKey(const TableSpec& spec, int depth_bins, const GridSample* grid) {
   const GridSample& a = grid[spec.points[0]];
@@ -152,11 +159,7 @@ inline uint16_t HashKey(const TableSpec& spec, int depth_bins, const GridSample*
   if (!a.valid || !b.valid || !c.valid) return kInvalidKey;
   const int q2 = DepthBin(spec.bounds2, b.depth - a.depth);
   const int q3 = DepthBin(spec.bounds3, c.depth - a.depth);
-  const int key =
-      (((q2 * depth_bins + q3) * kHashNormalBins + a.normal_bin) * kHashNormalBins + b.normal_bin) *
-          kHashNormalBins +
-      c.normal_bin;
-  return static_cast<uint16_t>(key);
+  return ComposeKey(depth_bins, q2, q3, a.normal_bin, b.normal_bin, c.normal_bin);
 }
 // The most keys one grid has in a table under multi-entry or multi-probe (3 x 3 x 2 x 2 x 2).
 constexpr int kMaxKeysPerTable = 72;
