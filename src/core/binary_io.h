@@ -1,6 +1,7 @@
 // Binary containers of the project's own files (the template DB, the template pyramid): a
 // payload written field by field (BinaryWriter), read back with bounds checks (BinaryReader), a
-// 64-bit FNV-1a checksum, and the atomic write of magic, version, payload and checksum.
+// 64-bit FNV-1a checksum, the atomic write of magic, version, payload and checksum
+// (WriteBinaryFile) and its checked read (ReadBinaryFile), and the camera's serialisation.
 //
 // Container layout (little-endian): 8-byte magic, uint32 format version, uint32 0, uint64
 // payload size, the payload, uint64 FNV-1a checksum of the payload.
@@ -15,6 +16,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "core/camera.h"
 #include "core/errors.h"
 
 namespace cascade {
@@ -114,10 +116,55 @@ class BinaryReader {
   std::string kind_;
 };
 
+// One container format: the magic and version checked on reading, and how errors name the file.
+struct BinaryFormat {
+  const char* magic = "";       // 8 bytes
+  uint32_t version = 0;         // the version this build writes and reads
+  const char* kind = "";        // names the file in errors: "template DB"
+  const char* written_by = "";  // the wrong-magic hint: "`cascade train`"
+  const char* remedy = "";      // for another version: "retrain it with `cascade train`"
+};
+
 // Writes the container (header, payload, checksum) to a temporary file beside `path` and renames
-// it into place, so a failed write never leaves a truncated file. `kind` names the file in
-// errors ("template DB").
-void WriteBinaryContainer(const std::filesystem::path& path, const char (&magic)[8],
-                          uint32_t version, const std::string& payload, const std::string& kind);
+// it into place, so a failed write never leaves a truncated file.
+void WriteBinaryFile(const std::filesystem::path& path, const BinaryFormat& format,
+                     const std::string& payload);
+
+// The checked payload of a container file, mapped read-only (pre-faulted in one go) rather than
+// copied; it stays valid while this object lives.
+class BinaryPayload {
+ public:
+  ~BinaryPayload();
+  BinaryPayload(BinaryPayload&& other) noexcept;
+  BinaryPayload& operator=(BinaryPayload&&) = delete;
+  BinaryPayload(const BinaryPayload&) = delete;
+  BinaryPayload& operator=(const BinaryPayload&) = delete;
+
+  const char* data() const { return data_; }
+  size_t size() const { return size_; }
+  // A reader over the payload whose errors name the file and its kind.
+  BinaryReader Reader() const { return BinaryReader(data_, size_, file_, kind_); }
+
+ private:
+  friend BinaryPayload ReadBinaryFile(const std::filesystem::path& path, const BinaryFormat& format);
+  // Owns `mapped` (munmap); the payload is the whole mapping until ReadBinaryFile narrows it.
+  BinaryPayload(std::string file, std::string kind, void* mapped, size_t mapped_size);
+
+  std::string file_;
+  std::string kind_;
+  void* mapped_ = nullptr;
+  size_t mapped_size_ = 0;
+  const char* data_ = nullptr;
+  size_t size_ = 0;
+};
+
+// Reads a container written by WriteBinaryFile. Throws InputError naming the file when it is
+// missing or unreadable, not of this format (magic), of another format version, truncated, longer
+// than the header says or corrupted (checksum).
+BinaryPayload ReadBinaryFile(const std::filesystem::path& path, const BinaryFormat& format);
+
+// The camera (intrinsics, image size, depth scale) as stored in the containers.
+void WriteCamera(BinaryWriter& w, const Camera& camera);
+Camera ReadCamera(BinaryReader& r);
 
 }  // namespace cascade

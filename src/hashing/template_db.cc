@@ -1,10 +1,6 @@
-#include <fcntl.h>
 #include <sys/mman.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include <cstring>
-#include <fstream>
 #include <limits>
 #include <opencv2/imgproc.hpp>
 
@@ -18,9 +14,8 @@ namespace cascade {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr char kMagic[8] = {'C', 'S', 'C', 'D', 'T', 'D', 'B', '\0'};
-constexpr size_t kHeaderSize = kBinaryHeaderSize;
-constexpr const char* kKind = "template DB";
+constexpr BinaryFormat kFormat{"CSCDTDB", kTemplateDbVersion, "template DB", "`cascade train`",
+                               "retrain it with `cascade train`"};
 using Writer = BinaryWriter;
 using Reader = BinaryReader;
 
@@ -304,10 +299,7 @@ void SaveTemplateDb(const fs::path& path, const TemplateDb& db) {
   w.buffer().reserve(estimate);
   WriteOptions(w, db.training);
   WriteOptions(w, db.hashing);
-  const Camera& c = db.camera;
-  for (double x : {c.fx(), c.fy(), c.cx(), c.cy(), c.depth_scale}) w.Pod<double>(x);
-  w.Pod<int32_t>(c.width);
-  w.Pod<int32_t>(c.height);
+  WriteCamera(w, db.camera);
   w.Pod<double>(db.theta_e);
   w.Pod<uint32_t>(static_cast<uint32_t>(db.objects.size()));
   for (const ObjectEntry& o : db.objects) {
@@ -335,73 +327,17 @@ void SaveTemplateDb(const fs::path& path, const TemplateDb& db) {
     w.Vector(h.offsets);
     w.Vector(h.ids);
   }
-  WriteBinaryContainer(path, kMagic, kTemplateDbVersion, w.buffer(), kKind);
+  WriteBinaryFile(path, kFormat, w.buffer());
 }
 
 TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
-  const std::string name = path.string();
-  // The file is mapped (and pre-faulted in one go) rather than copied.
-  const int fd = ::open(name.c_str(), O_RDONLY);
-  CASCADE_INPUT_CHECK(fd >= 0, name << ": cannot open the template DB (missing or unreadable)");
-  struct stat st;
-  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-    ::close(fd);
-    throw InputError(name + ": cannot read the template DB (not a regular file)");
-  }
-  const size_t size = static_cast<size_t>(st.st_size);
-  void* mapped =
-      size > 0 ? ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0) : nullptr;
-  ::close(fd);
-  CASCADE_INPUT_CHECK(size == 0 || mapped != MAP_FAILED, name << ": cannot map the template DB");
-  struct Unmap {
-    void* p;
-    size_t n;
-    ~Unmap() {
-      if (p && p != MAP_FAILED) ::munmap(p, n);
-    }
-  } unmap{mapped, size};
-  static const char kEmpty = 0;
-  const char* data_ptr = size > 0 ? static_cast<const char*>(mapped) : &kEmpty;
-  struct View {
-    const char* p;
-    const char* data() const { return p; }
-  } data{data_ptr};
-  const size_t magic_bytes = std::min<size_t>(size, 8);
-  const bool magic_prefix = std::memcmp(data.data(), kMagic, magic_bytes) == 0;
-  CASCADE_INPUT_CHECK(magic_prefix && size > 0,
-                      name << ": not a template DB (wrong magic number; expected a file written "
-                              "by `cascade train`)");
-  CASCADE_INPUT_CHECK(size >= kHeaderSize, name << ": truncated template DB (" << size
-                                                << " bytes, shorter than the " << kHeaderSize
-                                                << "-byte header)");
-  uint32_t version;
-  uint64_t payload_size;
-  std::memcpy(&version, data.data() + 8, 4);
-  std::memcpy(&payload_size, data.data() + 16, 8);
-  CASCADE_INPUT_CHECK(version == kTemplateDbVersion,
-                      name << ": template DB format version " << version
-                           << ", this build reads version " << kTemplateDbVersion
-                           << "; retrain it with `cascade train`");
-  CASCADE_INPUT_CHECK(payload_size <= size && size >= kHeaderSize + payload_size + 8,
-                      name << ": truncated template DB (" << size << " bytes, the header says "
-                           << kHeaderSize + payload_size + 8 << ")");
-  CASCADE_INPUT_CHECK(size == kHeaderSize + payload_size + 8,
-                      name << ": corrupted template DB (" << size - (kHeaderSize + payload_size + 8)
-                           << " bytes after the end of the DB)");
-  const char* payload = data.data() + kHeaderSize;
-  uint64_t stored;
-  std::memcpy(&stored, payload + payload_size, 8);
-  CASCADE_INPUT_CHECK(Fnv1a64(payload, payload_size) == stored,
-                      name << ": corrupted template DB (checksum mismatch)");
-
-  Reader r(payload, payload_size, name, kKind);
+  const BinaryPayload payload = ReadBinaryFile(path, kFormat);
+  const size_t payload_size = payload.size();
+  Reader r = payload.Reader();
   TemplateDb db;
   db.training = ReadTrainingOptions(r);
   db.hashing = ReadHashingOptions(r);
-  const double fx = r.Pod<double>(), fy = r.Pod<double>(), cx = r.Pod<double>(),
-               cy = r.Pod<double>(), scale = r.Pod<double>();
-  const int width = r.Pod<int32_t>(), height = r.Pod<int32_t>();
-  db.camera = Camera(fx, fy, cx, cy, width, height, scale);
+  db.camera = ReadCamera(r);
   db.theta_e = r.Pod<double>();
   const uint32_t num_objects = r.Pod<uint32_t>();
   if (num_objects > 100000) r.Fail("object count out of range");

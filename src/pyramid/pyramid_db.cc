@@ -1,10 +1,4 @@
 // Pyramid DB file: magic, version, payload size, payload, FNV-1a 64 checksum of the payload.
-#include <unistd.h>
-
-#include <cstring>
-#include <fstream>
-#include <iterator>
-
 #include "core/binary_io.h"
 #include "core/errors.h"
 #include "pyramid/pyramid.h"
@@ -13,9 +7,8 @@ namespace cascade {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr char kMagic[8] = {'C', 'S', 'C', 'D', 'P', 'Y', 'R', '\0'};
-constexpr size_t kHeaderSize = kBinaryHeaderSize;
-constexpr const char* kKind = "template pyramid";
+constexpr BinaryFormat kFormat{"CSCDPYR", kTemplatePyramidVersion, "template pyramid",
+                               "`cascade train --pyramid`", "build it again"};
 using Writer = BinaryWriter;
 using Reader = BinaryReader;
 
@@ -85,10 +78,7 @@ PyramidOptions ReadOptions(Reader& r) {
 void SaveTemplatePyramid(const fs::path& path, const TemplatePyramid& p) {
   Writer w;
   WriteOptions(w, p.options);
-  const Camera& c = p.camera;
-  for (double x : {c.fx(), c.fy(), c.cx(), c.cy(), c.depth_scale}) w.Pod<double>(x);
-  w.Pod<int32_t>(c.width);
-  w.Pod<int32_t>(c.height);
+  WriteCamera(w, p.camera);
   w.Pod<int32_t>(p.obj_id);
   w.String(p.obj_name);
   for (int i = 0; i < 3; ++i) w.Pod<double>(p.model_center[i]);
@@ -108,43 +98,15 @@ void SaveTemplatePyramid(const fs::path& path, const TemplatePyramid& p) {
     w.Vector(l.child_offsets);
     w.Vector(l.child_ids);
   }
-  WriteBinaryContainer(path, kMagic, kTemplatePyramidVersion, w.buffer(), kKind);
+  WriteBinaryFile(path, kFormat, w.buffer());
 }
 
 TemplatePyramid LoadTemplatePyramid(const fs::path& path) {
-  const std::string name = path.string();
-  std::ifstream in(path, std::ios::binary);
-  CASCADE_INPUT_CHECK(in.good(),
-                      name << ": cannot open the template pyramid (missing or unreadable)");
-  const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  CASCADE_INPUT_CHECK(data.size() >= 8 && std::memcmp(data.data(), kMagic, 8) == 0,
-                      name << ": not a template pyramid (wrong magic number)");
-  CASCADE_INPUT_CHECK(data.size() >= kHeaderSize,
-                      name << ": truncated template pyramid (" << data.size() << " bytes)");
-  uint32_t version;
-  uint64_t payload_size;
-  std::memcpy(&version, data.data() + 8, 4);
-  std::memcpy(&payload_size, data.data() + 16, 8);
-  CASCADE_INPUT_CHECK(version == kTemplatePyramidVersion,
-                      name << ": template pyramid format version " << version
-                           << ", this build reads version " << kTemplatePyramidVersion
-                           << "; build it again");
-  CASCADE_INPUT_CHECK(payload_size <= data.size() && data.size() == kHeaderSize + payload_size + 8,
-                      name << ": truncated or oversized template pyramid (" << data.size()
-                           << " bytes, the header says " << kHeaderSize + payload_size + 8 << ")");
-  const char* payload = data.data() + kHeaderSize;
-  uint64_t stored;
-  std::memcpy(&stored, payload + payload_size, 8);
-  CASCADE_INPUT_CHECK(Fnv1a64(payload, payload_size) == stored,
-                      name << ": corrupted template pyramid (checksum mismatch)");
-
-  Reader r(payload, payload_size, name, kKind);
+  const BinaryPayload payload = ReadBinaryFile(path, kFormat);
+  Reader r = payload.Reader();
   TemplatePyramid p;
   p.options = ReadOptions(r);
-  const double fx = r.Pod<double>(), fy = r.Pod<double>(), cx = r.Pod<double>(),
-               cy = r.Pod<double>(), scale = r.Pod<double>();
-  const int width = r.Pod<int32_t>(), height = r.Pod<int32_t>();
-  p.camera = Camera(fx, fy, cx, cy, width, height, scale);
+  p.camera = ReadCamera(r);
   p.obj_id = r.Pod<int32_t>();
   p.obj_name = r.String();
   for (int i = 0; i < 3; ++i) p.model_center[i] = r.Pod<double>();

@@ -1,8 +1,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <filesystem>
+#include <fstream>
 #include <random>
 
+#include "core/binary_io.h"
 #include "core/camera.h"
 #include "core/errors.h"
 #include "core/frame.h"
@@ -59,6 +62,68 @@ TEST(Camera, ProjectBackprojectAndCheck) {
   const Camera half = cam.Scaled(0.5);
   EXPECT_EQ(half.width, 320);
   EXPECT_NEAR(half.fx(), cam.fx() / 2, 1e-12);
+}
+
+// The container of the project's binary files (the template DB and the pyramid use it): a round
+// trip of payload and camera, and each kind of damage refused with its own message naming the file.
+TEST(BinaryFile, RoundTripAndDamagedFiles) {
+  namespace fs = std::filesystem;
+  fs::create_directories(CASCADE_TEST_OUTPUT_DIR);
+  const fs::path path = fs::path(CASCADE_TEST_OUTPUT_DIR) / "container.bin";
+  const BinaryFormat format{"CSCDTST", 7, "test file", "the test", "write it again"};
+  BinaryWriter w;
+  const Camera camera(500.5, 501.25, 320.5, 240.25, 640, 480, 0.1);
+  WriteCamera(w, camera);
+  w.String("payload");
+  WriteBinaryFile(path, format, w.buffer());
+  {
+    const BinaryPayload payload = ReadBinaryFile(path, format);
+    EXPECT_EQ(payload.size(), w.buffer().size());
+    BinaryReader r = payload.Reader();
+    const Camera back = ReadCamera(r);
+    EXPECT_EQ(back.K, camera.K);
+    EXPECT_EQ(back.width, 640);
+    EXPECT_EQ(back.height, 480);
+    EXPECT_EQ(back.depth_scale, 0.1);
+    EXPECT_EQ(r.String(), "payload");
+    EXPECT_TRUE(r.AtEnd());
+  }
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const fs::path damaged = fs::path(CASCADE_TEST_OUTPUT_DIR) / "container_damaged.bin";
+  auto error = [&](const std::string& content) -> std::string {
+    {
+      std::ofstream out(damaged, std::ios::binary | std::ios::trunc);
+      out << content;
+    }
+    try {
+      ReadBinaryFile(damaged, format);
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(damaged.string()), std::string::npos) << e.what();
+      return e.what();
+    }
+    return "accepted";
+  };
+  std::string other = bytes;
+  other[3] = 'X';
+  EXPECT_NE(error(other).find("not a test file (wrong magic number"), std::string::npos);
+  EXPECT_NE(error("").find("not a test file"), std::string::npos);
+  EXPECT_NE(error(bytes.substr(0, 12)).find("truncated test file"), std::string::npos);
+  EXPECT_NE(error(bytes.substr(0, bytes.size() - 1)).find("truncated test file"),
+            std::string::npos);
+  EXPECT_NE(error(bytes + "x").find("after the end"), std::string::npos);
+  other = bytes;
+  other[kBinaryHeaderSize + 2] ^= 0x10;
+  EXPECT_NE(error(other).find("corrupted test file (checksum mismatch)"), std::string::npos);
+  other = bytes;
+  other[8] = 6;
+  EXPECT_NE(error(other).find("test file format version 6, this build reads version 7; write it "
+                              "again"),
+            std::string::npos);
+  EXPECT_THROW(ReadBinaryFile(damaged.string() + ".missing", format), InputError);
 }
 
 TEST(ObjectModel, DiameterIsExactMaximumDistance) {
