@@ -105,7 +105,8 @@ BinaryPayload ReadBinaryFile(const fs::path& path, const BinaryFormat& format) {
   // From here on `file` owns the mapping (and unmaps it when a check throws).
   BinaryPayload file(name, kind, mapped, size);
   const char* data = static_cast<const char*>(mapped);
-  const bool magic_prefix = size > 0 && std::memcmp(data, format.magic, std::min<size_t>(size, 8)) == 0;
+  const bool magic_prefix =
+      size > 0 && std::memcmp(data, format.magic, std::min<size_t>(size, 8)) == 0;
   CASCADE_INPUT_CHECK(magic_prefix, name << ": not a " << kind
                                          << " (wrong magic number; expected a file written by "
                                          << format.written_by << ")");
@@ -117,10 +118,9 @@ BinaryPayload ReadBinaryFile(const fs::path& path, const BinaryFormat& format) {
   uint64_t payload_size;
   std::memcpy(&version, data + 8, 4);
   std::memcpy(&payload_size, data + 16, 8);
-  CASCADE_INPUT_CHECK(version == format.version,
-                      name << ": " << kind << " format version " << version
-                           << ", this build reads version " << format.version << "; "
-                           << format.remedy);
+  CASCADE_INPUT_CHECK(version == format.version, name << ": " << kind << " format version "
+                                                      << version << ", this build reads version "
+                                                      << format.version << "; " << format.remedy);
   CASCADE_INPUT_CHECK(payload_size <= size && size >= header + payload_size + 8,
                       name << ": truncated " << kind << " (" << size << " bytes, the header says "
                            << header + payload_size + 8 << ")");

@@ -146,7 +146,8 @@ class BinaryPayload {
   BinaryReader Reader() const { return BinaryReader(data_, size_, file_, kind_); }
 
  private:
-  friend BinaryPayload ReadBinaryFile(const std::filesystem::path& path, const BinaryFormat& format);
+  friend BinaryPayload ReadBinaryFile(const std::filesystem::path& path,
+                                      const BinaryFormat& format);
   // Owns `mapped` (munmap); the payload is the whole mapping until ReadBinaryFile narrows it.
   BinaryPayload(std::string file, std::string kind, void* mapped, size_t mapped_size);
 

@@ -30,9 +30,9 @@ TEST(Rigid3d, ComposeInverseApply) {
   const Rigid3d id = b_from_a * b_from_a.Inverse();
   EXPECT_TRUE(id.rotation.isIdentity(1e-12));
   EXPECT_LT(id.translation.norm(), 1e-9);
-  const Rigid3d back = Rigid3d::FromRowMajor(b_from_a.RotationRowMajor(),
-                                             {b_from_a.translation.x(), b_from_a.translation.y(),
-                                              b_from_a.translation.z()});
+  const Rigid3d back = Rigid3d::FromRowMajor(
+      b_from_a.RotationRowMajor(),
+      {b_from_a.translation.x(), b_from_a.translation.y(), b_from_a.translation.z()});
   EXPECT_TRUE(back.rotation.isApprox(b_from_a.rotation));
   // Row-major: element 1 is R(0, 1).
   EXPECT_DOUBLE_EQ(b_from_a.RotationRowMajor()[1], b_from_a.rotation(0, 1));
