@@ -32,11 +32,12 @@
 
 #include "core/errors.h"
 #include "core/progress.h"
-#include "hashing/hashing.h"
+#include "hashing/vote.h"
 #include "io/config.h"
 #include "io/io.h"
 #include "pipeline/pipeline.h"
 #include "synth/synth.h"
+#include "templatedb/templatedb.h"
 
 using namespace cascade;
 namespace fs = std::filesystem;
@@ -62,7 +63,7 @@ struct Totals {
   int frames = 0;
   StageStats sum;
   int instances = 0, found = 0, false_detections = 0;
-  double cpu_ms = 0;  // process CPU time over the frames (all threads)
+  double cpu_ms = 0;    // process CPU time over the frames (all threads)
   VoteBreakdown votes;  // --vote-diagnostics: summed over the found instances' detections
   int explained = 0;
 };
@@ -260,8 +261,7 @@ int main(int argc, char** argv) {
       DetectorOptions o = options;
       o.refine = RefineMode::kNone;
       Detector detector(run.db, loaded, o);
-      // --vote-diagnostics: the detector's voting options and the DB's grid.
-      const HashingOptions vote_options = o.VoteOptions(run.db->hashing);
+      // --vote-diagnostics: the DB's grid.
       const std::vector<cv::Point> grid_points =
           GridPoints(run.db->training.template_size, run.db->training.grid_size);
       Totals t;
@@ -281,7 +281,7 @@ int main(int argc, char** argv) {
         SceneFeatures scene;
         if (vote_diagnostics)
           scene = ComputeSceneFeatures(frame, run.db->training.normals, run.db->training.gradients,
-                                       {}, o.normal_probe_margin);
+                                       {}, o.vote.normal_probe_margin);
         for (size_t g = 0; g < f.gt.size(); ++g) {
           const GtInstance& gt = f.gt[g];
           const ObjectEntry* e = run.db->FindObject(gt.obj_id);
@@ -298,7 +298,7 @@ int main(int argc, char** argv) {
                 std::vector<GridSample> grid;
                 SampleWindowGrid(scene, d.window, grid_points, run.db->training.grid_size, &grid);
                 t.votes += ExplainVote(run.db->tables, grid, run.db->templates[d.template_id].grid,
-                                       vote_options);
+                                       run.db->hashing, o.vote);
                 ++t.explained;
               }
               break;

@@ -9,14 +9,14 @@
 #include <omp.h>
 
 #include <cstdio>
-#include <ctime>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <string>
 
 #include "core/progress.h"
-#include "hashing/hashing.h"
 #include "io/io.h"
+#include "templatedb/templatedb.h"
 
 using namespace cascade;
 namespace fs = std::filesystem;

@@ -6,10 +6,10 @@
 #include <vector>
 
 #include "eval/eval.h"
-#include "hashing/hashing.h"
 #include "pipeline/pipeline.h"
 #include "pyramid/pyramid.h"
 #include "synth/synth.h"
+#include "templatedb/templatedb.h"
 
 namespace cascade::tools {
 

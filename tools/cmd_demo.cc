@@ -19,11 +19,11 @@
 #include "core/errors.h"
 #include "core/progress.h"
 #include "eval/eval.h"
-#include "hashing/hashing.h"
 #include "io/io.h"
 #include "pipeline/pipeline.h"
 #include "render/render.h"
 #include "synth/synth.h"
+#include "templatedb/templatedb.h"
 
 namespace cascade::tools {
 namespace {

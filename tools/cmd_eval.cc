@@ -10,9 +10,9 @@
 #include "commands.h"
 #include "core/errors.h"
 #include "eval/eval.h"
-#include "hashing/hashing.h"
 #include "io/io.h"
 #include "pipeline/pipeline.h"
+#include "templatedb/templatedb.h"
 
 namespace cascade::tools {
 namespace {

@@ -6,8 +6,8 @@
 
 #include "commands.h"
 #include "core/errors.h"
-#include "hashing/hashing.h"
 #include "io/io.h"
+#include "templatedb/templatedb.h"
 
 namespace cascade::tools {
 namespace {

@@ -8,10 +8,10 @@
 #include "commands.h"
 #include "core/errors.h"
 #include "core/progress.h"
-#include "hashing/hashing.h"
 #include "io/config.h"
 #include "io/io.h"
 #include "render/render.h"
+#include "templatedb/templatedb.h"
 
 namespace cascade::tools {
 namespace {

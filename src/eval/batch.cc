@@ -16,8 +16,8 @@
 #include "core/errors.h"
 #include "core/progress.h"
 #include "eval/eval.h"
-#include "hashing/hashing.h"
 #include "pipeline/pipeline.h"
+#include "templatedb/templatedb.h"
 
 namespace cascade {
 

@@ -26,11 +26,11 @@
 
 #include "core/frame.h"
 #include "core/object_model.h"
-#include "hashing/hashing.h"
 #include "io/io.h"
 #include "pipeline/pipeline.h"
 #include "pso/pso.h"
 #include "pyramid/pyramid.h"
+#include "templatedb/templatedb.h"
 #include "templates/templates.h"
 
 namespace cascade {

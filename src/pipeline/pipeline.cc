@@ -76,31 +76,14 @@ void DetectorOptions::Check() const {
   verify.Check();
   nms.Check();
   pso.Check();
-  // The voting fields, by HashingOptions' own checks (same keys and messages); the DB's entry
-  // margins are checked with them by the Detector.
-  HashingOptions single_entry;
-  single_entry.entry_depth_margin = single_entry.entry_normal_margin = 0;
-  VoteOptions(single_entry).Check();
-  CASCADE_INPUT_CHECK(normal_probe_margin >= 0 && normal_probe_margin < M_PI / 8,
-                      "hashing.normal_probe_margin_deg must be in [0, 22.5) degrees");
-  CASCADE_INPUT_CHECK(depth_gate >= 0 && depth_gate <= 3,
-                      "hashing.depth_gate must be in [0, 3] (got " << depth_gate << ")");
+  // The DB's entry margins are checked against the probe margins by the Detector.
+  vote.Check();
   CASCADE_INPUT_CHECK(pyramid_levels >= 1 && pyramid_levels <= 10,
                       "detect.pyramid_levels must be in [1, 10] (got " << pyramid_levels << ")");
   CASCADE_INPUT_CHECK(min_score >= 0 && min_score <= 1,
                       "detect.min_score must be in [0, 1] (got " << min_score << ")");
   CASCADE_INPUT_CHECK(max_detections >= 0,
                       "detect.max_detections must be >= 0 (got " << max_detections << ")");
-}
-
-HashingOptions DetectorOptions::VoteOptions(const HashingOptions& hashing) const {
-  HashingOptions v = hashing;
-  v.min_votes = min_votes;
-  v.max_candidates = max_candidates;
-  v.depth_probe_margin = depth_probe_margin;
-  v.max_bin_fraction = max_bin_fraction;
-  v.votes_per_table = votes_per_table;
-  return v;
 }
 
 void ApplyConfig(const Config& config, DetectorOptions* o) {
@@ -117,13 +100,13 @@ void ApplyConfig(const Config& config, DetectorOptions* o) {
   config.Section("prefilter").Get("min_edge_fraction", &o->prefilter.min_edge_fraction);
   config.Section("prefilter").Get("reference_depth", &o->prefilter.reference_depth);
   const ConfigSection hashing = config.Section("hashing");
-  hashing.Get("min_votes", &o->min_votes);
-  hashing.Get("max_candidates", &o->max_candidates);
-  hashing.GetDegrees("normal_probe_margin_deg", &o->normal_probe_margin);
-  hashing.Get("depth_probe_margin", &o->depth_probe_margin);
-  hashing.Get("max_bin_fraction", &o->max_bin_fraction);
-  hashing.Get("votes_per_table", &o->votes_per_table);
-  hashing.Get("depth_gate", &o->depth_gate);
+  hashing.Get("min_votes", &o->vote.min_votes);
+  hashing.Get("max_candidates", &o->vote.max_candidates);
+  hashing.GetDegrees("normal_probe_margin_deg", &o->vote.normal_probe_margin);
+  hashing.Get("depth_probe_margin", &o->vote.depth_probe_margin);
+  hashing.Get("max_bin_fraction", &o->vote.max_bin_fraction);
+  hashing.Get("votes_per_table", &o->vote.votes_per_table);
+  hashing.Get("depth_gate", &o->vote.depth_gate);
   const ConfigSection verify = config.Section("verify");
   verify.Get("theta_c", &o->verify.theta_c);
   verify.Get("neighbourhood", &o->verify.neighbourhood);
@@ -199,12 +182,8 @@ Detector::Detector(std::shared_ptr<const TemplateDb> db, std::vector<ObjectModel
   options_.Check();
   CASCADE_INPUT_CHECK(!db_->objects.empty() && !db_->templates.empty(),
                       "the template DB holds no templates");
-  options_.VoteOptions(db_->hashing).Check();
-  CASCADE_INPUT_CHECK(options_.normal_probe_margin == 0 || db_->hashing.entry_normal_margin == 0,
-                      "hashing.normal_probe_margin_deg must be 0 with a template DB trained with "
-                      "multi-entry normals (entry_normal_margin_deg "
-                          << db_->hashing.entry_normal_margin * 180 / M_PI
-                          << "): a template would get two votes from one table");
+  db_->hashing.Check();
+  CheckProbeMargins(options_.vote, db_->hashing);
   object_enabled_.assign(db_->objects.size(), options_.objects.empty());
   for (int id : options_.objects) {
     bool found = false;
@@ -351,7 +330,7 @@ std::vector<Candidate> Detector::PyramidCandidates(const RgbdFrame& frame,
     PyramidSearchOptions search = pyramid.options.search;
     search.num_levels =
         std::min<int>(options_.pyramid_levels, static_cast<int>(pyramid.levels.size()));
-    search.max_results = options_.max_candidates;
+    search.max_results = options_.vote.max_candidates;
     PyramidMatchStats match_stats;
     const std::vector<PyramidMatch> found =
         exhaustive ? MatchExhaustive(pyramid, frame, search, &match_stats)
@@ -504,7 +483,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
 
   Timer timer;
   SceneFeatures scene = ComputeSceneFeatures(frame, db.training.normals, db.training.gradients,
-                                             spreads, options_.normal_probe_margin);
+                                             spreads, options_.vote.normal_probe_margin);
   // Depth edges on the median-filtered, hole-filled depth; per scale only the edge pixels at a
   // distance where some loaded object of that scale can be (its Z_e band widened by the
   // object's diameter) count, each scale with its own integral image.
@@ -557,7 +536,6 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     // Depth gate and hashing votes per window.
     timer.Restart();
     const std::vector<cv::Point> grid_points = GridPoints(tsize, grid_size);
-    const HashingOptions vote_options = options_.VoteOptions(db.hashing);
     // Per scale and enabled object: the depth band of the gate.
     struct GateBand {
       int object;
@@ -571,7 +549,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
         if (!object_enabled_[k]) continue;
         const ObjectEntry& e = db.objects[k];
         const double z_e = ratio * e.z_t / out.scales[si];
-        const double slack = options_.depth_gate * e.bounding_radius;
+        const double slack = options_.vote.depth_gate * e.bounding_radius;
         bands[si].push_back(
             {static_cast<int>(k), static_cast<float>(z_e / sqrt_f - slack),
              static_cast<float>(z_e * sqrt_f + slack),
@@ -600,7 +578,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
         const WindowPlacement placement{win.x0, win.y0, s, ratio, 0};
         SampleWindowGrid(scene, placement, grid_points, grid_size, &grid);
         bool any = false;
-        if (options_.depth_gate > 0) {
+        if (options_.vote.depth_gate > 0) {
           float depths[144];
           int n = 0;
           for (int g : central)
@@ -634,7 +612,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
         filter.num_ranges = static_cast<int>(ranges.size());
         if (!any) continue;
         ++gated;
-        std::vector<VoteCandidate> c = Vote(db.tables, grid, vote_options, &scratch, &filter);
+        std::vector<VoteCandidate> c = Vote(db.tables, grid, options_.vote, &scratch, &filter);
         candidate_count += static_cast<long long>(c.size());
         votes[w] = std::move(c);
       }

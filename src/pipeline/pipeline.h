@@ -13,10 +13,11 @@
 #include "core/frame.h"
 #include "core/object_model.h"
 #include "core/rigid3.h"
-#include "hashing/hashing.h"
+#include "hashing/vote.h"
 #include "prefilter/prefilter.h"
 #include "pso/pso.h"
 #include "pyramid/pyramid.h"
+#include "templatedb/templatedb.h"
 #include "verify/verify.h"
 
 namespace cascade {
@@ -60,29 +61,10 @@ RefineMode ParseRefineMode(const std::string& text);
 struct DetectorOptions {
   ScaleOptions scales;
   PrefilterOptions prefilter;
-  // Voting: min_votes v and max_candidates N (paper: 3 and 100); the DB's table layout is
-  // used as trained.
-  int min_votes = 3;
-  int max_candidates = 100;
-  // Multi-probe voting (see HashingOptions): scene normals within this angle of a bin
-  // boundary also probe the neighbouring bin, relative depths within depth_probe_margin of a
-  // depth-bin boundary the neighbouring depth bin. 0 and 0 = the paper's single probe. Each
-  // must be 0 when the DB has the same part of the key multi-entered (HashingOptions::entry_*,
-  // on by default).
-  double normal_probe_margin = 0.0;  // rad
-  double depth_probe_margin = 0.0;   // mm
-  // Bins holding more than this fraction of all templates do not vote (see HashingOptions).
-  double max_bin_fraction = 0.005;
-  // A template in n tables needs max(min_votes, round(votes_per_table * n)) votes (see
-  // HashingOptions; 0 = the paper's fixed v).
-  double votes_per_table = 0.07;
-  // Depth gate before voting (test I moved to the window; not in the paper): at scale s an object
-  // centred in the window lies at Z_e = Z_t / s within the factor sqrt f of test I, so its surface
-  // at the window's centre is within its bounding radius R of that band. A window votes only for
-  // the objects for which the median depth of the central grid points (the middle half of the grid
-  // in each direction) lies in [Z_e / sqrt f - g R, Z_e sqrt f + g R], g = depth_gate; windows with
-  // no such object are skipped. 0 = off (every window votes).
-  double depth_gate = 1.0;
+  // The hashing vote and its depth gate (hashing/vote.h); the DB's table layout is used as
+  // trained. Each probe margin must be 0 when the DB has the same part of the key multi-entered
+  // (HashingOptions::entry_*, on by default).
+  VoteOptions vote;
   VerifyOptions verify;
   NmsOptions nms;
   // Detections after NMS below this normalised score (m / 4) are dropped. Verification
@@ -101,12 +83,9 @@ struct DetectorOptions {
   PsoOptions pso = PsoOptions::Fast();
 
   void Check() const;
-  // The vote options: the DB's trained `hashing` with this struct's detection-time fields
-  // (min_votes, max_candidates, depth_probe_margin, max_bin_fraction, votes_per_table).
-  HashingOptions VoteOptions(const HashingOptions& hashing) const;
 };
 
-// Reads the sections scales, prefilter, hashing (min_votes, max_candidates), verify, nms,
+// Reads the sections scales, prefilter, hashing (the vote's keys), verify, nms,
 // detect (min_score, max_detections, refine) and pso of a config into `options`.
 void ApplyConfig(const Config& config, DetectorOptions* options);
 

@@ -4,10 +4,10 @@
 
 #include "core/errors.h"
 #include "eval/eval.h"
-#include "hashing/hashing.h"
 #include "io/config.h"
 #include "pipeline/pipeline.h"
 #include "synth/synth.h"
+#include "templatedb/templatedb.h"
 
 namespace cascade {
 namespace {
@@ -26,7 +26,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   t.gradients.magnitude_threshold = -1;
   t.normals.radius = 99;
   h.num_tables = 1;
-  h.min_votes = 99;
+  h.entry_depth_margin = -1;
   d.scales.factor = 9;
   d.scales.min_step = 99;
   d.prefilter.reference_depth = -1;
@@ -34,9 +34,11 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   d.verify.depth_k = -1;
   d.nms.iou_threshold = -1;
   d.min_score = -1;
-  d.normal_probe_margin = -1;
-  d.depth_gate = -1;
-  d.votes_per_table = -1;
+  d.vote.min_votes = 99;
+  d.vote.max_candidates = 1;
+  d.vote.normal_probe_margin = -1;
+  d.vote.depth_gate = -1;
+  d.vote.votes_per_table = -1;
   d.pyramid_levels = 99;
   d.candidates = CandidateSource::kExhaustive;
   d.verify.silhouette_fraction = -1;
@@ -80,8 +82,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   const HashingOptions h0;
   EXPECT_EQ(h.num_tables, h0.num_tables);
   EXPECT_EQ(h.num_candidates, h0.num_candidates);
-  EXPECT_EQ(h.min_votes, h0.min_votes);
-  EXPECT_EQ(h.max_candidates, h0.max_candidates);
+  EXPECT_DOUBLE_EQ(h.entry_depth_margin, h0.entry_depth_margin);
   const DetectorOptions d0;
   EXPECT_DOUBLE_EQ(d.scales.factor, d0.scales.factor);
   EXPECT_EQ(d.scales.min_step, d0.scales.min_step);
@@ -91,11 +92,13 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_DOUBLE_EQ(d.verify.depth_k, d0.verify.depth_k);
   EXPECT_DOUBLE_EQ(d.nms.iou_threshold, d0.nms.iou_threshold);
   EXPECT_DOUBLE_EQ(d.min_score, d0.min_score);
-  EXPECT_NEAR(d.normal_probe_margin, d0.normal_probe_margin, 1e-12);
-  EXPECT_DOUBLE_EQ(d.depth_probe_margin, d0.depth_probe_margin);
-  EXPECT_DOUBLE_EQ(d.max_bin_fraction, d0.max_bin_fraction);
-  EXPECT_DOUBLE_EQ(d.depth_gate, d0.depth_gate);
-  EXPECT_DOUBLE_EQ(d.votes_per_table, d0.votes_per_table);
+  EXPECT_EQ(d.vote.min_votes, d0.vote.min_votes);
+  EXPECT_EQ(d.vote.max_candidates, d0.vote.max_candidates);
+  EXPECT_NEAR(d.vote.normal_probe_margin, d0.vote.normal_probe_margin, 1e-12);
+  EXPECT_DOUBLE_EQ(d.vote.depth_probe_margin, d0.vote.depth_probe_margin);
+  EXPECT_DOUBLE_EQ(d.vote.max_bin_fraction, d0.vote.max_bin_fraction);
+  EXPECT_DOUBLE_EQ(d.vote.depth_gate, d0.vote.depth_gate);
+  EXPECT_DOUBLE_EQ(d.vote.votes_per_table, d0.vote.votes_per_table);
   EXPECT_EQ(d.pyramid_levels, d0.pyramid_levels);
   EXPECT_TRUE(d.candidates == d0.candidates);
   EXPECT_DOUBLE_EQ(d.verify.silhouette_fraction, d0.verify.silhouette_fraction);
@@ -154,8 +157,8 @@ TEST(DefaultConfig, FastConfigLoadsAndOnlyLowersTheCandidates) {
   ApplyConfig(config, &e);
   EXPECT_NO_THROW(config.CheckAllKeysUsed());
   EXPECT_NO_THROW(d.Check());
-  EXPECT_EQ(d.max_candidates, 25);
-  EXPECT_EQ(d.min_votes, DetectorOptions().min_votes);
+  EXPECT_EQ(d.vote.max_candidates, 25);
+  EXPECT_EQ(d.vote.min_votes, DetectorOptions().vote.min_votes);
 }
 
 TEST(DefaultConfig, MisspeltKeyIsRejected) {

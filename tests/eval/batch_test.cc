@@ -10,11 +10,11 @@
 
 #include "core/errors.h"
 #include "eval/eval.h"
-#include "hashing/hashing.h"
 #include "io/io.h"
 #include "pipeline/pipeline.h"
 #include "support/run_cascade.h"
 #include "synth/synth.h"
+#include "templatedb/templatedb.h"
 
 namespace cascade {
 namespace {

@@ -1,1 +1,2 @@
-cascade_add_test(hashing_test SOURCES hashing_test.cc DEPS cascade_hashing cascade_templates cascade_render)
+cascade_add_test(hashing_test SOURCES hashing_test.cc
+  DEPS cascade_hashing cascade_templatedb cascade_templates cascade_render)

@@ -1,58 +1,35 @@
-#include "hashing/hashing.h"
-
+// The hash tables (hashing/tables.h) and the vote (hashing/vote.h), on tables built by hand and
+// on those of a trained DB.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <numeric>
 #include <random>
+#include <set>
 
-#include "../templates/test_object.h"
 #include "core/errors.h"
+#include "hashing/tables.h"
+#include "hashing/vote.h"
+#include "support/trained_db.h"
 
 namespace cascade {
 namespace {
 
-namespace fs = std::filesystem;
 constexpr double kDeg = M_PI / 180;
 
-TrainingOptions CoarseTraining() {
-  TrainingOptions o;
-  o.viewpoints.azimuth_step = 20 * kDeg;
-  o.viewpoints.elevation_step = 20 * kDeg;
-  o.viewpoints.inplane_step = 20 * kDeg;
-  return o;
-}
-
-class TrainedDb : public ::testing::Test {
+class TrainedDb : public testing::TrainedDb {
  protected:
-  static void SetUpTestSuite() {
-    db_ = new TemplateDb(TrainTemplateDb({testing::MakeTestBlob(1)}, Camera::KinectV1(),
-                                         CoarseTraining(), HashingOptions(), {}, &report_));
-  }
-  static void TearDownTestSuite() { delete db_; }
-  static std::vector<const Template*> All() {
-    std::vector<const Template*> all;
-    for (const Template& t : db_->templates) all.push_back(&t);
-    return all;
-  }
-  // The DB's voting options with every vote reported: no threshold, no candidate limit, no bin
-  // cap.
-  static HashingOptions EveryVote() {
-    HashingOptions vote = db_->hashing;
+  // Every vote reported: no threshold, no candidate limit, no bin cap.
+  static VoteOptions EveryVote() {
+    VoteOptions vote;
     vote.min_votes = 1;
     vote.votes_per_table = 0;
     vote.max_candidates = 1 << 20;
     vote.max_bin_fraction = 1.0;
     return vote;
   }
-  static TemplateDb* db_;
-  static TrainReport report_;
 };
-TemplateDb* TrainedDb::db_ = nullptr;
-TrainReport TrainedDb::report_;
 
 TEST(Hashing, OptionsCheck) {
   EXPECT_NO_THROW(HashingOptions().Check());
@@ -72,23 +49,73 @@ TEST(Hashing, OptionsCheck) {
   o.depth_bins = kMaxDepthBins + 1;
   EXPECT_GE(o.depth_bins * o.depth_bins * kNormalTriples, kInvalidKey);
   EXPECT_THROW(o.Check(), InputError);
-  // Multi-probe on a multi-entry DB would count a template twice in a table.
-  o = HashingOptions();
-  o.depth_probe_margin = 3;
-  try {
-    o.Check();
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("multi-entry depths"), std::string::npos) << e.what();
-  }
-  o.entry_depth_margin = 0;  // depths probed, normals multi-entered: still one vote per table
-  EXPECT_NO_THROW(o.Check());
   o = HashingOptions();
   o.entry_normal_margin = 25 * kDeg;  // more than half a 45-degree bin
   EXPECT_THROW(o.Check(), InputError);
   o.entry_normal_margin = 0;
   o.entry_depth_margin = -1;
   EXPECT_THROW(o.Check(), InputError);
+}
+
+// Each out-of-range vote setting is refused with a message naming its config key.
+TEST(Hashing, VoteOptionsCheckNamesTheKey) {
+  EXPECT_NO_THROW(VoteOptions().Check());
+  const std::vector<std::pair<std::string, void (*)(VoteOptions&)>> bad = {
+      {"hashing.min_votes", [](VoteOptions& o) { o.min_votes = 0; }},
+      {"hashing.max_candidates", [](VoteOptions& o) { o.max_candidates = 0; }},
+      {"hashing.depth_probe_margin", [](VoteOptions& o) { o.depth_probe_margin = -1; }},
+      {"hashing.max_bin_fraction", [](VoteOptions& o) { o.max_bin_fraction = 0; }},
+      {"hashing.max_bin_fraction", [](VoteOptions& o) { o.max_bin_fraction = 1.5; }},
+      {"hashing.votes_per_table", [](VoteOptions& o) { o.votes_per_table = -0.1; }},
+      {"hashing.votes_per_table", [](VoteOptions& o) { o.votes_per_table = 1.5; }},
+      {"hashing.normal_probe_margin_deg", [](VoteOptions& o) { o.normal_probe_margin = -0.1; }},
+      {"hashing.normal_probe_margin_deg",
+       [](VoteOptions& o) { o.normal_probe_margin = 23 * kDeg; }},
+      {"hashing.depth_gate", [](VoteOptions& o) { o.depth_gate = -1; }},
+      {"hashing.depth_gate", [](VoteOptions& o) { o.depth_gate = 4; }}};
+  for (const auto& [key, spoil] : bad) {
+    VoteOptions o;
+    spoil(o);
+    try {
+      o.Check();
+      ADD_FAILURE() << key << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  }
+}
+
+// Multi-probe on a multi-entry DB would count a template twice in a table: a probe margin is
+// refused on the part of the key that the tables have multi-entered, and only there.
+TEST(Hashing, ProbeMarginsAreRefusedOnMultiEnteredKeys) {
+  const HashingOptions trained;  // both parts multi-entered
+  ASSERT_GT(trained.entry_depth_margin, 0);
+  ASSERT_GT(trained.entry_normal_margin, 0);
+  EXPECT_NO_THROW(CheckProbeMargins(VoteOptions(), trained));
+  auto refusal = [](const VoteOptions& vote, const HashingOptions& trained) -> std::string {
+    try {
+      CheckProbeMargins(vote, trained);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  VoteOptions depth;
+  depth.depth_probe_margin = 3;
+  EXPECT_NE(refusal(depth, trained).find("hashing.depth_probe_margin"), std::string::npos);
+  EXPECT_NE(refusal(depth, trained).find("multi-entry depths"), std::string::npos);
+  VoteOptions normals;
+  normals.normal_probe_margin = 8 * kDeg;
+  EXPECT_NE(refusal(normals, trained).find("hashing.normal_probe_margin_deg"), std::string::npos);
+  EXPECT_NE(refusal(normals, trained).find("multi-entry normals"), std::string::npos);
+  HashingOptions normals_entered = trained;
+  normals_entered.entry_depth_margin = 0;  // depths probed, normals entered: one vote per table
+  EXPECT_NO_THROW(CheckProbeMargins(depth, normals_entered));
+  EXPECT_THROW(CheckProbeMargins(normals, normals_entered), InputError);
+  HashingOptions depths_entered = trained;
+  depths_entered.entry_normal_margin = 0;
+  EXPECT_NO_THROW(CheckProbeMargins(normals, depths_entered));
+  EXPECT_THROW(CheckProbeMargins(depth, depths_entered), InputError);
 }
 
 TEST(Hashing, RandomTripletsAreDistinctAndDeterministic) {
@@ -161,8 +188,9 @@ TEST_F(TrainedDb, EachTemplateIsInTheBinsOfItsEntryKeysOnly) {
       const bool valid =
           g[t.spec.points[0]].valid && g[t.spec.points[1]].valid && g[t.spec.points[2]].valid;
       uint16_t keys[kMaxKeysPerTable];
-      const int n = EntryKeys(t.spec, db_->tables.depth_bins(), g.data(),
-                              db_->hashing.entry_depth_margin, db_->hashing.entry_normal_margin, keys);
+      const int n =
+          EntryKeys(t.spec, db_->tables.depth_bins(), g.data(), db_->hashing.entry_depth_margin,
+                    db_->hashing.entry_normal_margin, keys);
       EXPECT_EQ(n > 0, valid);
       ASSERT_EQ(entered[i], n) << "template " << i;
       if (n > 0) {
@@ -203,7 +231,7 @@ TEST(Hashing, MultiEntryMatchesValuesAcrossABoundary) {
     return g;
   };
   std::vector<Template> templates(2);
-  templates[0].grid = grid_with(4.0f, 2, 2 * 32 + 16);  // d2 1 mm below the boundary at 5 mm
+  templates[0].grid = grid_with(4.0f, 2, 2 * 32 + 16);   // d2 1 mm below the boundary at 5 mm
   templates[1].grid = grid_with(-10.0f, 2, 3 * 32 - 4);  // point 0: 4.9 degrees below bin 3
   uint16_t keys[kMaxKeysPerTable];
   EXPECT_EQ(EntryKeys(spec, kDepthBins, templates[0].grid.data(), 0, 0, keys), 1);
@@ -212,7 +240,7 @@ TEST(Hashing, MultiEntryMatchesValuesAcrossABoundary) {
   EXPECT_EQ(EntryKeys(spec, kDepthBins, templates[1].grid.data(), 3.0, 12 * kDeg, keys), 2);
   EXPECT_EQ(EntryKeys(spec, kDepthBins, templates[1].grid.data(), 3.0, 3 * kDeg, keys), 1);
 
-  HashingOptions vote;
+  VoteOptions vote;
   vote.min_votes = 1;
   vote.votes_per_table = 0;
   vote.max_bin_fraction = 1.0;
@@ -221,7 +249,7 @@ TEST(Hashing, MultiEntryMatchesValuesAcrossABoundary) {
     for (const VoteCandidate& c : Vote(tables, window, vote)) out[c.template_id] = c.votes;
     return out;
   };
-  const std::vector<GridSample> deeper = grid_with(6.0f, 2, 2 * 32 + 16);  // d2 in bin 3
+  const std::vector<GridSample> deeper = grid_with(6.0f, 2, 2 * 32 + 16);   // d2 in bin 3
   const std::vector<GridSample> turned = grid_with(-10.0f, 3, 3 * 32 + 2);  // normal in bin 3
   const HashTables single = FillHashTables({spec}, templates, 12, kDepthBins);
   EXPECT_EQ(votes(single, deeper), (std::vector<int>{0, 0}));
@@ -264,7 +292,7 @@ TEST_F(TrainedDb, EqualFrequencyDepthBins) {
 }
 
 TEST_F(TrainedDb, OwnGridVotesForItsTemplate) {
-  HashingOptions vote = db_->hashing;
+  VoteOptions vote;
   vote.max_candidates = 100;
   vote.max_bin_fraction = 1.0;  // every bin votes (LargeBinsDoNotVote tests the cap)
   VoteScratch scratch;
@@ -292,13 +320,13 @@ TEST_F(TrainedDb, OwnGridVotesForItsTemplate) {
 // (every table it is in votes) and on a perturbed one (depths shifted, some normals turned to a
 // neighbouring bin, some points lost).
 TEST_F(TrainedDb, ExplainVoteAccountsForEveryVote) {
-  const HashingOptions vote = EveryVote();
+  const VoteOptions vote = EveryVote();
   std::mt19937 rng(5);
   std::normal_distribution<float> noise(0.0f, 4.0f);
   int explained = 0;
   for (size_t i = 0; i < db_->templates.size(); i += 37) {
     const Template& t = db_->templates[i];
-    const VoteBreakdown own = ExplainVote(db_->tables, t.grid, t.grid, vote);
+    const VoteBreakdown own = ExplainVote(db_->tables, t.grid, t.grid, db_->hashing, vote);
     EXPECT_EQ(own.tables, db_->tables.tables_per_template()[i]);
     EXPECT_EQ(own.window_valid, own.tables);
     EXPECT_EQ(own.votes, own.tables);
@@ -310,7 +338,7 @@ TEST_F(TrainedDb, ExplainVoteAccountsForEveryVote) {
       if (g % 5 == 0) window[g].normal_bin = (window[g].normal_bin + 1) % kHashNormalBins;
       if (g % 11 == 0) window[g].valid = false;
     }
-    const VoteBreakdown b = ExplainVote(db_->tables, window, t.grid, vote);
+    const VoteBreakdown b = ExplainVote(db_->tables, window, t.grid, db_->hashing, vote);
     int counted = 0;
     for (const VoteCandidate& c : Vote(db_->tables, window, vote))
       if (c.template_id == i) counted = c.votes;
@@ -327,7 +355,7 @@ TEST_F(TrainedDb, ExplainVoteAccountsForEveryVote) {
 // the ranges, whether a bin lies inside one range, is cut by several, is scanned (at most
 // kScanBin ids) or searched (longer).
 TEST_F(TrainedDb, FilteredVoteCountsTheIdsOfTheAllowedRangesOnly) {
-  const HashingOptions vote = EveryVote();
+  const VoteOptions vote = EveryVote();
   const uint32_t n = db_->tables.num_templates();
   ASSERT_GT(n, 100u);
   const std::vector<uint16_t> object(n, 0);
@@ -368,7 +396,7 @@ TEST_F(TrainedDb, FilteredVoteCountsTheIdsOfTheAllowedRangesOnly) {
 }
 
 TEST_F(TrainedDb, VoteRespectsMinVotesAndMaxCandidates) {
-  HashingOptions vote;
+  VoteOptions vote;
   vote.min_votes = 3;
   vote.max_candidates = 5;
   const auto candidates = Vote(db_->tables, db_->templates[7].grid, vote);
@@ -409,7 +437,7 @@ TEST(Hashing, LargeBinsDoNotVote) {
     h.ids = bins[k];
   }
   const HashTables db(12, kDepthBins, tables, 100);
-  HashingOptions vote;
+  VoteOptions vote;
   vote.depth_probe_margin = 0;
   vote.min_votes = 1;
   auto votes = [&](double fraction) {
@@ -468,7 +496,7 @@ TEST(Hashing, TemplatesInManyTablesNeedMoreVotes) {
   const HashTables db(12, kDepthBins, tables, 2);
   ASSERT_EQ(db.tables_per_template()[0], kTables);
   ASSERT_EQ(db.tables_per_template()[1], 5);
-  HashingOptions vote;
+  VoteOptions vote;
   vote.depth_probe_margin = 0;
   vote.max_bin_fraction = 1.0;
   vote.min_votes = 3;
@@ -517,126 +545,6 @@ TEST_F(TrainedDb, EntropySelectionBeatsRandomTriplets) {
   for (const auto& s : selected) own_selected += TableEntropy(s, depth_bins, all);
   for (const auto& r : random) own_random += TableEntropy(r, depth_bins, all);
   EXPECT_GT(own_selected, own_random);
-}
-
-class DbFile : public TrainedDb {
- protected:
-  fs::path Path(const std::string& name) {
-    fs::create_directories(CASCADE_TEST_OUTPUT_DIR);
-    return fs::path(CASCADE_TEST_OUTPUT_DIR) / name;
-  }
-  static std::string Read(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  }
-  static void Write(const fs::path& p, const std::string& s) {
-    std::ofstream out(p, std::ios::binary | std::ios::trunc);
-    out << s;
-  }
-  static std::string LoadError(const fs::path& p) {
-    try {
-      LoadTemplateDb(p);
-    } catch (const InputError& e) {
-      return e.what();
-    }
-    return "";
-  }
-};
-
-TEST_F(DbFile, RoundTripIsIdentical) {
-  const fs::path path = Path("roundtrip.tdb");
-  SaveTemplateDb(path, *db_);
-  EXPECT_FALSE(fs::exists(path.string() + ".tmp." + std::to_string(::getpid())));
-  const TemplateDb loaded = LoadTemplateDb(path);
-  ASSERT_EQ(loaded.templates.size(), db_->templates.size());
-  for (size_t i = 0; i < loaded.templates.size(); ++i) {
-    ASSERT_TRUE(loaded.templates[i] == db_->templates[i]) << "template " << i;
-  }
-  EXPECT_TRUE(loaded.tables == db_->tables);
-  ASSERT_EQ(loaded.objects.size(), 1u);
-  EXPECT_EQ(loaded.objects[0].obj_id, db_->objects[0].obj_id);
-  EXPECT_EQ(loaded.objects[0].diameter, db_->objects[0].diameter);
-  EXPECT_EQ(loaded.objects[0].z_t, db_->objects[0].z_t);
-  EXPECT_EQ(loaded.objects[0].center, db_->objects[0].center);
-  EXPECT_EQ(loaded.objects[0].symmetric, db_->objects[0].symmetric);
-  EXPECT_EQ(loaded.objects[0].name, db_->objects[0].name);
-  EXPECT_EQ(loaded.camera.K, db_->camera.K);
-  EXPECT_EQ(loaded.theta_e, db_->theta_e);
-  EXPECT_EQ(loaded.training.viewpoints.azimuth_step, db_->training.viewpoints.azimuth_step);
-  EXPECT_EQ(loaded.training.min_feature_spacing, db_->training.min_feature_spacing);
-  EXPECT_EQ(loaded.hashing.num_candidates, db_->hashing.num_candidates);
-  EXPECT_EQ(loaded.hashing.seed, db_->hashing.seed);
-  EXPECT_EQ(loaded.hashing.entry_depth_margin, db_->hashing.entry_depth_margin);
-  EXPECT_EQ(loaded.hashing.entry_normal_margin, db_->hashing.entry_normal_margin);
-  EXPECT_EQ(loaded.templates[3].grid[70].normal_turn, db_->templates[3].grid[70].normal_turn);
-  EXPECT_TRUE(TrainedWith(loaded, db_->training, db_->hashing));
-  HashingOptions other = db_->hashing;
-  other.min_votes = 5;  // a detection field: same DB
-  EXPECT_TRUE(TrainedWith(loaded, db_->training, other));
-  other.entry_normal_margin = 0;
-  EXPECT_FALSE(TrainedWith(loaded, db_->training, other));
-  TrainingOptions batched = db_->training;
-  batched.batch_size = 7;  // renders in other batches: same DB
-  EXPECT_TRUE(TrainedWith(loaded, batched, db_->hashing));
-  TrainingOptions coarser = db_->training;
-  coarser.grid_size = 10;
-  EXPECT_FALSE(TrainedWith(loaded, coarser, db_->hashing));
-  // Saving the loaded DB gives the same bytes.
-  const fs::path again = Path("roundtrip2.tdb");
-  SaveTemplateDb(again, loaded);
-  EXPECT_EQ(Read(path), Read(again));
-  // Without masks: everything else is kept.
-  const TemplateDb light = LoadTemplateDb(path, false);
-  EXPECT_TRUE(light.templates[3].mask.empty());
-  EXPECT_EQ(light.templates[3].area, db_->templates[3].area);
-  EXPECT_TRUE(light.tables == db_->tables);
-}
-
-TEST_F(DbFile, DamagedFilesAreRefusedWithTheirOwnMessage) {
-  const fs::path good = Path("good.tdb");
-  SaveTemplateDb(good, *db_);
-  const std::string bytes = Read(good);
-
-  const fs::path truncated = Path("truncated.tdb");
-  Write(truncated, bytes.substr(0, bytes.size() / 2));
-  const std::string e1 = LoadError(truncated);
-  EXPECT_NE(e1.find("truncated"), std::string::npos) << e1;
-  EXPECT_NE(e1.find(truncated.string()), std::string::npos) << e1;
-  Write(truncated, bytes.substr(0, 12));
-  EXPECT_NE(LoadError(truncated).find("truncated"), std::string::npos);
-
-  const fs::path corrupted = Path("corrupted.tdb");
-  std::string flipped = bytes;
-  flipped[bytes.size() / 2] ^= 0x20;
-  Write(corrupted, flipped);
-  const std::string e2 = LoadError(corrupted);
-  EXPECT_NE(e2.find("corrupted"), std::string::npos) << e2;
-  EXPECT_NE(e2.find("checksum"), std::string::npos) << e2;
-  EXPECT_NE(e2.find(corrupted.string()), std::string::npos) << e2;
-
-  const fs::path foreign = Path("foreign.tdb");
-  Write(foreign, "ply\nformat binary_little_endian 1.0\nelement vertex 3\n" + bytes);
-  const std::string e3 = LoadError(foreign);
-  EXPECT_NE(e3.find("not a template DB"), std::string::npos) << e3;
-  EXPECT_NE(e3.find(foreign.string()), std::string::npos) << e3;
-
-  const fs::path version = Path("version.tdb");
-  std::string other = bytes;
-  other[8] = static_cast<char>(kTemplateDbVersion + 1);
-  Write(version, other);
-  const std::string e4 = LoadError(version);
-  EXPECT_NE(e4.find("format version " + std::to_string(kTemplateDbVersion + 1)), std::string::npos)
-      << e4;
-  EXPECT_NE(e4.find(version.string()), std::string::npos) << e4;
-
-  const std::string e5 = LoadError(Path("does_not_exist.tdb"));
-  EXPECT_NE(e5.find("cannot open"), std::string::npos) << e5;
-
-  // Five different messages.
-  std::set<std::string> kinds;
-  for (const std::string& e : {e1, e2, e3, e4, e5}) kinds.insert(e.substr(e.find(": ")));
-  EXPECT_EQ(kinds.size(), 5u);
-  EXPECT_NO_THROW(LoadTemplateDb(good));
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
 cascade_add_test(pipeline_test SOURCES pipeline_test.cc
-  DEPS cascade_pipeline cascade_synth cascade_hashing cascade_templates)
+  DEPS cascade_pipeline cascade_synth cascade_templatedb cascade_templates)
 cascade_add_test(pyramid_candidates_test SOURCES pyramid_candidates_test.cc
-  DEPS cascade_pipeline cascade_synth cascade_hashing cascade_pyramid cascade_render)
+  DEPS cascade_pipeline cascade_synth cascade_templatedb cascade_pyramid cascade_render)

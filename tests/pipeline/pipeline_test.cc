@@ -8,8 +8,8 @@
 #include <memory>
 
 #include "core/errors.h"
-#include "hashing/hashing.h"
 #include "synth/synth.h"
+#include "templatedb/templatedb.h"
 
 namespace cascade {
 namespace {
@@ -127,7 +127,7 @@ TEST_F(PipelineTest, OptionsDefaultsPassAndBadValuesFail) {
   ASSERT_GT(BracketDb()->hashing.entry_normal_margin, 0);
   for (int which = 0; which < 2; ++which) {
     DetectorOptions probe;
-    (which == 0 ? probe.normal_probe_margin : probe.depth_probe_margin) = 0.1;
+    (which == 0 ? probe.vote.normal_probe_margin : probe.vote.depth_probe_margin) = 0.1;
     EXPECT_NO_THROW(probe.Check());
     try {
       Detector(BracketDb(), {}, probe);

@@ -5,11 +5,11 @@
 #include <memory>
 
 #include "core/errors.h"
-#include "hashing/hashing.h"
 #include "pipeline/pipeline.h"
 #include "pyramid/pyramid.h"
 #include "render/render.h"
 #include "synth/synth.h"
+#include "templatedb/templatedb.h"
 
 namespace cascade {
 namespace {

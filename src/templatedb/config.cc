@@ -1,7 +1,8 @@
-// Reading TrainingOptions and HashingOptions from a YAML configuration.
-#include "core/errors.h"
-#include "hashing/hashing.h"
+// Reading TrainingOptions and HashingOptions (the trained settings) from a YAML configuration.
 #include "io/config.h"
+
+#include "core/errors.h"
+#include "templatedb/templatedb.h"
 
 namespace cascade {
 
@@ -27,7 +28,8 @@ void ApplyConfig(const Config& config, TrainingOptions* t, HashingOptions* h) {
   const ConfigSection v = s.Section("viewpoints");
   std::string sampler;
   v.Get("sampler", &sampler);
-  if (!sampler.empty()) t->viewpoints.sampler = ParseViewSampler(sampler, config.name() + ": " + v.Path("sampler"));
+  if (!sampler.empty())
+    t->viewpoints.sampler = ParseViewSampler(sampler, config.name() + ": " + v.Path("sampler"));
   v.GetDegrees("azimuth_step_deg", &t->viewpoints.azimuth_step);
   v.GetDegrees("elevation_min_deg", &t->viewpoints.elevation_min);
   v.GetDegrees("elevation_max_deg", &t->viewpoints.elevation_max);
@@ -50,8 +52,6 @@ void ApplyConfig(const Config& config, TrainingOptions* t, HashingOptions* h) {
   hs.Get("selection_templates", &h->selection_templates);
   hs.Get("saturation_bits", &h->saturation_bits);
   hs.Get("seed", &h->seed);
-  hs.Get("min_votes", &h->min_votes);
-  hs.Get("max_candidates", &h->max_candidates);
   hs.Get("entry_depth_margin", &h->entry_depth_margin);
   hs.GetDegrees("entry_normal_margin_deg", &h->entry_normal_margin);
 }

@@ -1,14 +1,13 @@
+// The template DB file: its payload, in the container of core/binary_io.h.
 #include <sys/mman.h>
 
+#include <algorithm>
 #include <cstring>
 #include <limits>
-#include <opencv2/imgproc.hpp>
 
 #include "core/binary_io.h"
 #include "core/errors.h"
-#include "core/progress.h"
-#include "hashing/hashing.h"
-#include "render/render.h"
+#include "templatedb/templatedb.h"
 
 namespace cascade {
 namespace fs = std::filesystem;
@@ -76,8 +75,6 @@ void WriteOptions(Writer& w, const HashingOptions& o) {
   }
   w.Pod<double>(o.saturation_bits);
   w.Pod<uint32_t>(o.seed);
-  w.Pod<int32_t>(o.min_votes);
-  w.Pod<int32_t>(o.max_candidates);
   w.Pod<double>(o.entry_depth_margin);
   w.Pod<double>(o.entry_normal_margin);
 }
@@ -89,8 +86,6 @@ HashingOptions ReadHashingOptions(Reader& r) {
   }
   o.saturation_bits = r.Pod<double>();
   o.seed = r.Pod<uint32_t>();
-  o.min_votes = r.Pod<int32_t>();
-  o.max_candidates = r.Pod<int32_t>();
   o.entry_depth_margin = r.Pod<double>();
   o.entry_normal_margin = r.Pod<double>();
   return o;
@@ -274,16 +269,13 @@ const ObjectEntry* TemplateDb::FindObject(int obj_id) const {
 
 bool TrainedWith(const TemplateDb& db, const TrainingOptions& training,
                  const HashingOptions& hashing) {
-  HashingOptions wanted = hashing;
-  wanted.min_votes = db.hashing.min_votes;
-  wanted.max_candidates = db.hashing.max_candidates;
   TrainingOptions wanted_training = training;
   wanted_training.batch_size = db.training.batch_size;  // renders in other batches, same DB
   Writer a, b;
   WriteOptions(a, db.training);
   WriteOptions(a, db.hashing);
   WriteOptions(b, wanted_training);
-  WriteOptions(b, wanted);
+  WriteOptions(b, hashing);
   return a.buffer() == b.buffer();
 }
 
@@ -384,58 +376,6 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
   }
   if (!r.AtEnd()) r.Fail("unread bytes at the end of the payload");
   db.tables = HashTables(grid_size, depth_bins, std::move(tables), table_templates);
-  return db;
-}
-
-TemplateDb TrainTemplateDb(const std::vector<ObjectModel>& models, const Camera& camera,
-                           const TrainingOptions& training, const HashingOptions& hashing,
-                           const std::function<void(size_t)>& progress, TrainReport* report) {
-  training.Check();
-  hashing.Check();
-  camera.Check("training camera");
-  CASCADE_INPUT_CHECK(!models.empty(), "train: no object models given");
-  TemplateDb db;
-  db.training = training;
-  db.hashing = hashing;
-  db.camera = camera;
-  double min_diameter = std::numeric_limits<double>::max();
-  for (const ObjectModel& m : models) min_diameter = std::min(min_diameter, m.diameter);
-  CASCADE_INPUT_CHECK(min_diameter > 0, "train: an object has diameter 0");
-  db.theta_e = training.depth_edge_fraction * min_diameter;
-
-  Renderer renderer;
-  TrainingTimes times;
-  for (const ObjectModel& m : models) {
-    const int index = renderer.AddModel(m);
-    std::vector<Template> templates =
-        TrainObjectTemplates(m, renderer, index, camera, training, db.theta_e, progress, &times);
-    ObjectEntry e;
-    e.obj_id = m.id;
-    e.name = m.name;
-    e.diameter = m.diameter;
-    e.z_t = templates.empty() ? 0.0 : templates.front().z_t;
-    e.bounding_radius = BoundingRadius(m);
-    e.center = m.box.Center();
-    e.symmetric = m.IsSymmetric();
-    e.first_template = static_cast<uint32_t>(db.templates.size());
-    e.num_templates = static_cast<uint32_t>(templates.size());
-    e.min_depth_edge_count = std::numeric_limits<int>::max();
-    for (const Template& t : templates) {
-      e.min_depth_edge_count = std::min(e.min_depth_edge_count, t.depth_edge_count);
-    }
-    if (templates.empty()) e.min_depth_edge_count = 0;
-    db.objects.push_back(e);
-    for (Template& t : templates) db.templates.push_back(std::move(t));
-  }
-  Timer hashing_timer;
-  HashingStats stats;
-  db.tables = BuildHashTables(db.templates, training.grid_size, hashing, &stats);
-  if (report) {
-    report->render_ms = times.render_ms;
-    report->features_ms = times.features_ms;
-    report->hashing_ms = hashing_timer.ElapsedMs();
-    report->hashing = stats;
-  }
   return db;
 }
 

@@ -1,4 +1,4 @@
-#include "hashing/hashing.h"
+#include "hashing/tables.h"
 
 #include <algorithm>
 #include <cmath>
@@ -92,32 +92,17 @@ void HashingOptions::Check() const {
                       "hashing.num_candidates must be >= hashing.num_tables (got "
                           << num_candidates << " < " << num_tables << ")");
   CASCADE_INPUT_CHECK(depth_bins >= 1 && depth_bins <= kMaxDepthBins,
-                      "hashing.depth_bins must be in [1, " << kMaxDepthBins << "] (got " << depth_bins
-                                                           << "; hash keys are 16-bit)");
+                      "hashing.depth_bins must be in [1, "
+                          << kMaxDepthBins << "] (got " << depth_bins << "; hash keys are 16-bit)");
   CASCADE_INPUT_CHECK(selection_templates >= 16, "hashing.selection_templates must be >= 16 (got "
                                                      << selection_templates << ")");
   CASCADE_INPUT_CHECK(saturation_bits >= 0, "hashing.saturation_bits must be >= 0");
-  CASCADE_INPUT_CHECK(min_votes >= 1, "hashing.min_votes must be >= 1 (got " << min_votes << ")");
-  CASCADE_INPUT_CHECK(max_candidates >= 1,
-                      "hashing.max_candidates must be >= 1 (got " << max_candidates << ")");
-  CASCADE_INPUT_CHECK(depth_probe_margin >= 0, "hashing.depth_probe_margin must be >= 0 mm (got "
-                                                   << depth_probe_margin << ")");
-  CASCADE_INPUT_CHECK(entry_depth_margin >= 0 && entry_depth_margin <= 100,
-                      "hashing.entry_depth_margin must be in [0, 100] mm (got "
-                          << entry_depth_margin << ")");
+  CASCADE_INPUT_CHECK(
+      entry_depth_margin >= 0 && entry_depth_margin <= 100,
+      "hashing.entry_depth_margin must be in [0, 100] mm (got " << entry_depth_margin << ")");
   CASCADE_INPUT_CHECK(entry_normal_margin >= 0 && entry_normal_margin < M_PI / 8,
                       "hashing.entry_normal_margin_deg must be in [0, 22.5) degrees (got "
                           << entry_normal_margin * 180 / M_PI << ")");
-  CASCADE_INPUT_CHECK(depth_probe_margin == 0 || entry_depth_margin == 0,
-                      "hashing.depth_probe_margin must be 0 with a template DB trained with "
-                      "multi-entry depths (entry_depth_margin "
-                          << entry_depth_margin << " mm): a template would get two votes from one "
-                          "table");
-  CASCADE_INPUT_CHECK(
-      max_bin_fraction > 0 && max_bin_fraction <= 1,
-      "hashing.max_bin_fraction must be in (0, 1] (got " << max_bin_fraction << ")");
-  CASCADE_INPUT_CHECK(votes_per_table >= 0 && votes_per_table <= 1,
-                      "hashing.votes_per_table must be in [0, 1] (got " << votes_per_table << ")");
 }
 
 HashTables::HashTables(int grid_size, int depth_bins, std::vector<HashTable> tables,
@@ -380,10 +365,6 @@ std::vector<TableSpec> SelectTables(const std::vector<TableSpec>& candidates, in
   return selected;
 }
 
-namespace {
-
-// The depth bins a window probes for a relative depth: its own and, within `margin` (mm) of a
-// boundary, the neighbouring one. Returns their number (1-3) in out[].
 int DepthProbes(const std::vector<float>& bounds, float value, float margin, int* out) {
   const int q = DepthBin(bounds, value);
   int n = 0;
@@ -395,9 +376,6 @@ int DepthProbes(const std::vector<float>& bounds, float value, float margin, int
   return n;
 }
 
-// The keys of three grid points in a table, each point's normal in its bin or (when valid) its
-// alternative bin and each relative depth in its DepthProbes bins; distinct, in keys[]
-// (kMaxKeysPerTable room). Returns their number.
 int NeighbourKeys(const TableSpec& spec, int depth_bins, const GridSample& a, const GridSample& b,
                   const GridSample& c, const uint8_t alt[3], float depth_margin, uint16_t* keys) {
   int q2[3], q3[3];
@@ -418,8 +396,6 @@ int NeighbourKeys(const TableSpec& spec, int depth_bins, const GridSample& a, co
             keys[n++] = ComposeKey(depth_bins, q2[i2], q3[i3], na[ia], nb[ib], nc[ic]);
   return n;
 }
-
-}  // namespace
 
 int EntryKeys(const TableSpec& spec, int depth_bins, const GridSample* grid, double depth_margin,
               double normal_margin, uint16_t* keys) {
@@ -475,9 +451,8 @@ std::string HashingStats::Summary() const {
                 "table entropy %.2f bits, grouped joint entropy %.1f bits "
                 "(selection %.0f ms, fill %.0f ms)",
                 num_tables, num_templates, 100.0 * mean_valid_fraction, mean_bins_per_entry,
-                mean_nonempty_bins,
-                mean_bin_length, max_bin_length, mean_table_entropy, grouped_joint_entropy,
-                selection_ms, fill_ms);
+                mean_nonempty_bins, mean_bin_length, max_bin_length, mean_table_entropy,
+                grouped_joint_entropy, selection_ms, fill_ms);
   return buf;
 }
 
@@ -542,178 +517,6 @@ HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size
         GroupedJointEntropy(final_specs, options.depth_bins, subset, options.saturation_bits);
   }
   return tables;
-}
-
-int MinVotesFor(const HashingOptions& options, int tables_entered) {
-  return std::max(options.min_votes,
-                  static_cast<int>(std::lround(options.votes_per_table * tables_entered)));
-}
-
-std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<GridSample>& grid,
-                                const HashingOptions& options, VoteScratch* scratch,
-                                const VoteFilter* filter) {
-  CASCADE_CHECK(static_cast<int>(grid.size()) == tables.grid_size() * tables.grid_size(),
-                "Vote: grid has " << grid.size() << " samples");
-  VoteScratch local;
-  VoteScratch& s = scratch ? *scratch : local;
-  if (s.counts.size() != tables.num_templates()) s.counts.assign(tables.num_templates(), 0);
-  s.touched.clear();
-  const int depth_bins = tables.depth_bins();
-  const float margin = static_cast<float>(options.depth_probe_margin);
-  const size_t max_bin =
-      options.max_bin_fraction >= 1.0
-          ? tables.num_templates()
-          : std::max<size_t>(kMinCappedBin, static_cast<size_t>(options.max_bin_fraction *
-                                                                tables.num_templates()));
-  const std::pair<uint32_t, uint32_t>* ranges =
-      filter != nullptr && filter->num_ranges > 0 ? filter->ranges : nullptr;
-  const int num_ranges = ranges ? filter->num_ranges : 0;
-  // Counts the ids of one bin, only those in the allowed ranges when there are ranges.
-  auto count_bin = [&](const uint32_t* begin, const uint32_t* end) {
-    if (static_cast<size_t>(end - begin) > max_bin || begin == end) return;
-    if (ranges == nullptr ||
-        (num_ranges == 1 && *begin >= ranges[0].first && end[-1] < ranges[0].second)) {
-      for (const uint32_t* p = begin; p < end; ++p)
-        if (s.counts[*p]++ == 0) s.touched.push_back(*p);
-      return;
-    }
-    const uint32_t* p = begin;
-    for (int r = 0; r < num_ranges && p < end; ++r) {
-      // Short bins are scanned (sequential reads), long ones searched.
-      if (end - p > kScanBin) {
-        p = std::lower_bound(p, end, ranges[r].first);
-      } else {
-        while (p < end && *p < ranges[r].first) ++p;
-      }
-      for (; p < end && *p < ranges[r].second; ++p)
-        if (s.counts[*p]++ == 0) s.touched.push_back(*p);
-    }
-  };
-  // Without multi-probe (no depth margin, no alternative normal bins) each table has one key.
-  bool single_probe = margin == 0;
-  for (const GridSample& g : grid) single_probe &= !g.valid || g.alt_normal_bin >= kHashNormalBins;
-  const std::vector<HashTable>& all_tables = tables.tables();
-  if (single_probe) {  // the default with multi-entry tables: the paper's one key per table
-    // Three passes so that the memory reads of the tables overlap: the keys (prefetching their
-    // bin offsets), the bins (prefetching their first ids), then the counting.
-    const size_t n = all_tables.size();
-    s.keys.resize(n);
-    s.bins.resize(n);
-    for (size_t t = 0; t < n; ++t) {
-      const uint16_t key = HashKey(all_tables[t].spec, depth_bins, grid.data());
-      s.keys[t] = key;
-      if (key != kInvalidKey) __builtin_prefetch(all_tables[t].offsets.data() + key);
-    }
-    for (size_t t = 0; t < n; ++t) {
-      const uint16_t key = s.keys[t];
-      if (key == kInvalidKey) {
-        s.bins[t] = {0, 0};
-        continue;
-      }
-      const HashTable& table = all_tables[t];
-      s.bins[t] = {table.offsets[key], table.offsets[key + 1]};
-      __builtin_prefetch(table.ids.data() + s.bins[t].first);
-    }
-    for (size_t t = 0; t < n; ++t) {
-      const uint32_t* ids = all_tables[t].ids.data();
-      count_bin(ids + s.bins[t].first, ids + s.bins[t].second);
-    }
-  } else {
-    for (const HashTable& table : all_tables) {
-      const GridSample& a = grid[table.spec.points[0]];
-      const GridSample& b = grid[table.spec.points[1]];
-      const GridSample& c = grid[table.spec.points[2]];
-      if (!a.valid || !b.valid || !c.valid) continue;
-      uint16_t keys[kMaxKeysPerTable];
-      const uint8_t alt[3] = {a.alt_normal_bin, b.alt_normal_bin, c.alt_normal_bin};
-      const int num_keys = NeighbourKeys(table.spec, depth_bins, a, b, c, alt, margin, keys);
-      for (int i = 0; i < num_keys; ++i)
-        count_bin(table.ids.data() + table.offsets[keys[i]],
-                  table.ids.data() + table.offsets[keys[i] + 1]);
-    }
-  }
-  std::vector<VoteCandidate> out;
-  const bool filtered = filter != nullptr && filter->template_object && filter->object_allowed;
-  const std::vector<uint16_t>& entered = tables.tables_per_template();
-  for (uint32_t id : s.touched) {
-    // MinVotesFor >= min_votes: most touched templates have fewer and need no rounding.
-    if (s.counts[id] >= options.min_votes && s.counts[id] >= MinVotesFor(options, entered[id]) &&
-        (!filtered || filter->object_allowed[filter->template_object[id]]))
-      out.push_back({id, s.counts[id]});
-    s.counts[id] = 0;
-  }
-  auto better = [](const VoteCandidate& a, const VoteCandidate& b) {
-    return a.votes != b.votes ? a.votes > b.votes : a.template_id < b.template_id;
-  };
-  if (static_cast<int>(out.size()) > options.max_candidates) {
-    std::partial_sort(out.begin(), out.begin() + options.max_candidates, out.end(), better);
-    out.resize(options.max_candidates);
-  } else {
-    std::sort(out.begin(), out.end(), better);
-  }
-  return out;
-}
-
-VoteBreakdown& VoteBreakdown::operator+=(const VoteBreakdown& o) {
-  tables += o.tables;
-  window_valid += o.window_valid;
-  depth2_misses += o.depth2_misses;
-  depth3_misses += o.depth3_misses;
-  normal_misses += o.normal_misses;
-  votes += o.votes;
-  points += o.points;
-  point_normal_misses += o.point_normal_misses;
-  return *this;
-}
-
-VoteBreakdown ExplainVote(const HashTables& tables, const std::vector<GridSample>& window,
-                          const std::vector<GridSample>& templ, const HashingOptions& options) {
-  const size_t points = static_cast<size_t>(tables.grid_size()) * tables.grid_size();
-  CASCADE_CHECK(window.size() == points && templ.size() == points,
-                "ExplainVote: grids of " << window.size() << " and " << templ.size()
-                                         << " samples, expected " << points);
-  const float margin = static_cast<float>(options.depth_probe_margin);
-  const float entry_margin = static_cast<float>(options.entry_depth_margin);
-  VoteBreakdown out;
-  for (const HashTable& table : tables.tables()) {
-    const auto& p = table.spec.points;
-    const GridSample* t[3] = {&templ[p[0]], &templ[p[1]], &templ[p[2]]};
-    if (!t[0]->valid || !t[1]->valid || !t[2]->valid) continue;
-    ++out.tables;
-    const GridSample* w[3] = {&window[p[0]], &window[p[1]], &window[p[2]]};
-    if (!w[0]->valid || !w[1]->valid || !w[2]->valid) continue;
-    ++out.window_valid;
-    // The window's probed bins against the template's entered bins (multi-probe, multi-entry).
-    auto depth_agrees = [&](const std::vector<float>& bounds, int k) {
-      int probes[3], entries[3];
-      const int n = DepthProbes(bounds, w[k]->depth - w[0]->depth, margin, probes);
-      const int m = DepthProbes(bounds, t[k]->depth - t[0]->depth, entry_margin, entries);
-      for (int i = 0; i < m; ++i)
-        if (std::find(probes, probes + n, entries[i]) != probes + n) return true;
-      return false;
-    };
-    const bool d2 = depth_agrees(table.spec.bounds2, 1);
-    const bool d3 = depth_agrees(table.spec.bounds3, 2);
-    bool normals = true;
-    for (int k = 0; k < 3; ++k) {
-      ++out.points;
-      const uint8_t entered[2] = {
-          t[k]->normal_bin,
-          NeighbourBinOfTurn(t[k]->normal_bin, t[k]->normal_turn, options.entry_normal_margin)};
-      bool agrees = false;
-      for (uint8_t bin : entered)
-        agrees |= bin < kHashNormalBins && (bin == w[k]->normal_bin || bin == w[k]->alt_normal_bin);
-      if (!agrees) {
-        ++out.point_normal_misses;
-        normals = false;
-      }
-    }
-    out.depth2_misses += !d2;
-    out.depth3_misses += !d3;
-    out.normal_misses += !normals;
-    out.votes += d2 && d3 && normals;
-  }
-  return out;
 }
 
 }  // namespace cascade

@@ -1,0 +1,120 @@
+// The hashing vote of hypothesis generation (Hodan et al. 2015, Sec. III-B): a sliding window's
+// grid is hashed into every table (hashing/tables.h) and the templates in the probed bins collect
+// one vote per table; those with at least v votes, at most N of them, become the candidates of
+// verification. VoteOptions holds the detection-time settings (the DB does not store them).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+#include "hashing/tables.h"
+
+namespace cascade {
+
+struct VoteOptions {
+  // At least `min_votes` votes (v), at most `max_candidates` (N) per window (paper: 3 and 100).
+  int min_votes = 3;
+  int max_candidates = 100;
+  // Multi-probe voting (not in the paper): scene normals within normal_probe_margin (rad) of a
+  // normal-bin boundary also probe the neighbouring bin (the scene's GridSample::alt_normal_bin),
+  // relative depths within depth_probe_margin (mm) of a depth-bin boundary the neighbouring depth
+  // bin. A template then still gets at most one vote per table as long as no part of the key has
+  // both an entry (HashingOptions::entry_*) and a probe margin; CheckProbeMargins refuses that.
+  // 0 and 0 = the paper's single probe.
+  double normal_probe_margin = 0.0;  // rad, below 22.5 degrees
+  double depth_probe_margin = 0.0;   // mm
+  // Uninformative bins (not in the paper): a probed bin that holds more than this fraction of all
+  // templates is skipped. Its key is one that many views share, so its votes are mostly chance
+  // agreements, and it costs the most to count. Bins of up to kMinCappedBin templates always vote
+  // (in a small DB every bin is informative). 1 = off (the paper).
+  double max_bin_fraction = 0.005;
+  // Vote threshold per template (not in the paper): a template entered in n of the tables needs
+  // max(min_votes, round(votes_per_table * n)) votes. Templates differ widely in n (a thin part's
+  // views are valid in few triplets, a bulky one's in most), and the chance agreements a wrong
+  // template collects grow with n, so one fixed v either lets bulky views flood the N slots or
+  // loses thin ones. 0 = the paper's fixed v.
+  double votes_per_table = 0.07;
+  // Depth gate before voting (test I moved to the window; not in the paper): at scale s an object
+  // centred in the window lies at Z_e = Z_t / s within the factor sqrt f of test I, so its surface
+  // at the window's centre is within its bounding radius R of that band. A window votes only for
+  // the objects for which the median depth of the central grid points (the middle half of the grid
+  // in each direction) lies in [Z_e / sqrt f - g R, Z_e sqrt f + g R], g = depth_gate; windows with
+  // no such object are skipped. Applied by the Detector. 0 = off (every window votes).
+  double depth_gate = 1.0;
+
+  // Throws InputError naming the config key (hashing.min_votes, ...) of a value out of range.
+  void Check() const;
+};
+
+// Throws InputError unless `vote` can run on tables trained with `trained`: a probe margin on a
+// part of the key (depths, normals) that the tables have multi-entered would give a template two
+// votes from one table.
+void CheckProbeMargins(const VoteOptions& vote, const HashingOptions& trained);
+
+constexpr size_t kMinCappedBin = 16;  // see VoteOptions::max_bin_fraction
+// Vote scans bins of at most this many ids for an allowed id range and searches longer ones.
+constexpr ptrdiff_t kScanBin = 32;
+
+struct VoteCandidate {
+  uint32_t template_id = 0;
+  int votes = 0;
+};
+
+// Reusable buffers of Vote (one per thread).
+struct VoteScratch {
+  std::vector<uint16_t> counts;
+  std::vector<uint32_t> touched;
+  std::vector<uint16_t> keys;                       // per table
+  std::vector<std::pair<uint32_t, uint32_t>> bins;  // per table: its probed bin's id range
+};
+
+// Restricts a vote to some objects. Template t may be returned only when
+// object_allowed[template_object[t]] is non-zero. With `ranges` (template id ranges [first, end)
+// of the allowed objects, ascending and disjoint), only those ids of each probed bin are counted
+// at all (ids in a bin are ascending: a bin inside the one range is counted whole, otherwise each
+// range is found by a scan in short bins, by binary search in long ones): the vote then costs in
+// proportion to the templates of the allowed objects, not to all templates. All arrays are owned
+// by the caller.
+struct VoteFilter {
+  const uint16_t* template_object = nullptr;  // per template: its object's index
+  const uint8_t* object_allowed = nullptr;    // per object index
+  const std::pair<uint32_t, uint32_t>* ranges = nullptr;
+  int num_ranges = 0;
+};
+
+// The votes a template entered in `tables_entered` tables needs (see votes_per_table).
+int MinVotesFor(const VoteOptions& options, int tables_entered);
+
+// Hashes a window's grid samples (grid_size^2, row-major) into every table, probing the
+// neighbouring bins of options.depth_probe_margin and of the grid's alt_normal_bin, and returns
+// up to options.max_candidates templates with at least MinVotesFor(options, tables it is in)
+// votes, most votes first (ties: lower id first); with a filter, only templates of allowed
+// objects compete.
+std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<GridSample>& grid,
+                                const VoteOptions& options, VoteScratch* scratch = nullptr,
+                                const VoteFilter* filter = nullptr);
+
+// Why a template gets the votes it gets from a window: per table, the outcome of comparing the
+// window's probed keys with the template's key. Counts over the tables; `tables` >= window_valid
+// >= votes, and votes equals the votes Vote counts for the template (before the bin cap and the
+// threshold). A table where the window's key differs can miss in several parts at once.
+struct VoteBreakdown {
+  int tables = 0;         // tables the template is entered in
+  int window_valid = 0;   // of those, tables whose three window points are valid
+  int depth2_misses = 0;  // of those: d2 - d1 probes none of the template's entered depth bins
+  int depth3_misses = 0;  // d3 - d1 likewise
+  int normal_misses = 0;  // some point's probed normal bins miss the template's entered ones
+  int votes = 0;          // one of the template's keys is among the probed keys
+  int points = 0;         // grid points of the window_valid tables (3 each)
+  int point_normal_misses = 0;  // of them, probed and entered normal bins disjoint
+
+  VoteBreakdown& operator+=(const VoteBreakdown& o);
+};
+// `trained`: the tables' training settings (the entry margins say which bins hold the template).
+VoteBreakdown ExplainVote(const HashTables& tables, const std::vector<GridSample>& window,
+                          const std::vector<GridSample>& templ, const HashingOptions& trained,
+                          const VoteOptions& options);
+
+}  // namespace cascade

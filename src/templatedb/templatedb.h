@@ -1,0 +1,92 @@
+// The template DB (Hodan et al. 2015, Sec. III-A and III-B): the templates of every object,
+// rendered for one camera, with the hash tables built over all of them, and the settings they
+// were trained with. Training (TrainTemplateDb), its binary file (SaveTemplateDb /
+// LoadTemplateDb) and the check whether a DB was trained with given settings (TrainedWith).
+//
+// File layout (little-endian, core/binary_io.h): magic "CSCDTDB\0" (8 bytes), uint32 format
+// version, uint32 0, uint64 payload size, payload, uint64 FNV-1a (64-bit) checksum of the
+// payload. The payload holds the training and hashing options, the camera, theta_e, the objects,
+// the templates (masks run-length encoded) and the hash tables. Written to a temporary file and
+// renamed.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/object_model.h"
+#include "hashing/tables.h"
+#include "templates/templates.h"
+
+namespace cascade {
+
+// Version 3: the voting fields (min_votes, max_candidates) are no longer stored.
+constexpr uint32_t kTemplateDbVersion = 3;
+
+struct ObjectEntry {
+  int obj_id = 0;
+  std::string name;
+  double diameter = 0.0;                             // mm
+  double z_t = 0.0;                                  // training distance, mm
+  double bounding_radius = 0.0;                      // mm, around the bounding-box centre
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();  // bounding-box centre, model frame, mm
+  bool symmetric = false;
+  uint32_t first_template = 0;  // templates [first, first + count) in TemplateDb::templates
+  uint32_t num_templates = 0;
+  int min_depth_edge_count = 0;
+};
+
+struct TemplateDb {
+  TrainingOptions training;
+  HashingOptions hashing;
+  Camera camera;         // the test camera the templates were rendered for
+  double theta_e = 0.0;  // depth-edge threshold used for the templates, mm
+  std::vector<ObjectEntry> objects;
+  std::vector<Template> templates;
+  HashTables tables;
+
+  // Least depth-edge count over all templates (the pre-filter's reference).
+  int MinDepthEdgeCount() const;
+  const ObjectEntry* FindObject(int obj_id) const;
+};
+
+void SaveTemplateDb(const std::filesystem::path& path, const TemplateDb& db);
+// Throws InputError naming the file when it is missing, not a template DB (magic), from
+// another format version, truncated or corrupted (checksum). with_masks = false skips
+// decoding the template masks (Template::mask stays empty; area and mask_box are kept).
+TemplateDb LoadTemplateDb(const std::filesystem::path& path, bool with_masks = true);
+// Whether `db` was trained with these options: every field the DB stores, except the render
+// batch size (which does not change what is trained).
+bool TrainedWith(const TemplateDb& db, const TrainingOptions& training,
+                 const HashingOptions& hashing);
+
+class Config;
+
+// "grid" or "icosphere"; throws InputError naming `where` otherwise.
+ViewSampler ParseViewSampler(const std::string& name, const std::string& where);
+// Reads the `training` (with its `viewpoints`, `normals` and `gradients` subsections) and
+// `hashing` sections of a configuration: keys are the Options fields, angles with a _deg
+// suffix in degrees. Absent keys keep their values. The hashing section's detection-time keys
+// (min_votes, ...) are read into DetectorOptions::vote (pipeline/pipeline.h).
+void ApplyConfig(const Config& config, TrainingOptions* training, HashingOptions* hashing);
+
+struct TrainReport {
+  double render_ms = 0.0;
+  double features_ms = 0.0;
+  double hashing_ms = 0.0;
+  HashingStats hashing;
+};
+
+// Trains templates of every model (rendered for `camera`) and builds the hash tables over
+// all of them. theta_e = training.depth_edge_fraction * smallest diameter. `progress` gets
+// the number of templates finished (total: models x viewpoints).
+TemplateDb TrainTemplateDb(const std::vector<ObjectModel>& models, const Camera& camera,
+                           const TrainingOptions& training, const HashingOptions& hashing,
+                           const std::function<void(size_t)>& progress = {},
+                           TrainReport* report = nullptr);
+
+}  // namespace cascade

@@ -1,0 +1,64 @@
+// Training of the template DB: the templates of every object, then the hash tables over all.
+#include <algorithm>
+#include <limits>
+
+#include "core/errors.h"
+#include "core/progress.h"
+#include "render/render.h"
+#include "templatedb/templatedb.h"
+
+namespace cascade {
+
+TemplateDb TrainTemplateDb(const std::vector<ObjectModel>& models, const Camera& camera,
+                           const TrainingOptions& training, const HashingOptions& hashing,
+                           const std::function<void(size_t)>& progress, TrainReport* report) {
+  training.Check();
+  hashing.Check();
+  camera.Check("training camera");
+  CASCADE_INPUT_CHECK(!models.empty(), "train: no object models given");
+  TemplateDb db;
+  db.training = training;
+  db.hashing = hashing;
+  db.camera = camera;
+  double min_diameter = std::numeric_limits<double>::max();
+  for (const ObjectModel& m : models) min_diameter = std::min(min_diameter, m.diameter);
+  CASCADE_INPUT_CHECK(min_diameter > 0, "train: an object has diameter 0");
+  db.theta_e = training.depth_edge_fraction * min_diameter;
+
+  Renderer renderer;
+  TrainingTimes times;
+  for (const ObjectModel& m : models) {
+    const int index = renderer.AddModel(m);
+    std::vector<Template> templates =
+        TrainObjectTemplates(m, renderer, index, camera, training, db.theta_e, progress, &times);
+    ObjectEntry e;
+    e.obj_id = m.id;
+    e.name = m.name;
+    e.diameter = m.diameter;
+    e.z_t = templates.empty() ? 0.0 : templates.front().z_t;
+    e.bounding_radius = BoundingRadius(m);
+    e.center = m.box.Center();
+    e.symmetric = m.IsSymmetric();
+    e.first_template = static_cast<uint32_t>(db.templates.size());
+    e.num_templates = static_cast<uint32_t>(templates.size());
+    e.min_depth_edge_count = std::numeric_limits<int>::max();
+    for (const Template& t : templates) {
+      e.min_depth_edge_count = std::min(e.min_depth_edge_count, t.depth_edge_count);
+    }
+    if (templates.empty()) e.min_depth_edge_count = 0;
+    db.objects.push_back(e);
+    for (Template& t : templates) db.templates.push_back(std::move(t));
+  }
+  Timer hashing_timer;
+  HashingStats stats;
+  db.tables = BuildHashTables(db.templates, training.grid_size, hashing, &stats);
+  if (report) {
+    report->render_ms = times.render_ms;
+    report->features_ms = times.features_ms;
+    report->hashing_ms = hashing_timer.ElapsedMs();
+    report->hashing = stats;
+  }
+  return db;
+}
+
+}  // namespace cascade

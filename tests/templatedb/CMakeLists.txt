@@ -1,0 +1,2 @@
+cascade_add_test(templatedb_test SOURCES templatedb_test.cc
+  DEPS cascade_templatedb cascade_pyramid cascade_templates cascade_render)

@@ -1,0 +1,170 @@
+// The template DB file (templatedb/templatedb.h): round trip, TrainedWith, and the refusal of
+// damaged, foreign and old files.
+#include "templatedb/templatedb.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "core/errors.h"
+#include "pyramid/pyramid.h"
+#include "support/trained_db.h"
+
+namespace cascade {
+namespace {
+
+namespace fs = std::filesystem;
+
+class DbFile : public testing::TrainedDb {
+ protected:
+  fs::path Path(const std::string& name) {
+    fs::create_directories(CASCADE_TEST_OUTPUT_DIR);
+    return fs::path(CASCADE_TEST_OUTPUT_DIR) / name;
+  }
+  static std::string Read(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }
+  static void Write(const fs::path& p, const std::string& s) {
+    std::ofstream out(p, std::ios::binary | std::ios::trunc);
+    out << s;
+  }
+  static std::string LoadError(const fs::path& p) {
+    try {
+      LoadTemplateDb(p);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  }
+};
+
+TEST_F(DbFile, RoundTripIsIdentical) {
+  const fs::path path = Path("roundtrip.tdb");
+  SaveTemplateDb(path, *db_);
+  EXPECT_FALSE(fs::exists(path.string() + ".tmp." + std::to_string(::getpid())));
+  const TemplateDb loaded = LoadTemplateDb(path);
+  ASSERT_EQ(loaded.templates.size(), db_->templates.size());
+  for (size_t i = 0; i < loaded.templates.size(); ++i) {
+    ASSERT_TRUE(loaded.templates[i] == db_->templates[i]) << "template " << i;
+  }
+  EXPECT_TRUE(loaded.tables == db_->tables);
+  ASSERT_EQ(loaded.objects.size(), 1u);
+  EXPECT_EQ(loaded.objects[0].obj_id, db_->objects[0].obj_id);
+  EXPECT_EQ(loaded.objects[0].diameter, db_->objects[0].diameter);
+  EXPECT_EQ(loaded.objects[0].z_t, db_->objects[0].z_t);
+  EXPECT_EQ(loaded.objects[0].center, db_->objects[0].center);
+  EXPECT_EQ(loaded.objects[0].symmetric, db_->objects[0].symmetric);
+  EXPECT_EQ(loaded.objects[0].name, db_->objects[0].name);
+  EXPECT_EQ(loaded.camera.K, db_->camera.K);
+  EXPECT_EQ(loaded.theta_e, db_->theta_e);
+  EXPECT_EQ(loaded.training.viewpoints.azimuth_step, db_->training.viewpoints.azimuth_step);
+  EXPECT_EQ(loaded.training.min_feature_spacing, db_->training.min_feature_spacing);
+  EXPECT_EQ(loaded.hashing.num_candidates, db_->hashing.num_candidates);
+  EXPECT_EQ(loaded.hashing.seed, db_->hashing.seed);
+  EXPECT_EQ(loaded.hashing.entry_depth_margin, db_->hashing.entry_depth_margin);
+  EXPECT_EQ(loaded.hashing.entry_normal_margin, db_->hashing.entry_normal_margin);
+  EXPECT_EQ(loaded.templates[3].grid[70].normal_turn, db_->templates[3].grid[70].normal_turn);
+  EXPECT_TRUE(TrainedWith(loaded, db_->training, db_->hashing));
+  HashingOptions other = db_->hashing;
+  other.entry_normal_margin = 0;
+  EXPECT_FALSE(TrainedWith(loaded, db_->training, other));
+  TrainingOptions batched = db_->training;
+  batched.batch_size = 7;  // renders in other batches: same DB
+  EXPECT_TRUE(TrainedWith(loaded, batched, db_->hashing));
+  TrainingOptions coarser = db_->training;
+  coarser.grid_size = 10;
+  EXPECT_FALSE(TrainedWith(loaded, coarser, db_->hashing));
+  // Saving the loaded DB gives the same bytes.
+  const fs::path again = Path("roundtrip2.tdb");
+  SaveTemplateDb(again, loaded);
+  EXPECT_EQ(Read(path), Read(again));
+  // Without masks: everything else is kept.
+  const TemplateDb light = LoadTemplateDb(path, false);
+  EXPECT_TRUE(light.templates[3].mask.empty());
+  EXPECT_EQ(light.templates[3].area, db_->templates[3].area);
+  EXPECT_TRUE(light.tables == db_->tables);
+}
+
+TEST_F(DbFile, DamagedFilesAreRefusedWithTheirOwnMessage) {
+  const fs::path good = Path("good.tdb");
+  SaveTemplateDb(good, *db_);
+  const std::string bytes = Read(good);
+
+  const fs::path truncated = Path("truncated.tdb");
+  Write(truncated, bytes.substr(0, bytes.size() / 2));
+  const std::string e1 = LoadError(truncated);
+  EXPECT_NE(e1.find("truncated"), std::string::npos) << e1;
+  EXPECT_NE(e1.find(truncated.string()), std::string::npos) << e1;
+  Write(truncated, bytes.substr(0, 12));
+  EXPECT_NE(LoadError(truncated).find("truncated"), std::string::npos);
+
+  const fs::path corrupted = Path("corrupted.tdb");
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x20;
+  Write(corrupted, flipped);
+  const std::string e2 = LoadError(corrupted);
+  EXPECT_NE(e2.find("corrupted"), std::string::npos) << e2;
+  EXPECT_NE(e2.find("checksum"), std::string::npos) << e2;
+  EXPECT_NE(e2.find(corrupted.string()), std::string::npos) << e2;
+
+  const fs::path foreign = Path("foreign.tdb");
+  Write(foreign, "ply\nformat binary_little_endian 1.0\nelement vertex 3\n" + bytes);
+  const std::string e3 = LoadError(foreign);
+  EXPECT_NE(e3.find("not a template DB"), std::string::npos) << e3;
+  EXPECT_NE(e3.find(foreign.string()), std::string::npos) << e3;
+
+  const fs::path version = Path("version.tdb");
+  std::string other = bytes;
+  other[8] = static_cast<char>(kTemplateDbVersion + 1);
+  Write(version, other);
+  const std::string e4 = LoadError(version);
+  EXPECT_NE(e4.find("format version " + std::to_string(kTemplateDbVersion + 1)), std::string::npos)
+      << e4;
+  EXPECT_NE(e4.find(version.string()), std::string::npos) << e4;
+
+  const std::string e5 = LoadError(Path("does_not_exist.tdb"));
+  EXPECT_NE(e5.find("cannot open"), std::string::npos) << e5;
+
+  // A pyramid is not a template DB, nor a template DB a pyramid (the shared container checks the
+  // magic of each).
+  const fs::path pyramid_magic = Path("pyramid_magic.tdb");
+  Write(pyramid_magic, std::string("CSCDPYR\0", 8) + bytes.substr(8));
+  EXPECT_NE(LoadError(pyramid_magic).find("not a template DB"), std::string::npos);
+  try {
+    LoadTemplatePyramid(good);
+    ADD_FAILURE() << "template DB read as a pyramid";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a template pyramid"), std::string::npos) << e.what();
+  }
+
+  // Five different messages.
+  std::set<std::string> kinds;
+  for (const std::string& e : {e1, e2, e3, e4, e5}) kinds.insert(e.substr(e.find(": ")));
+  EXPECT_EQ(kinds.size(), 5u);
+  EXPECT_NO_THROW(LoadTemplateDb(good));
+}
+
+// A DB of format version 2 (which stored the voting fields) is refused with the version message,
+// before its payload is read.
+TEST_F(DbFile, Version2IsRefused) {
+  const fs::path path = Path("version2.tdb");
+  SaveTemplateDb(path, *db_);
+  std::string bytes = Read(path);
+  ASSERT_EQ(kTemplateDbVersion, 3u);
+  const uint32_t two = 2;
+  std::memcpy(&bytes[8], &two, 4);
+  Write(path, bytes);
+  const std::string e = LoadError(path);
+  EXPECT_NE(e.find(path.string() + ": template DB format version 2, this build reads version 3; "
+                                   "retrain it with `cascade train`"),
+            std::string::npos)
+      << e;
+}
+
+}  // namespace
+}  // namespace cascade
