@@ -34,7 +34,7 @@ training:                      # templates/templates.h TrainingOptions (paper Se
     magnitude_threshold: 20.0  # Sobel magnitude on 8-bit channels (a 1-level step reads 4)
     blur_size: 5               # Gaussian kernel before Sobel (0 = none)
 
-hashing:                       # hashing/hashing.h HashingOptions (paper Sec. III-B)
+hashing:                       # hashing/tables.h HashingOptions, vote.h VoteOptions (Sec. III-B)
   num_candidates: 5000         # m, random triplets generated (paper: 5000)
   num_tables: 100              # |H|, kept by greedy joint entropy (paper: 100)
   depth_bins: 5                # equal-frequency bins per relative depth, 1-11 (paper: 5)
