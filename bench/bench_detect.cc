@@ -67,22 +67,6 @@ struct Totals {
   int explained = 0;
 };
 
-void Add(StageStats* a, const StageStats& b) {
-  a->windows += b.windows;
-  a->after_prefilter += b.after_prefilter;
-  a->after_depth_gate += b.after_depth_gate;
-  a->candidates += b.candidates;
-  for (int i = 0; i < 6; ++i) a->failed[i] += b.failed[i];
-  a->verified += b.verified;
-  a->after_nms += b.after_nms;
-  a->features_ms += b.features_ms;
-  a->prefilter_ms += b.prefilter_ms;
-  a->hashing_ms += b.hashing_ms;
-  a->verify_ms += b.verify_ms;
-  a->nms_ms += b.nms_ms;
-  a->total_ms += b.total_ms;
-}
-
 void Print(const Totals& t) {
   const double n = std::max(1, t.frames);
   const StageStats& s = t.sum;
@@ -100,10 +84,10 @@ void Print(const Totals& t) {
       s.after_depth_gate / n, s.candidates / n,
       s.after_depth_gate ? static_cast<double>(s.candidates) / s.after_depth_gate : 0.0,
       s.verified / n, s.after_nms / n);
-  std::printf(
-      "%-26s rejected by test I %.0f  II %.0f  III %.0f  VI %.0f  IV %.0f  V %.0f (per frame)\n",
-      "", s.failed[0] / n, s.failed[1] / n, s.failed[2] / n, s.failed[5] / n, s.failed[3] / n,
-      s.failed[4] / n);
+  std::printf("%-26s rejected by test", "");
+  for (const VerifyTest test : kVerifyTestOrder)
+    std::printf(" %s %.0f", ToString(test), s.rejected[test] / n);
+  std::printf(" (per frame)\n");
   std::printf("%-26s recall %d/%d (%.1f %%), false detections %.2f/frame\n", "", t.found,
               t.instances, t.instances ? 100.0 * t.found / t.instances : 0.0,
               t.false_detections / n);
@@ -276,7 +260,7 @@ int main(int argc, char** argv) {
         const DetectionOutput out = detector.Detect(frame);
         t.cpu_ms += CpuMs() - cpu_start;
         ++t.frames;
-        Add(&t.sum, out.stats);
+        t.sum += out.stats;
         std::vector<bool> used(out.detections.size(), false);
         SceneFeatures scene;
         if (vote_diagnostics)

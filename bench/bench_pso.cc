@@ -93,11 +93,11 @@ int main(int argc, char** argv) {
     } else if (a == "--naive-every" && i + 1 < argc) {
       naive_every = std::atoi(argv[++i]);
     } else if (a == "--fast-particles" && i + 1 < argc) {
-      fast.particles = std::atoi(argv[++i]);
+      fast.swarm.particles = std::atoi(argv[++i]);
     } else if (a == "--fast-generations" && i + 1 < argc) {
-      fast.generations = std::atoi(argv[++i]);
+      fast.swarm.generations = std::atoi(argv[++i]);
     } else if (a == "--fast-stall" && i + 1 < argc) {
-      fast.stall_generations = std::atoi(argv[++i]);
+      fast.swarm.stall_generations = std::atoi(argv[++i]);
     } else if (a == "--fast-samples" && i + 1 < argc) {
       fast.grid_samples.clear();
       std::stringstream list(argv[++i]);
@@ -140,8 +140,7 @@ int main(int argc, char** argv) {
   const int plane = renderer.AddMesh(pso_testing::MakePlane(3000));
 
   PsoOptions naive;  // paper defaults: 100 x 100, stride 1, no early stop
-  PsoOptions fast_ceres = fast;
-  fast_ceres.polish.enabled = true;
+  PsoOptions fast_ceres = fast;  // refined with the polish
 
   Stats initial, s_naive, s_fast, s_ceres, s_fast_subset;
   s_fast_subset.name = "fast (naive's subset)";
@@ -202,7 +201,7 @@ int main(int argc, char** argv) {
     const RefineScene scene = PrepareRefineScene(det.frame, fast);
     prepare_ms += prep.ElapsedMs();
     record(initial, det.initial, nullptr);
-    naive.seed = fast.seed = fast_ceres.seed = k;
+    naive.swarm.seed = fast.swarm.seed = fast_ceres.swarm.seed = k;
     if (!skip_naive && k % naive_every == 0) {
       const double c0 = CpuMs();
       const RefineResult r = RefinePose(scene, renderer, index[m], model, det.initial, naive);
@@ -215,7 +214,8 @@ int main(int argc, char** argv) {
     if (!skip_naive && k % naive_every == 0)
       record(s_fast_subset, rf.cam_from_model, &rf, cpu_fast);
     c0 = CpuMs();
-    const RefineResult rc = RefinePose(scene, renderer, index[m], model, det.initial, fast_ceres);
+    const RefineResult rc = RefinePose(scene, renderer, index[m], model, det.initial, fast_ceres,
+                                             /*polish=*/true);
     const double e_ceres = record(s_ceres, rc.cam_from_model, &rc, CpuMs() - c0);
     pso_better += e_fast < e_ceres - 1e-9;
     ceres_better += e_ceres < e_fast - 1e-9;

@@ -93,7 +93,7 @@ void RunDemo(const DemoFlags& f) {
     LoadOptionsFile(f.common.config, &training, &hashing, &options, &from_file, &batch.eval);
   // The demo always refines: pso, or pso+ceres when the file asks for it.
   if (options.refine == RefineMode::kNone) options.refine = RefineMode::kPso;
-  options.pso.seed = f.common.seed;
+  options.pso.swarm.seed = f.common.seed;
   training.Check();
   options.Check();
   batch.eval.Check();

@@ -88,7 +88,7 @@ void RunDetect(const DetectFlags& f) {
   if (f.pyramid_levels > 0) options.pyramid_levels = f.pyramid_levels;
   if (f.min_score >= 0) options.min_score = f.min_score;
   if (f.max_detections >= 0) options.max_detections = f.max_detections;
-  options.pso.seed = f.common.seed;
+  options.pso.swarm.seed = f.common.seed;
 
   Timer load;
   auto db = std::make_shared<TemplateDb>(LoadTemplateDb(f.templates, /*with_masks=*/false));
@@ -122,28 +122,7 @@ void RunDetect(const DetectFlags& f) {
     const StageStats& s = out.stats;
     std::printf("detect %s: %zu templates of %zu objects (loaded in %.0f ms), %d scales\n",
                 f.rgbd.c_str(), db->templates.size(), db->objects.size(), load_ms, s.scales);
-    std::printf("  %-12s %10s %9s\n", "stage", "count", "ms");
-    if (!pyramid) {
-      std::printf("  %-12s %10lld %9.1f  (windows)\n", "features", s.windows, s.features_ms);
-      std::printf("  %-12s %10lld %9.1f  (%.1f %% of windows rejected)\n", "prefilter",
-                  s.after_prefilter, s.prefilter_ms, 100.0 * s.RejectedFraction());
-      std::printf("  %-12s %10lld %9s  (windows that vote)\n", "depth gate", s.after_depth_gate,
-                  "");
-      std::printf("  %-12s %10lld %9.1f  (candidates)\n", "hashing", s.candidates, s.hashing_ms);
-    } else {
-      std::printf("  %-12s %10s %9.1f\n", "features", "", s.features_ms);
-      std::printf("  %-12s %10lld %9.1f  (templates matched; %lld candidates)\n",
-                  ToString(options.candidates).c_str(), s.windows, s.hashing_ms, s.candidates);
-    }
-    std::printf(
-        "  %-12s %10lld %9.1f  (rejected by I %lld, II %lld, III %lld, VI %lld, IV %lld, V %lld)\n",
-        "verify", s.verified, s.verify_ms, s.failed[0], s.failed[1], s.failed[2], s.failed[5],
-        s.failed[3], s.failed[4]);
-    std::printf("  %-12s %10lld %9.1f\n", "nms", s.after_nms, s.nms_ms);
-    if (options.refine != RefineMode::kNone)
-      std::printf("  %-12s %10zu %9.1f  (%s)\n", "refine", out.detections.size(), s.refine_ms,
-                  ToString(options.refine).c_str());
-    std::printf("  %-12s %10s %9.1f\n", "total", "", s.total_ms);
+    std::fputs(s.Summary().c_str(), stdout);
     std::printf("\n  %3s %5s %6s %8s %8s %8s %s\n", "#", "obj", "score", "t_x", "t_y", "t_z",
                 "refine");
     for (size_t i = 0; i < out.detections.size(); ++i) {

@@ -80,7 +80,7 @@ void RunEval(const EvalFlags& f) {
   if (!f.candidates.empty()) options.candidates = ParseCandidateSource(f.candidates);
   if (f.pyramid_levels > 0) options.pyramid_levels = f.pyramid_levels;
   if (f.min_score >= 0) options.min_score = f.min_score;
-  options.pso.seed = f.common.seed;
+  options.pso.swarm.seed = f.common.seed;
   if (f.no_vsd) batch.eval.compute_vsd = false;
   batch.eval.Check();
   options.Check();

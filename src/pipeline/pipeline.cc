@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <opencv2/imgproc.hpp>
 
@@ -13,24 +14,6 @@
 #include "render/render.h"
 
 namespace cascade {
-
-void ScaleOptions::Check() const {
-  CASCADE_INPUT_CHECK(num_larger >= 0 && num_larger <= 20,
-                      "scales.num_larger must be in [0, 20] (got " << num_larger << ")");
-  CASCADE_INPUT_CHECK(num_smaller >= 0 && num_smaller <= 20,
-                      "scales.num_smaller must be in [0, 20] (got " << num_smaller << ")");
-  CASCADE_INPUT_CHECK(factor > 1.01 && factor <= 2,
-                      "scales.factor must be in (1.01, 2] (got " << factor << ")");
-  CASCADE_INPUT_CHECK(min_depth > 0 && max_depth > min_depth,
-                      "scales.min_depth and scales.max_depth must satisfy 0 < min < max (got "
-                          << min_depth << ", " << max_depth << ")");
-  CASCADE_INPUT_CHECK(min_window >= 8,
-                      "scales.min_window must be >= 8 px (got " << min_window << ")");
-  CASCADE_INPUT_CHECK(step >= 1 && step <= 54,
-                      "scales.step must be in [1, 54] px (got " << step << ")");
-  CASCADE_INPUT_CHECK(min_step >= 1 && min_step <= 54,
-                      "scales.min_step must be in [1, 54] px (got " << min_step << ")");
-}
 
 std::string ToString(RefineMode mode) {
   switch (mode) {
@@ -164,12 +147,12 @@ void ApplyConfig(const Config& config, DetectorOptions* o) {
     throw InputError(config.name() + ": key 'detect.refine': " + e.what());
   }
   const ConfigSection pso = config.Section("pso");
-  pso.Get("particles", &o->pso.particles);
-  pso.Get("generations", &o->pso.generations);
-  pso.Get("inertia", &o->pso.inertia);
-  pso.Get("cognitive", &o->pso.cognitive);
-  pso.Get("social", &o->pso.social);
-  pso.Get("velocity_clamp", &o->pso.velocity_clamp);
+  pso.Get("particles", &o->pso.swarm.particles);
+  pso.Get("generations", &o->pso.swarm.generations);
+  pso.Get("inertia", &o->pso.swarm.inertia);
+  pso.Get("cognitive", &o->pso.swarm.cognitive);
+  pso.Get("social", &o->pso.swarm.social);
+  pso.Get("velocity_clamp", &o->pso.swarm.velocity_clamp);
   pso.Get("translation_range", &o->pso.translation_range);
   pso.GetDegrees("rotation_range_deg", &o->pso.rotation_range);
   pso.Get("depth_threshold", &o->pso.depth_threshold);
@@ -179,22 +162,20 @@ void ApplyConfig(const Config& config, DetectorOptions* o) {
   pso.Get("edge_threshold", &o->pso.edge_threshold);
   pso.Get("strides", &o->pso.strides);
   pso.Get("grid_samples", &o->pso.grid_samples);
-  pso.Get("stall_generations", &o->pso.stall_generations);
-  pso.Get("stall_tolerance", &o->pso.stall_tolerance);
-  pso.Get("convergence_radius", &o->pso.convergence_radius);
+  pso.Get("stall_generations", &o->pso.swarm.stall_generations);
+  pso.Get("stall_tolerance", &o->pso.swarm.stall_tolerance);
+  pso.Get("convergence_radius", &o->pso.swarm.convergence_radius);
   const ConfigSection polish = config.Section("pso").Section("polish");
   polish.Get("rounds", &o->pso.polish.rounds);
   polish.Get("solver_iterations", &o->pso.polish.solver_iterations);
   polish.Get("loss_scale", &o->pso.polish.loss_scale);
   polish.Get("max_distance", &o->pso.polish.max_distance);
-  o->pso.polish.enabled = o->refine == RefineMode::kPsoCeres;
 }
 
 Detector::Detector(std::shared_ptr<const TemplateDb> db, std::vector<ObjectModel> models,
                    DetectorOptions options)
     : db_(std::move(db)), models_(std::move(models)), options_(std::move(options)) {
   CASCADE_CHECK(db_ != nullptr, "Detector needs a template DB");
-  options_.pso.polish.enabled = options_.refine == RefineMode::kPsoCeres;
   options_.verify.scale_factor = options_.scales.factor;
   options_.Check();
   CASCADE_INPUT_CHECK(!db_->objects.empty() && !db_->templates.empty(),
@@ -239,38 +220,68 @@ Detector::Detector(std::shared_ptr<const TemplateDb> db, std::vector<ObjectModel
   }
 }
 
-namespace {
-
-double FocalRatio(const Camera& frame, const Camera& templates) {
-  return 0.5 * (frame.fx() / templates.fx() + frame.fy() / templates.fy());
+StageStats& StageStats::operator+=(const StageStats& o) {
+  windows += o.windows;
+  after_prefilter += o.after_prefilter;
+  after_depth_gate += o.after_depth_gate;
+  candidates += o.candidates;
+  rejected += o.rejected;
+  verified += o.verified;
+  after_nms += o.after_nms;
+  scales += o.scales;
+  features_ms += o.features_ms;
+  prefilter_ms += o.prefilter_ms;
+  hashing_ms += o.hashing_ms;
+  verify_ms += o.verify_ms;
+  nms_ms += o.nms_ms;
+  refine_ms += o.refine_ms;
+  total_ms += o.total_ms;
+  return *this;
 }
 
-// Percentile of the valid depths (sampled on a grid for speed).
-std::pair<double, double> DepthRange(const cv::Mat& depth) {
-  std::vector<float> values;
-  for (int y = 0; y < depth.rows; y += 4) {
-    const float* row = depth.ptr<float>(y);
-    for (int x = 0; x < depth.cols; x += 4)
-      if (row[x] > 0) values.push_back(row[x]);
+std::string StageStats::Summary(double frames) const {
+  const double n = frames > 0 ? frames : 1;
+  std::string out;
+  char line[200];
+  auto row = [&](const char* name, const char* count, double ms, const std::string& note) {
+    std::snprintf(line, sizeof(line), "  %-12s %12s %9.1f  %s\n", name, count, ms / n,
+                  note.c_str());
+    out += line;
+  };
+  auto count = [n](long long c) {
+    char text[32];
+    std::snprintf(text, sizeof(text), "%.0f", c / n);
+    return std::string(text);
+  };
+  auto note = [&](const char* format, double value) {
+    char text[96];
+    std::snprintf(text, sizeof(text), format, value);
+    return std::string(text);
+  };
+  std::snprintf(line, sizeof(line), "  %-12s %12s %9s\n", "stage", "count", "ms");
+  out += line;
+  if (source == "hashing") {
+    row("features", count(windows).c_str(), features_ms, "(windows)");
+    row("prefilter", count(after_prefilter).c_str(), prefilter_ms,
+        note("(%.1f %% of windows rejected)", 100.0 * RejectedFraction()));
+    row("depth gate", count(after_depth_gate).c_str(), 0, "(windows that vote)");
+    row("hashing", count(candidates).c_str(), hashing_ms,
+        note("(candidates, %.1f per voting window)",
+             after_depth_gate ? static_cast<double>(candidates) / after_depth_gate : 0.0));
+  } else {
+    row("features", "", features_ms, "");
+    row(source.c_str(), count(windows).c_str(), hashing_ms,
+        note("(templates matched; %.0f candidates)", candidates / n));
   }
-  if (values.size() < 10) return {0, 0};
-  std::sort(values.begin(), values.end());
-  return {values[values.size() / 100], values[values.size() * 99 / 100]};
+  std::string rejections = "(rejected by";
+  for (const VerifyTest test : kVerifyTestOrder)
+    rejections += note((std::string(" ") + ToString(test) + " %.0f").c_str(), rejected[test] / n);
+  row("verify", count(verified).c_str(), verify_ms, rejections + ")");
+  row("nms", count(after_nms).c_str(), nms_ms, "");
+  if (refine_ms > 0) row("refine", count(after_nms).c_str(), refine_ms, "");
+  row("total", "", total_ms, "");
+  return out;
 }
-
-// Depth for the pre-filter's edges: unknown pixels take the largest (farthest) known depth of
-// their 5x5 neighbourhood, so isolated sensor dropouts do not read as discontinuities while a
-// projector shadow beside an object still gives the step to the background; larger holes
-// stay unknown (and their borders are edges, as in the templates).
-cv::Mat FillSmallHoles(const cv::Mat& depth) {
-  cv::Mat dilated;
-  cv::dilate(depth, dilated, cv::Mat::ones(5, 5, CV_8U));
-  cv::Mat filled = depth.clone();
-  dilated.copyTo(filled, depth <= 0);
-  return filled;
-}
-
-}  // namespace
 
 Detector::~Detector() = default;
 
@@ -324,11 +335,24 @@ std::shared_ptr<const Template> Detector::PyramidVerifyTemplate(int object, int 
   return t;
 }
 
+const ObjectModel* Detector::Model(int obj_id) const {
+  for (const ObjectModel& m : models_)
+    if (m.id == obj_id) return &m;
+  return nullptr;
+}
+
+int Detector::RenderIndex(int obj_id) const {
+  for (size_t i = 0; i < models_.size(); ++i)
+    if (models_[i].id == obj_id) return render_index_[i];
+  return -1;
+}
+
+const Renderer& Detector::renderer() const { return *renderer_; }
+
 std::vector<Candidate> Detector::PyramidCandidates(const RgbdFrame& frame,
                                                    const SceneFeatures& scene,
                                                    StageStats* stats) const {
   const TemplateDb& db = *db_;
-  std::vector<Candidate> all;
   const bool exhaustive = options_.candidates == CandidateSource::kExhaustive;
   Timer timer;
   struct Match {
@@ -363,345 +387,252 @@ std::vector<Candidate> Detector::PyramidCandidates(const RgbdFrame& frame,
   stats->candidates = static_cast<long long>(matches.size());
   stats->hashing_ms = timer.ElapsedMs();
 
-  // Verification of each match with a template rendered at its grid pose, placed so that the
+  // Each match is verified with a template rendered at its grid pose, placed so that the
   // object's centre falls on the matched anchor.
   timer.Restart();
   std::vector<std::shared_ptr<const Template>> templates(matches.size());
   for (size_t i = 0; i < matches.size(); ++i)
     templates[i] = PyramidVerifyTemplate(matches[i].object, matches[i].match.template_id);
-  long long failed[6] = {0, 0, 0, 0, 0, 0};
+  std::vector<Candidate> all;
   for (size_t i = 0; i < matches.size(); ++i) {
     const Template& t = *templates[i];
     const ObjectEntry& object = db.objects[matches[i].object];
     WindowPlacement placement;
-    placement.scale = 1.0;
-    placement.focal_ratio = 1.0;
-    placement.spread = SpreadFor(1.0);
+    placement.spread = SpreadFor(options_.scales, options_.verify.neighbourhood, 1.0);
     placement.x0 = static_cast<int>(std::lround(matches[i].match.position.x - t.center.x));
     placement.y0 = static_cast<int>(std::lround(matches[i].match.position.y - t.center.y));
     const VerifyResult r = VerifyCandidate(scene, t, object.diameter, placement, options_.verify);
     if (!r.passed) {
-      if (r.failed_test >= 1 && r.failed_test <= 6) ++failed[r.failed_test - 1];
+      ++stats->rejected[r.failed_test];
       continue;
     }
-    Candidate c;
-    c.obj_id = object.obj_id;
-    c.template_id = static_cast<uint32_t>(matches[i].match.template_id);
-    c.placement = placement;
-    const cv::Point2d tl = placement.Map(t.mask_box.x - 0.5, t.mask_box.y - 0.5);
-    const cv::Point2d br = placement.Map(t.mask_box.x + t.mask_box.width - 0.5,
-                                         t.mask_box.y + t.mask_box.height - 0.5);
-    c.bbox = cv::Rect(cv::Point(static_cast<int>(std::lround(tl.x + 0.5)),
-                                static_cast<int>(std::lround(tl.y + 0.5))),
-                      cv::Point(static_cast<int>(std::lround(br.x + 0.5)),
-                                static_cast<int>(std::lround(br.y + 0.5))));
-    c.score = r.score;
-    c.nms_score = r.score * t.area;
-    c.measured_distance = r.measured_distance;
-    c.verify_template = templates[i];
-    all.push_back(c);
+    all.push_back(MakeCandidate(t, object.obj_id,
+                                static_cast<uint32_t>(matches[i].match.template_id), placement, r));
+    all.back().verify_template = templates[i];
   }
-  std::copy(failed, failed + 6, stats->failed);
   stats->verified = static_cast<long long>(all.size());
   stats->verify_ms = timer.ElapsedMs();
   return all;
 }
 
-const ObjectModel* Detector::Model(int obj_id) const {
-  for (const ObjectModel& m : models_)
-    if (m.id == obj_id) return &m;
-  return nullptr;
-}
-
-int Detector::RenderIndex(int obj_id) const {
-  for (size_t i = 0; i < models_.size(); ++i)
-    if (models_[i].id == obj_id) return render_index_[i];
-  return -1;
-}
-
-const Renderer& Detector::renderer() const { return *renderer_; }
-
 std::vector<double> Detector::ScalesFor(const RgbdFrame& frame) const {
-  const ScaleOptions& o = options_.scales;
-  const double template_size = db_->training.template_size;
-  const double max_scale = std::min(frame.camera.width, frame.camera.height) / template_size;
-  const double min_scale = o.min_window / template_size;
-  std::vector<double> scales;
-  if (!o.auto_range) {
-    for (int k = -o.num_smaller; k <= o.num_larger; ++k) scales.push_back(std::pow(o.factor, k));
-  } else {
-    double lo = o.min_depth, hi = o.max_depth;
-    if (frame.HasDepth()) {
-      const auto [d_lo, d_hi] = DepthRange(frame.depth);
-      if (d_hi > 0) {
-        lo = std::max(lo, d_lo);
-        hi = std::min(hi, d_hi);
-      }
-    }
-    if (hi < lo) std::swap(lo, hi);
-    const double ratio = FocalRatio(frame.camera, db_->camera);
-    const double sqrt_f = std::sqrt(o.factor);
-    std::map<int, bool> ks;
-    for (size_t k = 0; k < db_->objects.size(); ++k) {
+  const double ratio = FocalRatio(frame.camera, db_->camera);
+  std::vector<double> z_t;
+  for (size_t k = 0; k < db_->objects.size(); ++k)
+    if (object_enabled_[k]) z_t.push_back(db_->objects[k].z_t * ratio);
+  return ScanScales(options_.scales, frame, db_->training.template_size, z_t);
+}
+
+Detector::ScanPlan Detector::PlanScan(const RgbdFrame& frame) const {
+  ScanPlan plan;
+  // The pyramid's templates are matched at the scale they were rendered at (its radius
+  // dimension covers the distances).
+  plan.scales = options_.candidates == CandidateSource::kHashing ? ScalesFor(frame)
+                                                                 : std::vector<double>{1.0};
+  plan.levels = ScanLevels(options_.scales, plan.scales, db_->training.template_size,
+                           options_.verify.neighbourhood);
+  plan.focal_ratio = FocalRatio(frame.camera, db_->camera);
+  return plan;
+}
+
+Detector::PreparedScene Detector::PrepareScene(const RgbdFrame& frame,
+                                               const ScanPlan& plan) const {
+  const TemplateDb& db = *db_;
+  std::vector<int> spreads;
+  for (const ScanLevel& level : plan.levels) spreads.push_back(level.spread);
+  PreparedScene scene;
+  scene.features = ComputeSceneFeatures(frame, db.training.normals, db.training.gradients,
+                                        spreads, options_.normal_probe_margin);
+  // Per scale, only the edge pixels at a distance where some loaded object of that scale can be
+  // (its Z_e band widened by the object's diameter) count.
+  const double sqrt_f = std::sqrt(options_.scales.factor);
+  std::vector<DepthBand> bands;
+  for (const double s : plan.scales) {
+    DepthBand band{1e30, 0};
+    for (size_t k = 0; k < db.objects.size(); ++k) {
       if (!object_enabled_[k]) continue;
-      // Scale s covers distances [z / sqrt f, z sqrt f] with z = ratio Z_t / s.
-      const double z_t = db_->objects[k].z_t * ratio;
-      const double s_lo = z_t / (hi * sqrt_f), s_hi = z_t * sqrt_f / lo;
-      const int k_lo = static_cast<int>(std::ceil(std::log(s_lo) / std::log(o.factor) - 0.5));
-      const int k_hi = static_cast<int>(std::floor(std::log(s_hi) / std::log(o.factor) + 0.5));
-      for (int i = k_lo; i <= k_hi; ++i) ks[i] = true;
+      const double z_e = plan.focal_ratio * db.objects[k].z_t / s;
+      band.lo = std::min(band.lo, z_e / sqrt_f - db.objects[k].diameter);
+      band.hi = std::max(band.hi, z_e * sqrt_f + db.objects[k].diameter);
     }
-    for (const auto& [k, unused] : ks) scales.push_back(std::pow(o.factor, k));
+    bands.push_back(band);
   }
-  std::vector<double> out;
-  for (double s : scales)
-    if (s >= min_scale - 1e-9 && s <= max_scale + 1e-9) out.push_back(s);
-  return out;
+  scene.prefilter = PreparePrefilter(scene.features.depth, db.theta_e, bands, options_.prefilter);
+  if (options_.verify.test_silhouette)
+    AddSilhouetteEdges(scene.prefilter.depth, options_.verify.silhouette_edge,
+                       options_.prefilter.reference_depth, &scene.features);
+  return scene;
 }
 
-int Detector::WindowStep(double s) const {
-  return std::max(options_.scales.min_step,
-                  static_cast<int>(std::lround(options_.scales.step * s)));
-}
-
-int Detector::SpreadFor(double s) const {
-  return std::max(SpreadSizeForScale(options_.verify.neighbourhood, s), WindowStep(s) | 1);
+std::vector<Window> Detector::ScanAndPrefilter(const RgbdFrame& frame, const ScanPlan& plan,
+                                               const PrefilterFrame& prefilter,
+                                               StageStats* stats) const {
+  std::vector<double> min_edges;
+  for (const double s : plan.scales)
+    min_edges.push_back(MinWindowEdges(min_template_edges_, s, options_.prefilter));
+  std::vector<Window> windows =
+      PrefilterWindows(prefilter, plan.levels, min_edges,
+                       cv::Size(frame.camera.width, frame.camera.height), &stats->windows);
+  stats->after_prefilter = static_cast<long long>(windows.size());
+  return windows;
 }
 
 namespace {
 
-struct Window {
-  int x0, y0;
-  int scale_index;
-  int edges;  // depth-edge pixels in the window
+// The depth gate of one object at one scale: the window's central depth must lie in [lo, hi],
+// and its edge count must reach the object's own pre-filter threshold.
+struct GateBand {
+  int object;
+  float lo, hi;
+  double needed_edges;
 };
+
+// The median depth of the valid central grid points (0 when none is valid).
+float CentralDepth(const std::vector<GridSample>& grid, const std::vector<int>& central) {
+  float depths[144];
+  int n = 0;
+  for (const int g : central)
+    if (grid[g].valid && n < 144) depths[n++] = grid[g].depth;
+  if (n == 0) return 0.0f;
+  std::nth_element(depths, depths + n / 2, depths + n);
+  return depths[n / 2];
+}
+
+// The template id ranges of the allowed objects, neighbours merged, into *ranges.
+void AllowedRanges(const TemplateDb& db, const std::vector<GateBand>& bands,
+                   const std::vector<uint8_t>& allowed,
+                   std::vector<std::pair<uint32_t, uint32_t>>* ranges) {
+  ranges->clear();
+  for (const GateBand& band : bands) {
+    if (!allowed[band.object]) continue;
+    const ObjectEntry& e = db.objects[band.object];
+    const uint32_t first = e.first_template, end = e.first_template + e.num_templates;
+    if (!ranges->empty() && ranges->back().second == first) {
+      ranges->back().second = end;
+    } else {
+      ranges->emplace_back(first, end);
+    }
+  }
+}
 
 }  // namespace
 
-DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
-  Timer total;
-  DetectionOutput out;
-  frame.Check();
+std::vector<Detector::WindowVotes> Detector::GateAndVote(const SceneFeatures& scene,
+                                                         const std::vector<Window>& windows,
+                                                         const ScanPlan& plan,
+                                                         StageStats* stats) const {
   const TemplateDb& db = *db_;
-  const int tsize = db.training.template_size;
   const int grid_size = db.training.grid_size;
-
-  bool has_depth = frame.HasDepth() && cv::countNonZero(frame.depth > 0) > 0;
-  if (!has_depth) {
-    out.warnings.push_back(frame.name + ": no valid depth; nothing can be detected");
-    out.stats.total_ms = total.ElapsedMs();
-    return out;
-  }
-
-  // Scales and the spread sizes they need.
-  // The pyramid's templates are matched at the scale they were rendered at (their radius
-  // dimension covers the distances).
-  out.scales = options_.candidates == CandidateSource::kHashing ? ScalesFor(frame)
-                                                                : std::vector<double>{1.0};
-  out.stats.scales = static_cast<int>(out.scales.size());
-  std::vector<int> spreads;
-  for (double s : out.scales) spreads.push_back(SpreadFor(s));
-
-  Timer timer;
-  SceneFeatures scene = ComputeSceneFeatures(frame, db.training.normals, db.training.gradients,
-                                             spreads, options_.normal_probe_margin);
-  // Depth edges on the median-filtered, hole-filled depth; per scale only the edge pixels at a
-  // distance where some loaded object of that scale can be (its Z_e band widened by the
-  // object's diameter) count, each scale with its own integral image.
-  cv::Mat edge_depth;
-  cv::medianBlur(FillSmallHoles(scene.depth), edge_depth, 5);
-  const cv::Mat edges = DepthEdges(edge_depth, db.theta_e, options_.prefilter.reference_depth);
-  if (options_.verify.test_silhouette)
-    AddSilhouetteEdges(edge_depth, options_.verify.silhouette_edge,
-                       options_.prefilter.reference_depth, &scene);
-  const double ratio = FocalRatio(frame.camera, db.camera);
-  std::vector<EdgeCounter> counters(out.scales.size());
-#pragma omp parallel for schedule(dynamic)
-  for (int si = 0; si < static_cast<int>(out.scales.size()); ++si) {
-    double lo = 1e30, hi = 0;
+  const std::vector<cv::Point> grid_points = GridPoints(db.training.template_size, grid_size);
+  const HashingOptions vote_options = options_.VoteOptions(db.hashing);
+  // At scale s an object centred in the window lies at Z_e = Z_t / s within the factor sqrt f of
+  // test I, so its surface at the window's centre is within its bounding radius R of that band.
+  const double sqrt_f = std::sqrt(options_.scales.factor);
+  std::vector<std::vector<GateBand>> bands(plan.scales.size());
+  for (size_t si = 0; si < plan.scales.size(); ++si) {
     for (size_t k = 0; k < db.objects.size(); ++k) {
       if (!object_enabled_[k]) continue;
-      const double z_e = ratio * db.objects[k].z_t / out.scales[si];
-      const double sqrt_f = std::sqrt(options_.scales.factor);
-      lo = std::min(lo, z_e / sqrt_f - db.objects[k].diameter);
-      hi = std::max(hi, z_e * sqrt_f + db.objects[k].diameter);
+      const ObjectEntry& e = db.objects[k];
+      const double z_e = plan.focal_ratio * e.z_t / plan.scales[si];
+      const double slack = options_.depth_gate * e.bounding_radius;
+      bands[si].push_back(
+          {static_cast<int>(k), static_cast<float>(z_e / sqrt_f - slack),
+           static_cast<float>(z_e * sqrt_f + slack),
+           MinWindowEdges(e.min_depth_edge_count, plan.scales[si], options_.prefilter)});
     }
-    cv::Mat in_band = edges & (edge_depth >= lo) & (edge_depth <= hi);
-    counters[si] = EdgeCounter(in_band);
   }
-  out.stats.features_ms = timer.ElapsedMs();
-
-  std::vector<Candidate> all;
-  if (options_.candidates != CandidateSource::kHashing) {
-    all = PyramidCandidates(frame, scene, &out.stats);
-  } else {
-    // Windows and the pre-filter.
-    timer.Restart();
-    std::vector<Window> windows;
-    for (size_t si = 0; si < out.scales.size(); ++si) {
-      const double s = out.scales[si];
-      const int side = static_cast<int>(std::lround(tsize * s));
-      const int step = WindowStep(s);
-      const double needed = MinWindowEdges(min_template_edges_, s, options_.prefilter);
-      for (int y0 = 0; y0 + side <= frame.camera.height; y0 += step) {
-        for (int x0 = 0; x0 + side <= frame.camera.width; x0 += step) {
-          ++out.stats.windows;
-          const int edges = counters[si].Count(cv::Rect(x0, y0, side, side));
-          if (edges >= needed) windows.push_back({x0, y0, static_cast<int>(si), edges});
-        }
-      }
-    }
-    out.stats.after_prefilter = static_cast<long long>(windows.size());
-    out.stats.prefilter_ms = timer.ElapsedMs();
-
-    // Depth gate and hashing votes per window.
-    timer.Restart();
-    const std::vector<cv::Point> grid_points = GridPoints(tsize, grid_size);
-    const HashingOptions vote_options = options_.VoteOptions(db.hashing);
-    // Per scale and enabled object: the depth band of the gate.
-    struct GateBand {
-      int object;
-      float lo, hi;
-      double needed_edges;  // the pre-filter's threshold for this object
-    };
-    std::vector<std::vector<GateBand>> bands(out.scales.size());
-    for (size_t si = 0; si < out.scales.size(); ++si) {
-      const double sqrt_f = std::sqrt(options_.scales.factor);
-      for (size_t k = 0; k < db.objects.size(); ++k) {
-        if (!object_enabled_[k]) continue;
-        const ObjectEntry& e = db.objects[k];
-        const double z_e = ratio * e.z_t / out.scales[si];
-        const double slack = options_.depth_gate * e.bounding_radius;
-        bands[si].push_back(
-            {static_cast<int>(k), static_cast<float>(z_e / sqrt_f - slack),
-             static_cast<float>(z_e * sqrt_f + slack),
-             MinWindowEdges(e.min_depth_edge_count, out.scales[si], options_.prefilter)});
-      }
-    }
-    // The central grid points: the middle half of the grid in each direction.
-    std::vector<int> central;
-    for (int r = grid_size / 4; r < grid_size - grid_size / 4; ++r)
-      for (int c = grid_size / 4; c < grid_size - grid_size / 4; ++c)
-        central.push_back(r * grid_size + c);
-    std::vector<std::vector<VoteCandidate>> votes(windows.size());
-    long long candidate_count = 0, gated = 0;
+  // The central grid points: the middle half of the grid in each direction.
+  std::vector<int> central;
+  for (int r = grid_size / 4; r < grid_size - grid_size / 4; ++r)
+    for (int c = grid_size / 4; c < grid_size - grid_size / 4; ++c)
+      central.push_back(r * grid_size + c);
+  std::vector<WindowVotes> votes(windows.size());
+  long long candidate_count = 0, gated = 0;
 #pragma omp parallel reduction(+ : candidate_count, gated)
-    {
-      VoteScratch scratch;
-      std::vector<GridSample> grid(grid_points.size());
-      std::vector<uint8_t> allowed(db.objects.size(), 0);
-      std::vector<std::pair<uint32_t, uint32_t>> ranges;
-      ranges.reserve(db.objects.size());
-      VoteFilter filter{template_object_.data(), allowed.data()};
+  {
+    VoteScratch scratch;
+    std::vector<GridSample> grid(grid_points.size());
+    std::vector<uint8_t> allowed(db.objects.size(), 0);
+    std::vector<std::pair<uint32_t, uint32_t>> ranges;
+    ranges.reserve(db.objects.size());
+    VoteFilter filter{template_object_.data(), allowed.data()};
 #pragma omp for schedule(dynamic, 16)
-      for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
-        const Window& win = windows[w];
-        const double s = out.scales[win.scale_index];
-        const WindowPlacement placement{win.x0, win.y0, s, ratio, 0};
-        SampleWindowGrid(scene, placement, grid_points, grid_size, &grid);
-        bool any = false;
-        if (options_.depth_gate > 0) {
-          float depths[144];
-          int n = 0;
-          for (int g : central)
-            if (grid[g].valid && n < 144) depths[n++] = grid[g].depth;
-          const float mid =
-              n > 0 ? (std::nth_element(depths, depths + n / 2, depths + n), depths[n / 2]) : 0.0f;
-          for (const GateBand& band : bands[win.scale_index]) {
-            allowed[band.object] =
-                n > 0 && mid >= band.lo && mid <= band.hi && win.edges >= band.needed_edges;
-            any |= allowed[band.object] != 0;
-          }
-        } else {
-          for (const GateBand& band : bands[win.scale_index]) {
-            allowed[band.object] = win.edges >= band.needed_edges;
-            any |= allowed[band.object] != 0;
-          }
-        }
-        // The template id ranges of the allowed objects, neighbours merged.
-        ranges.clear();
-        for (const GateBand& band : bands[win.scale_index]) {
-          if (!allowed[band.object]) continue;
-          const ObjectEntry& e = db.objects[band.object];
-          const uint32_t first = e.first_template, end = e.first_template + e.num_templates;
-          if (!ranges.empty() && ranges.back().second == first) {
-            ranges.back().second = end;
-          } else {
-            ranges.emplace_back(first, end);
-          }
-        }
-        filter.ranges = ranges.data();
-        filter.num_ranges = static_cast<int>(ranges.size());
-        if (!any) continue;
-        ++gated;
-        std::vector<VoteCandidate> c = Vote(db.tables, grid, vote_options, &scratch, &filter);
-        candidate_count += static_cast<long long>(c.size());
-        votes[w] = std::move(c);
-      }
-    }
-    out.stats.after_depth_gate = gated;
-    out.stats.candidates = candidate_count;
-    out.stats.hashing_ms = timer.ElapsedMs();
-
-    // Verification.
-    timer.Restart();
-    std::vector<std::vector<Candidate>> verified(windows.size());
-    long long f1 = 0, f2 = 0, f3 = 0, f4 = 0, f5 = 0, f6 = 0;
-#pragma omp parallel for schedule(dynamic, 8) reduction(+ : f1, f2, f3, f4, f5, f6)
     for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
       const Window& win = windows[w];
-      const double s = out.scales[win.scale_index];
-      const WindowPlacement placement{win.x0, win.y0, s, ratio, spreads[win.scale_index]};
+      const WindowPlacement placement{win.x0, win.y0, plan.scales[win.level], plan.focal_ratio, 0};
+      SampleWindowGrid(scene, placement, grid_points, grid_size, &grid);
+      const bool gate = options_.depth_gate > 0;
+      const float mid = gate ? CentralDepth(grid, central) : 0.0f;
+      bool any = false;
+      for (const GateBand& band : bands[win.level]) {
+        allowed[band.object] = (!gate || (mid > 0 && mid >= band.lo && mid <= band.hi)) &&
+                               win.edges >= band.needed_edges;
+        any |= allowed[band.object] != 0;
+      }
+      AllowedRanges(db, bands[win.level], allowed, &ranges);
+      filter.ranges = ranges.data();
+      filter.num_ranges = static_cast<int>(ranges.size());
+      if (!any) continue;
+      ++gated;
+      votes[w] = Vote(db.tables, grid, vote_options, &scratch, &filter);
+      candidate_count += static_cast<long long>(votes[w].size());
+    }
+  }
+  stats->after_depth_gate = gated;
+  stats->candidates = candidate_count;
+  return votes;
+}
+
+std::vector<Candidate> Detector::VerifyVotes(const SceneFeatures& scene,
+                                             const std::vector<Window>& windows,
+                                             const std::vector<WindowVotes>& votes,
+                                             const ScanPlan& plan, StageStats* stats) const {
+  const TemplateDb& db = *db_;
+  std::vector<std::vector<Candidate>> verified(windows.size());
+#pragma omp parallel
+  {
+    RejectionCounts rejected;
+#pragma omp for schedule(dynamic, 8)
+    for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
+      const Window& win = windows[w];
+      const ScanLevel& level = plan.levels[win.level];
+      const WindowPlacement placement{win.x0, win.y0, level.scale, plan.focal_ratio,
+                                      level.spread};
       for (const VoteCandidate& vc : votes[w]) {
         const Template& t = db.templates[vc.template_id];
         const ObjectEntry& object = db.objects[template_object_[vc.template_id]];
         const VerifyResult r =
             VerifyCandidate(scene, t, object.diameter, placement, options_.verify);
-        if (!r.passed) {
-          f1 += r.failed_test == 1;
-          f2 += r.failed_test == 2;
-          f3 += r.failed_test == 3;
-          f4 += r.failed_test == 4;
-          f5 += r.failed_test == 5;
-          f6 += r.failed_test == 6;
-          continue;
+        if (r.passed) {
+          verified[w].push_back(MakeCandidate(t, object.obj_id, vc.template_id, placement, r));
+        } else {
+          ++rejected[r.failed_test];
         }
-        Candidate c;
-        c.obj_id = object.obj_id;
-        c.template_id = vc.template_id;
-        c.placement = placement;
-        const cv::Point2d tl = placement.Map(t.mask_box.x - 0.5, t.mask_box.y - 0.5);
-        const cv::Point2d br = placement.Map(t.mask_box.x + t.mask_box.width - 0.5,
-                                             t.mask_box.y + t.mask_box.height - 0.5);
-        c.bbox = cv::Rect(cv::Point(static_cast<int>(std::lround(tl.x + 0.5)),
-                                    static_cast<int>(std::lround(tl.y + 0.5))),
-                          cv::Point(static_cast<int>(std::lround(br.x + 0.5)),
-                                    static_cast<int>(std::lround(br.y + 0.5))));
-        c.score = r.score;
-        c.nms_score = r.score * t.area * placement.scale;
-        c.measured_distance = r.measured_distance;
-        verified[w].push_back(c);
       }
     }
-    for (auto& v : verified) all.insert(all.end(), v.begin(), v.end());
-    out.stats.verified = static_cast<long long>(all.size());
-    const long long failed[6] = {f1, f2, f3, f4, f5, f6};
-    std::copy(failed, failed + 6, out.stats.failed);
-    out.stats.verify_ms = timer.ElapsedMs();
+#pragma omp critical
+    stats->rejected += rejected;
   }
+  std::vector<Candidate> all;
+  for (auto& v : verified) all.insert(all.end(), v.begin(), v.end());
+  stats->verified = static_cast<long long>(all.size());
+  return all;
+}
 
-  // NMS (deterministic: candidates are in window order, ties broken by template id).
-  timer.Restart();
-  std::vector<Candidate> kept = NonMaximaSuppression(std::move(all), options_.nms);
+std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidates,
+                                                 const RgbdFrame& frame,
+                                                 StageStats* stats) const {
+  // Deterministic: candidates are in window order, ties broken by template id.
+  std::vector<Candidate> kept = NonMaximaSuppression(std::move(candidates), options_.nms);
   kept.erase(std::remove_if(kept.begin(), kept.end(),
                             [&](const Candidate& c) { return c.score < options_.min_score; }),
              kept.end());
   if (options_.max_detections > 0 && static_cast<int>(kept.size()) > options_.max_detections)
     kept.resize(options_.max_detections);
-  out.stats.after_nms = static_cast<long long>(kept.size());
+  stats->after_nms = static_cast<long long>(kept.size());
+  std::vector<Detection> detections;
   for (const Candidate& c : kept) {
-    const Template& t = c.verify_template ? *c.verify_template : db.templates[c.template_id];
-    const ObjectEntry& object = *db.FindObject(c.obj_id);
+    const Template& t = c.verify_template ? *c.verify_template : db_->templates[c.template_id];
     Detection d;
     d.obj_id = c.obj_id;
     d.score = c.score;
@@ -710,28 +641,68 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     d.template_id = c.template_id;
     d.scale = c.placement.scale;
     d.window = c.placement;
-    d.initial_cam_from_model =
-        InitialPose(t, object.center, c.placement, c.measured_distance, frame.camera);
+    d.initial_cam_from_model = InitialPose(t, db_->FindObject(c.obj_id)->center, c.placement,
+                                           c.measured_distance, frame.camera);
     d.cam_from_model = d.initial_cam_from_model;
-    out.detections.push_back(d);
+    detections.push_back(d);
   }
-  out.stats.nms_ms = timer.ElapsedMs();
+  return detections;
+}
 
-  // Refinement.
-  if (options_.refine != RefineMode::kNone && !out.detections.empty()) {
-    timer.Restart();
-    const RefineScene refine_scene = PrepareRefineScene(frame, options_.pso);
-    for (Detection& d : out.detections) {
-      const ObjectModel* model = Model(d.obj_id);
-      CASCADE_CHECK(model != nullptr, "no model for object " << d.obj_id);
-      RefineResult r = RefinePose(refine_scene, *renderer_, RenderIndex(d.obj_id), *model,
-                                  d.initial_cam_from_model, options_.pso);
-      d.cam_from_model = r.cam_from_model;
-      d.refine = std::move(r);
-    }
-    out.stats.refine_ms = timer.ElapsedMs();
+void Detector::Refine(const RgbdFrame& frame, std::vector<Detection>* detections,
+                      StageStats* stats) const {
+  if (options_.refine == RefineMode::kNone || detections->empty()) return;
+  Timer timer;
+  const RefineScene refine_scene = PrepareRefineScene(frame, options_.pso);
+  for (Detection& d : *detections) {
+    const ObjectModel* model = Model(d.obj_id);
+    CASCADE_CHECK(model != nullptr, "no model for object " << d.obj_id);
+    RefineResult r = RefinePose(refine_scene, *renderer_, RenderIndex(d.obj_id), *model,
+                                d.initial_cam_from_model, options_.pso,
+                                options_.refine == RefineMode::kPsoCeres);
+    d.cam_from_model = r.cam_from_model;
+    d.refine = std::move(r);
   }
-  out.stats.total_ms = total.ElapsedMs();
+  stats->refine_ms = timer.ElapsedMs();
+}
+
+DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
+  Timer total;
+  DetectionOutput out;
+  frame.Check();
+  if (!frame.HasDepth() || cv::countNonZero(frame.depth > 0) == 0) {
+    out.warnings.push_back(frame.name + ": no valid depth; nothing can be detected");
+    out.stats.total_ms = total.ElapsedMs();
+    return out;
+  }
+  StageStats& stats = out.stats;
+  stats.source = ToString(options_.candidates);
+  const ScanPlan plan = PlanScan(frame);
+  out.scales = plan.scales;
+  stats.scales = static_cast<int>(plan.scales.size());
+  Timer timer;
+  const PreparedScene scene = PrepareScene(frame, plan);
+  stats.features_ms = timer.ElapsedMs();
+
+  std::vector<Candidate> verified;
+  if (options_.candidates == CandidateSource::kHashing) {
+    timer.Restart();
+    const std::vector<Window> windows = ScanAndPrefilter(frame, plan, scene.prefilter, &stats);
+    stats.prefilter_ms = timer.ElapsedMs();
+    timer.Restart();
+    const std::vector<WindowVotes> votes = GateAndVote(scene.features, windows, plan, &stats);
+    stats.hashing_ms = timer.ElapsedMs();
+    timer.Restart();
+    verified = VerifyVotes(scene.features, windows, votes, plan, &stats);
+    stats.verify_ms = timer.ElapsedMs();
+  } else {
+    verified = PyramidCandidates(frame, scene.features, &stats);
+  }
+  timer.Restart();
+  out.detections = SuppressAndPose(std::move(verified), frame, &stats);
+  stats.nms_ms = timer.ElapsedMs();
+  Refine(frame, &out.detections, &stats);
+  stats.total_ms = total.ElapsedMs();
   return out;
 }
 

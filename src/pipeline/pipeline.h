@@ -1,6 +1,7 @@
-// The detector: scene features -> sliding windows over scales -> pre-filter -> hashing votes
-// -> verification I-V -> NMS -> initial 6D pose -> optional PSO refinement (Hodan et al.
-// 2015, Fig. 2). Per-stage counts and timings are reported for every frame.
+// The detector (Hodan et al. 2015, Fig. 2): a frame goes through named stages, each a function
+// with typed input and output: prepare the scene -> scan windows -> pre-filter -> gate and vote
+// -> verify -> NMS and initial pose -> refine. The template pyramid can replace the window scan
+// and the vote as candidate generator. Per-stage counts and timings are reported for every frame.
 #pragma once
 
 #include <map>
@@ -17,33 +18,12 @@
 #include "prefilter/prefilter.h"
 #include "pso/pso.h"
 #include "pyramid/pyramid.h"
+#include "scene/scene.h"
 #include "verify/verify.h"
 
 namespace cascade {
 
 class Config;
-
-// The scales of the window scan: window side = template_size * s px, objects expected at
-// Z_t / s. The paper scans 9 scales, 4 larger and 4 smaller with factor 1.2. Templates are
-// trained at one distance per object, so a fixed set only covers Z_t / 2.07 ... Z_t / 0.48;
-// with auto_range the scales are s = factor^k for every integer k whose distance range
-// [Z_t / s / sqrt(f), Z_t / s * sqrt(f)] meets the depth range of the frame (its valid
-// depths, 1st to 99th percentile, within [min_depth, max_depth]) for some loaded object.
-struct ScaleOptions {
-  int num_larger = 4;         // fixed set: scales factor^1 .. factor^num_larger
-  int num_smaller = 4;        // fixed set: scales factor^-1 .. factor^-num_smaller
-  double factor = 1.2;        // f, ratio of neighbouring scales (paper: 1.2)
-  bool auto_range = true;     // derive the scales from Z_t and the frame's depths
-  double min_depth = 300.0;   // mm, nearest distance considered (auto_range)
-  double max_depth = 2500.0;  // mm, farthest distance considered (auto_range)
-  double min_window = 24.0;   // px, smallest window side scanned
-  int step = 5;               // px in template pixels between windows (paper: 5 px)
-  // Windows are at least this many frame px apart at small scales; the tolerance
-  // neighbourhood of the tests then grows to cover the step.
-  int min_step = 2;
-
-  void Check() const;
-};
 
 // Where the candidates of verification come from: the hashing vote over sliding windows (the
 // paper), the hierarchical template pyramid of pyramid/pyramid.h, or flat LINE2D over all of
@@ -124,19 +104,26 @@ struct Detection {
 };
 
 struct StageStats {
-  long long windows = 0;
+  std::string source = "hashing";  // the candidate generator (ToString(CandidateSource))
+  long long windows = 0;  // hashing: windows scanned; pyramid: templates matched
   long long after_prefilter = 0;
-  long long after_depth_gate = 0;            // windows that vote for at least one object
-  long long candidates = 0;                  // (window, template) pairs voted
-  long long failed[6] = {0, 0, 0, 0, 0, 0};  // candidates rejected by test I .. VI
+  long long after_depth_gate = 0;  // windows that vote for at least one object
+  long long candidates = 0;        // (window, template) pairs voted
+  RejectionCounts rejected;        // candidates rejected, per test
   long long verified = 0;
   long long after_nms = 0;
   int scales = 0;
   double features_ms = 0, prefilter_ms = 0, hashing_ms = 0, verify_ms = 0, nms_ms = 0,
          refine_ms = 0, total_ms = 0;
+
   double RejectedFraction() const {
     return windows ? 1.0 - static_cast<double>(after_prefilter) / windows : 0.0;
   }
+  // Adds up the counts and times of several frames.
+  StageStats& operator+=(const StageStats& other);
+  // A table, one row per stage: name, count, ms (each divided by `frames`: per-frame means of a
+  // sum), and the rejections per test in the order they run. The refine row only when it ran.
+  std::string Summary(double frames = 1) const;
 };
 
 struct DetectionOutput {
@@ -173,9 +160,6 @@ class Detector {
 
   // The scales for a frame (see ScaleOptions).
   std::vector<double> ScalesFor(const RgbdFrame& frame) const;
-  // Window step and tolerance neighbourhood (frame px) at scale s.
-  int WindowStep(double s) const;
-  int SpreadFor(double s) const;
 
  private:
   std::shared_ptr<const TemplateDb> db_;
@@ -191,10 +175,38 @@ class Detector {
   mutable std::mutex verify_cache_mutex_;
   mutable std::map<std::pair<int, int>, std::shared_ptr<const Template>> verify_cache_;
 
-  std::shared_ptr<const Template> PyramidVerifyTemplate(int object, int template_id) const;
-  // The pyramid path of Detect: verified candidates from the pyramid matches of every object.
+  // The stages of Detect, in order.
+  struct ScanPlan {
+    std::vector<double> scales;
+    std::vector<ScanLevel> levels;
+    double focal_ratio = 1.0;  // frame over templates
+  };
+  struct PreparedScene {
+    SceneFeatures features;
+    PrefilterFrame prefilter;  // empty for the pyramid
+  };
+  // The votes of one window: at most max_candidates templates.
+  using WindowVotes = std::vector<VoteCandidate>;
+
+  ScanPlan PlanScan(const RgbdFrame& frame) const;
+  PreparedScene PrepareScene(const RgbdFrame& frame, const ScanPlan& plan) const;
+  std::vector<Window> ScanAndPrefilter(const RgbdFrame& frame, const ScanPlan& plan,
+                                       const PrefilterFrame& prefilter, StageStats* stats) const;
+  std::vector<WindowVotes> GateAndVote(const SceneFeatures& scene,
+                                       const std::vector<Window>& windows, const ScanPlan& plan,
+                                       StageStats* stats) const;
+  std::vector<Candidate> VerifyVotes(const SceneFeatures& scene, const std::vector<Window>& windows,
+                                     const std::vector<WindowVotes>& votes, const ScanPlan& plan,
+                                     StageStats* stats) const;
+  // The pyramid's (or flat LINE2D's) matches of every object, verified.
   std::vector<Candidate> PyramidCandidates(const RgbdFrame& frame, const SceneFeatures& scene,
                                            StageStats* stats) const;
+  std::shared_ptr<const Template> PyramidVerifyTemplate(int object, int template_id) const;
+  // NMS, the score threshold and the initial pose of each kept candidate.
+  std::vector<Detection> SuppressAndPose(std::vector<Candidate> candidates,
+                                         const RgbdFrame& frame, StageStats* stats) const;
+  void Refine(const RgbdFrame& frame, std::vector<Detection>* detections,
+              StageStats* stats) const;
 };
 
 }  // namespace cascade

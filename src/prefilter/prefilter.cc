@@ -4,6 +4,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/errors.h"
+#include "core/image_ops.h"
 
 namespace cascade {
 
@@ -36,6 +37,55 @@ int EdgeCounter::Total() const {
 
 double MinWindowEdges(int min_template_edges, double scale, const PrefilterOptions& options) {
   return options.min_edge_fraction * min_template_edges * scale;
+}
+
+}  // namespace cascade
+
+namespace cascade {
+
+cv::Mat PrefilterDepth(const cv::Mat& depth) {
+  cv::Mat dilated;
+  cv::dilate(depth, dilated, cv::Mat::ones(5, 5, CV_8U));
+  cv::Mat filled = depth.clone();
+  dilated.copyTo(filled, depth <= 0);
+  cv::Mat out;
+  cv::medianBlur(filled, out, 5);
+  return out;
+}
+
+PrefilterFrame PreparePrefilter(const cv::Mat& depth, double theta_e,
+                                const std::vector<DepthBand>& bands,
+                                const PrefilterOptions& options) {
+  PrefilterFrame p;
+  p.depth = PrefilterDepth(depth);
+  p.edges = DepthEdges(p.depth, theta_e, options.reference_depth);
+  p.counters.resize(bands.size());
+#pragma omp parallel for schedule(dynamic)
+  for (int i = 0; i < static_cast<int>(bands.size()); ++i) {
+    const cv::Mat in_band = p.edges & (p.depth >= bands[i].lo) & (p.depth <= bands[i].hi);
+    p.counters[i] = EdgeCounter(in_band);
+  }
+  return p;
+}
+
+std::vector<Window> PrefilterWindows(const PrefilterFrame& prefilter,
+                                     const std::vector<ScanLevel>& levels,
+                                     const std::vector<double>& min_edges, cv::Size frame_size,
+                                     long long* scanned) {
+  CASCADE_CHECK(levels.size() == prefilter.counters.size() && levels.size() == min_edges.size(),
+                "PrefilterWindows: one counter and one threshold per level");
+  std::vector<Window> windows;
+  for (size_t li = 0; li < levels.size(); ++li) {
+    const ScanLevel& level = levels[li];
+    for (int y0 = 0; y0 + level.side <= frame_size.height; y0 += level.step) {
+      for (int x0 = 0; x0 + level.side <= frame_size.width; x0 += level.step) {
+        ++*scanned;
+        const int edges = prefilter.counters[li].Count(cv::Rect(x0, y0, level.side, level.side));
+        if (edges >= min_edges[li]) windows.push_back({x0, y0, static_cast<int>(li), edges});
+      }
+    }
+  }
+  return windows;
 }
 
 }  // namespace cascade

@@ -56,7 +56,8 @@ struct SwarmOptions {
   double convergence_radius = 0.0;
   uint64_t seed = 0;
 
-  void Check() const;
+  // Messages name the keys `key_prefix`.particles etc.
+  void Check(const std::string& key_prefix = "swarm") const;
 };
 
 // Evaluates `points` (offsets from the box centre) at objective stage `stage`, writing one
@@ -84,7 +85,6 @@ SwarmResult MinimizeSwarm(const SwarmObjective& f, const Vector6d& half_width,
 // Options of the pose refinement.
 
 struct PolishOptions {
-  bool enabled = false;         // pso+ceres when true
   int rounds = 3;               // re-association rounds (render, associate, solve)
   int solver_iterations = 5;    // Levenberg-Marquardt iterations per round
   int stride = 2;               // px, grid of the rendered model points used
@@ -99,13 +99,9 @@ struct PolishOptions {
 };
 
 struct PsoOptions {
-  // Swarm (paper: 100 particles x 100 generations).
-  int particles = 100;
-  int generations = 100;
-  double inertia = 0.7298;       // see SwarmOptions (Clerc & Kennedy 2002)
-  double cognitive = 1.49618;
-  double social = 1.49618;
-  double velocity_clamp = 0.5;   // fraction of the search half-width
+  // The swarm (paper: 100 particles x 100 generations); its stages come from `strides` or
+  // `grid_samples`, and its seed makes the refinement deterministic.
+  SwarmOptions swarm;
 
   // Search box around the initial pose (Eq. (1)): translation t_i per camera axis and the
   // Euler angles (theta, phi, omega) of R_i = R_x R_y R_z about the model centroid.
@@ -139,9 +135,6 @@ struct PsoOptions {
   // grid_samples[k] samples across the longer side of the initial pose's projection (so the
   // cost per render does not grow with the object's image size); at least 1 px.
   std::vector<int> grid_samples;
-  int stall_generations = 0;       // 0 = run every generation (paper)
-  double stall_tolerance = 1e-3;
-  double convergence_radius = 0.0; // 0 = off
 
   // Insufficient data: the initial pose is returned untouched when less than
   // min_inside_fraction of its unclipped projected box lies inside the image, or when, at the
@@ -152,7 +145,6 @@ struct PsoOptions {
   double min_valid_fraction = 0.25;
 
   PolishOptions polish;
-  uint64_t seed = 0;
 
   // The measured fast configuration (bench/bench_pso.cc): 16 particles, at most 24
   // generations, two stages rendering about 10 then 20 samples across the object, stall stop
@@ -162,6 +154,7 @@ struct PsoOptions {
   static PsoOptions Fast();
 
   void Check() const;
+  // The swarm options with one stage per stride (or grid_samples entry).
   SwarmOptions Swarm() const;
 };
 
@@ -252,9 +245,10 @@ struct RefineResult {
 };
 
 // Refines `initial_cam_from_model` of `model` (index `model_index` in `renderer`).
+// With `polish`, the Ceres polish runs after the swarm.
 RefineResult RefinePose(const RefineScene& scene, const Renderer& renderer, int model_index,
                         const ObjectModel& model, const Rigid3d& initial_cam_from_model,
-                        const PsoOptions& options);
+                        const PsoOptions& options, bool polish = false);
 
 // The Ceres point-to-plane polish alone: rendered visible model points at `cam_from_model`
 // (inside `box`) aligned to the scene points of D at the same pixels, along the scene normals,

@@ -29,33 +29,14 @@ void PolishOptions::Check() const {
 }
 
 SwarmOptions PsoOptions::Swarm() const {
-  SwarmOptions s;
-  s.particles = particles;
-  s.generations = generations;
-  s.inertia = inertia;
-  s.cognitive = cognitive;
-  s.social = social;
-  s.velocity_clamp = velocity_clamp;
+  SwarmOptions s = swarm;
   s.stages = static_cast<int>(grid_samples.empty() ? strides.size() : grid_samples.size());
-  s.stall_generations = stall_generations;
-  s.stall_tolerance = stall_tolerance;
-  s.convergence_radius = convergence_radius;
-  s.seed = seed;
   return s;
 }
 
 void PsoOptions::Check() const {
   auto positive = [](double v) { return std::isfinite(v) && v > 0; };
-  CASCADE_INPUT_CHECK(particles >= 1, "pso.particles must be >= 1 (got " << particles << ")");
-  CASCADE_INPUT_CHECK(generations >= 0, "pso.generations must be >= 0 (got " << generations << ")");
-  CASCADE_INPUT_CHECK(std::isfinite(inertia) && inertia >= 0 && inertia < 1,
-                      "pso.inertia must be in [0, 1) (got " << inertia << ")");
-  CASCADE_INPUT_CHECK(std::isfinite(cognitive) && cognitive >= 0,
-                      "pso.cognitive must be >= 0 (got " << cognitive << ")");
-  CASCADE_INPUT_CHECK(std::isfinite(social) && social >= 0,
-                      "pso.social must be >= 0 (got " << social << ")");
-  CASCADE_INPUT_CHECK(positive(velocity_clamp),
-                      "pso.velocity_clamp must be > 0 (got " << velocity_clamp << ")");
+  swarm.Check("pso");
   CASCADE_INPUT_CHECK(std::isfinite(translation_range) && translation_range >= 0,
                       "pso.translation_range must be >= 0 mm (got " << translation_range << ")");
   CASCADE_INPUT_CHECK(std::isfinite(rotation_range) && rotation_range >= 0 && rotation_range <= M_PI,
@@ -78,12 +59,6 @@ void PsoOptions::Check() const {
     CASCADE_INPUT_CHECK(s >= 1 && s <= 16, "pso.strides entries must be in [1, 16] (got " << s << ")");
   for (int s : grid_samples)
     CASCADE_INPUT_CHECK(s >= 2, "pso.grid_samples entries must be >= 2 (got " << s << ")");
-  CASCADE_INPUT_CHECK(stall_generations >= 0,
-                      "pso.stall_generations must be >= 0 (got " << stall_generations << ")");
-  CASCADE_INPUT_CHECK(std::isfinite(stall_tolerance) && stall_tolerance >= 0,
-                      "pso.stall_tolerance must be >= 0 (got " << stall_tolerance << ")");
-  CASCADE_INPUT_CHECK(std::isfinite(convergence_radius) && convergence_radius >= 0,
-                      "pso.convergence_radius must be >= 0 (got " << convergence_radius << ")");
   CASCADE_INPUT_CHECK(min_inside_fraction >= 0 && min_inside_fraction <= 1,
                       "pso.min_inside_fraction must be in [0, 1] (got " << min_inside_fraction << ")");
   CASCADE_INPUT_CHECK(min_valid_pixels >= 0,
@@ -95,11 +70,11 @@ void PsoOptions::Check() const {
 
 PsoOptions PsoOptions::Fast() {
   PsoOptions o;
-  o.particles = 16;
-  o.generations = 24;
+  o.swarm.particles = 16;
+  o.swarm.generations = 24;
   o.grid_samples = {10, 20};
-  o.stall_generations = 5;
-  o.stall_tolerance = 2e-3;
+  o.swarm.stall_generations = 5;
+  o.swarm.stall_tolerance = 2e-3;
   return o;
 }
 
@@ -139,7 +114,7 @@ RefineScene PrepareRefineScene(const RgbdFrame& frame, const PsoOptions& options
 
 RefineResult RefinePose(const RefineScene& scene, const Renderer& renderer, int model_index,
                         const ObjectModel& model, const Rigid3d& initial_cam_from_model,
-                        const PsoOptions& options) {
+                        const PsoOptions& options, bool polish) {
   options.Check();
   const Timer timer;
   RefineResult result;
@@ -189,7 +164,7 @@ RefineResult RefinePose(const RefineScene& scene, const Renderer& renderer, int 
   }
   result.cam_from_model = result.pso_cam_from_model;
 
-  if (options.polish.enabled) {
+  if (polish) {
     int correspondences = 0;
     const Rigid3d polished =
         PolishPose(scene, renderer, model_index, model, result.pso_cam_from_model,

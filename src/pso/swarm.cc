@@ -10,25 +10,25 @@
 
 namespace cascade {
 
-void SwarmOptions::Check() const {
-  CASCADE_INPUT_CHECK(particles >= 1, "swarm.particles must be >= 1 (got " << particles << ")");
+void SwarmOptions::Check(const std::string& p) const {
+  CASCADE_INPUT_CHECK(particles >= 1, p << ".particles must be >= 1 (got " << particles << ")");
   CASCADE_INPUT_CHECK(generations >= 0,
-                      "swarm.generations must be >= 0 (got " << generations << ")");
+                      p << ".generations must be >= 0 (got " << generations << ")");
   CASCADE_INPUT_CHECK(std::isfinite(inertia) && inertia >= 0 && inertia < 1,
-                      "swarm.inertia must be in [0, 1) (got " << inertia << ")");
+                      p << ".inertia must be in [0, 1) (got " << inertia << ")");
   CASCADE_INPUT_CHECK(std::isfinite(cognitive) && cognitive >= 0,
-                      "swarm.cognitive must be >= 0 (got " << cognitive << ")");
+                      p << ".cognitive must be >= 0 (got " << cognitive << ")");
   CASCADE_INPUT_CHECK(std::isfinite(social) && social >= 0,
-                      "swarm.social must be >= 0 (got " << social << ")");
+                      p << ".social must be >= 0 (got " << social << ")");
   CASCADE_INPUT_CHECK(std::isfinite(velocity_clamp) && velocity_clamp > 0,
-                      "swarm.velocity_clamp must be > 0 (got " << velocity_clamp << ")");
-  CASCADE_INPUT_CHECK(stages >= 1, "swarm.stages must be >= 1 (got " << stages << ")");
+                      p << ".velocity_clamp must be > 0 (got " << velocity_clamp << ")");
+  CASCADE_INPUT_CHECK(stages >= 1, p << ".stages must be >= 1 (got " << stages << ")");
   CASCADE_INPUT_CHECK(stall_generations >= 0,
-                      "swarm.stall_generations must be >= 0 (got " << stall_generations << ")");
+                      p << ".stall_generations must be >= 0 (got " << stall_generations << ")");
   CASCADE_INPUT_CHECK(std::isfinite(stall_tolerance) && stall_tolerance >= 0,
-                      "swarm.stall_tolerance must be >= 0 (got " << stall_tolerance << ")");
+                      p << ".stall_tolerance must be >= 0 (got " << stall_tolerance << ")");
   CASCADE_INPUT_CHECK(std::isfinite(convergence_radius) && convergence_radius >= 0,
-                      "swarm.convergence_radius must be >= 0 (got " << convergence_radius << ")");
+                      p << ".convergence_radius must be >= 0 (got " << convergence_radius << ")");
 }
 
 namespace {

@@ -42,111 +42,6 @@ void NmsOptions::Check() const {
 }
 
 // ---------------------------------------------------------------------------------------
-// Scene features
-
-cv::Mat SpreadOrientations(const cv::Mat& bins, int t) {
-  CASCADE_CHECK(bins.type() == CV_8U, "orientation bins must be CV_8U");
-  CASCADE_CHECK(t >= 1 && t % 2 == 1, "spread size must be odd");
-  const int rows = bins.rows, cols = bins.cols, r = t / 2;
-  cv::Mat bits(bins.size(), CV_8U);
-  for (int y = 0; y < rows; ++y) {
-    const uint8_t* src = bins.ptr<uint8_t>(y);
-    uint8_t* dst = bits.ptr<uint8_t>(y);
-    for (int x = 0; x < cols; ++x) dst[x] = src[x] < 8 ? static_cast<uint8_t>(1u << src[x]) : 0;
-  }
-  if (r == 0) return bits;
-  // Separable OR: rows, then columns.
-  cv::Mat horizontal(bins.size(), CV_8U);
-  for (int y = 0; y < rows; ++y) {
-    const uint8_t* src = bits.ptr<uint8_t>(y);
-    uint8_t* dst = horizontal.ptr<uint8_t>(y);
-    for (int x = 0; x < cols; ++x) {
-      uint8_t v = 0;
-      const int a = std::max(0, x - r), b = std::min(cols - 1, x + r);
-      for (int k = a; k <= b; ++k) v |= src[k];
-      dst[x] = v;
-    }
-  }
-  cv::Mat out(bins.size(), CV_8U);
-  for (int y = 0; y < rows; ++y) {
-    uint8_t* dst = out.ptr<uint8_t>(y);
-    std::fill(dst, dst + cols, 0);
-    const int a = std::max(0, y - r), b = std::min(rows - 1, y + r);
-    for (int k = a; k <= b; ++k) {
-      const uint8_t* src = horizontal.ptr<uint8_t>(k);
-      for (int x = 0; x < cols; ++x) dst[x] |= src[x];
-    }
-  }
-  return out;
-}
-
-int SpreadSizeForScale(int neighbourhood, double scale) {
-  int t = static_cast<int>(std::lround(neighbourhood * scale));
-  if (t % 2 == 0) ++t;
-  return std::max(1, t);
-}
-
-const cv::Mat& SceneFeatures::SpreadNormals(int t) const {
-  for (size_t i = 0; i < spread_sizes.size(); ++i)
-    if (spread_sizes[i] == t) return spread_normals[i];
-  CASCADE_CHECK(false, "no spread image of size " << t);
-}
-
-const cv::Mat& SceneFeatures::SpreadGradients(int t) const {
-  for (size_t i = 0; i < spread_sizes.size(); ++i)
-    if (spread_sizes[i] == t) return spread_gradients[i];
-  CASCADE_CHECK(false, "no spread image of size " << t);
-}
-
-const cv::Mat& SceneFeatures::SpreadEdges(int t) const {
-  static const cv::Mat kEmpty;
-  if (spread_edges.size() != spread_sizes.size()) return kEmpty;
-  for (size_t i = 0; i < spread_sizes.size(); ++i)
-    if (spread_sizes[i] == t) return spread_edges[i];
-  CASCADE_CHECK(false, "no spread image of size " << t);
-}
-
-void AddSilhouetteEdges(const cv::Mat& depth, double threshold, double reference_depth,
-                        SceneFeatures* scene) {
-  const cv::Mat edges = DepthEdges(depth, threshold, reference_depth);
-  scene->spread_edges.resize(scene->spread_sizes.size());
-#pragma omp parallel for schedule(dynamic)
-  for (int i = 0; i < static_cast<int>(scene->spread_sizes.size()); ++i) {
-    const int t = scene->spread_sizes[i];
-    cv::dilate(edges, scene->spread_edges[i], cv::Mat::ones(t, t, CV_8U));
-  }
-}
-
-SceneFeatures ComputeSceneFeatures(const RgbdFrame& frame, const NormalEstimationOptions& normals,
-                                   const GradientOptions& gradients,
-                                   const std::vector<int>& spread_sizes,
-                                   double normal_probe_margin) {
-  SceneFeatures f;
-  f.camera = frame.camera;
-  f.depth = frame.depth.empty() ? cv::Mat(frame.rgb.size(), CV_32F, cv::Scalar(0)) : frame.depth;
-  const cv::Mat n = EstimateNormals(f.depth, frame.camera, normals);
-  QuantizeNormals(n, normal_probe_margin, &f.normal_bins, &f.normal_alt_bins);
-  f.gradient_bins = ComputeColorGradients(frame.rgb, gradients).orientation;
-  f.hsv = BgrToHsv(frame.rgb);
-  std::vector<int> sizes = spread_sizes;
-  std::sort(sizes.begin(), sizes.end());
-  sizes.erase(std::unique(sizes.begin(), sizes.end()), sizes.end());
-  f.spread_sizes = sizes;
-  f.spread_normals.resize(sizes.size());
-  f.spread_gradients.resize(sizes.size());
-#pragma omp parallel for schedule(dynamic)
-  for (int i = 0; i < static_cast<int>(2 * sizes.size()); ++i) {
-    const int k = i / 2;
-    if (i % 2 == 0) {
-      f.spread_normals[k] = SpreadOrientations(f.normal_bins, sizes[k]);
-    } else {
-      f.spread_gradients[k] = SpreadOrientations(f.gradient_bins, sizes[k]);
-    }
-  }
-  return f;
-}
-
-// ---------------------------------------------------------------------------------------
 // Verification
 
 namespace {
@@ -236,224 +131,241 @@ bool MedianWithin(const std::vector<float>& values, float lo, float hi) {
   return below <= n / 2 && above <= n - 1 - n / 2;
 }
 
-void SampleWindowGrid(const SceneFeatures& scene, const WindowPlacement& placement,
-                      const std::vector<cv::Point>& grid_points, int grid_size,
-                      std::vector<GridSample>* grid) {
-  CASCADE_CHECK(static_cast<int>(grid_points.size()) == grid_size * grid_size,
-                "SampleWindowGrid: " << grid_points.size() << " points for grid " << grid_size);
-  int columns[256], rows[256];
-  CASCADE_CHECK(grid_size <= 256, "SampleWindowGrid: grid " << grid_size << " too large");
-  for (int i = 0; i < grid_size; ++i) {
-    const cv::Point2d p = placement.Map(grid_points[i].x, grid_points[i * grid_size].y);
-    columns[i] = std::clamp(static_cast<int>(std::lround(p.x)), 0, scene.depth.cols - 1);
-    rows[i] = std::clamp(static_cast<int>(std::lround(p.y)), 0, scene.depth.rows - 1);
+namespace {
+
+// What the tests of one candidate share: the template, where its points fall in the frame, and
+// the tolerance neighbourhood.
+struct CandidateView {
+  const SceneFeatures& scene;
+  const Template& t;
+  const WindowPlacement& placement;
+  const VerifyOptions& options;
+  const PlacementLut& lut;
+  int spread = 0;
+  int n_normals = 0, n_gradients = 0;
+  int needed_normals = 0;          // ceil(theta_c * n_normals)
+  std::vector<MappedPoint>* mapped = nullptr;  // frame positions of the normal features
+};
+
+// The gradient (contour) features for which `match` holds at their frame position (inside the
+// frame), counted until more than allowed_misses have failed: {matched, missed}.
+template <typename Match>
+std::pair<int, int> CountGradientMatches(const CandidateView& c, int allowed_misses, Match match) {
+  int matched = 0, missed = 0;
+  for (int i = 0; i < c.n_gradients && missed <= allowed_misses; ++i) {
+    const FeaturePoint& g = c.t.gradient_features[i];
+    const MappedPoint m = c.lut.Map(c.placement, g.x, g.y);
+    (m.inside && match(g, m)) ? ++matched : ++missed;
   }
-  grid->resize(grid_points.size());
-  for (size_t g = 0; g < grid_points.size(); ++g) {
-    const int u = columns[g % grid_size], v = rows[g / grid_size];
-    GridSample& sample = (*grid)[g];
-    sample.depth = scene.depth.at<float>(v, u);
-    sample.normal_bin = scene.normal_bins.at<uint8_t>(v, u);
-    sample.alt_normal_bin = scene.normal_alt_bins.at<uint8_t>(v, u);
-    sample.valid = sample.depth > 0 && sample.normal_bin != kInvalidBin;
-    if (!sample.valid) sample.depth = 0;
-  }
+  return {matched, missed};
 }
 
+// The normal features for which `match(i)` holds, counted until more than the misses theta_c
+// allows have failed; the fraction matched, or -1 when the test fails.
+template <typename Match>
+double CountNormalMatches(const CandidateView& c, Match match) {
+  const int allowed_misses = c.n_normals - c.needed_normals;
+  int matched = 0, missed = 0;
+  for (int i = 0; i < c.n_normals && missed <= allowed_misses; ++i) match(i) ? ++matched : ++missed;
+  return missed > allowed_misses ? -1.0 : static_cast<double>(matched) / c.n_normals;
+}
+
+// III: colour gradients. The fraction matched, or -1 when the test fails.
+double TestGradients(const CandidateView& c) {
+  const cv::Mat& spread_g = c.scene.SpreadGradients(c.spread);
+  const int needed = static_cast<int>(std::ceil(c.options.theta_c * c.n_gradients));
+  const int allowed_misses = c.n_gradients - needed;
+  const auto [matched, missed] =
+      CountGradientMatches(c, allowed_misses, [&](const FeaturePoint& g, const MappedPoint& m) {
+        return g.bin < 8 && (spread_g.at<uint8_t>(m.v, m.u) & (1u << g.bin));
+      });
+  return missed > allowed_misses ? -1.0 : static_cast<double>(matched) / c.n_gradients;
+}
+
+// I: the distance of the object centre, measured over the normal features as the scene depth
+// minus the template's relief (d_t - Z_t), into *distances. False when too few are known.
+bool MeasureDistances(const CandidateView& c, std::vector<float>* distances) {
+  distances->clear();
+  const std::vector<MappedPoint>& mapped = *c.mapped;
+  for (int i = 0; i < c.n_normals; ++i) {
+    if (!mapped[i].inside) continue;
+    const float d = c.scene.depth.at<float>(mapped[i].v, mapped[i].u);
+    if (d > 0) distances->push_back(d - (c.t.normal_features[i].depth - static_cast<float>(c.t.z_t)));
+  }
+  return static_cast<int>(distances->size()) >= std::max(3, c.needed_normals / 2);
+}
+
+// I: the median measured distance within [Z_e / sqrt f, Z_e sqrt f] (without computing it).
+bool TestSize(const CandidateView& c, const std::vector<float>& distances) {
+  const double z_e = c.placement.ExpectedDistance(c.t.z_t);
+  const double sqrt_f = std::sqrt(c.options.scale_factor);
+  return MedianWithin(distances, static_cast<float>(z_e / sqrt_f),
+                      static_cast<float>(z_e * sqrt_f));
+}
+
+// II: normals.
+double TestNormals(const CandidateView& c) {
+  const cv::Mat& spread_n = c.scene.SpreadNormals(c.spread);
+  const std::vector<MappedPoint>& mapped = *c.mapped;
+  return CountNormalMatches(c, [&](int i) {
+    const uint8_t bin = c.t.normal_features[i].bin;
+    return mapped[i].inside && bin < 8 &&
+           (spread_n.at<uint8_t>(mapped[i].v, mapped[i].u) & (1u << bin));
+  });
+}
+
+// VI: the contour on depth discontinuities. Sets *fraction; false when the test fails.
+bool TestSilhouette(const CandidateView& c, const cv::Mat& spread_e, double* fraction) {
+  const int needed = static_cast<int>(std::ceil(c.options.silhouette_fraction * c.n_gradients));
+  const int allowed_misses = c.n_gradients - needed;
+  const auto [matched, missed] =
+      CountGradientMatches(c, allowed_misses, [&](const FeaturePoint&, const MappedPoint& m) {
+        return spread_e.at<uint8_t>(m.v, m.u) != 0;
+      });
+  *fraction = static_cast<double>(matched) / c.n_gradients;
+  return missed <= allowed_misses;
+}
+
+// Whether `ok(u, v)` holds at some probe of normal feature i's neighbourhood (inside the frame).
+template <typename Ok>
+bool AnyProbe(const CandidateView& c, const std::vector<cv::Point>& probes, int i, Ok ok) {
+  const MappedPoint& m = (*c.mapped)[i];
+  for (const cv::Point& o : probes) {
+    const int u = m.u + o.x, v = m.v + o.y;
+    if (u < 0 || v < 0 || u >= c.scene.depth.cols || v >= c.scene.depth.rows) continue;
+    if (ok(u, v)) return true;
+  }
+  return false;
+}
+
+// IV: depth. d_i = scene depth - template depth; matched when some probe of the neighbourhood
+// has |d - d_m| < k D, d_m the median of the d_i (the measured distance minus Z_t).
+double TestDepth(const CandidateView& c, const std::vector<cv::Point>& probes, double d_m,
+                 double diameter) {
+  const double tolerance = c.options.depth_k * diameter;
+  return CountNormalMatches(c, [&](int i) {
+    return AnyProbe(c, probes, i, [&](int u, int v) {
+      const float d = c.scene.depth.at<float>(v, u);
+      return d > 0 && std::abs(d - c.t.normal_features[i].depth - d_m) < tolerance;
+    });
+  });
+}
+
+// V: colour in HSV. A chromatic point matches a chromatic pixel of close hue; an achromatic one
+// an achromatic pixel, except black against white.
+double TestColor(const CandidateView& c, const std::vector<cv::Point>& probes) {
+  const VerifyOptions& o = c.options;
+  return CountNormalMatches(c, [&](int i) {
+    const cv::Vec3b& p = c.t.normal_features[i].hsv;
+    const bool chromatic = p[1] >= o.min_saturation && p[2] >= o.min_value;
+    const bool dark = p[2] < o.min_value, light = p[2] >= o.achromatic_light;
+    return AnyProbe(c, probes, i, [&](int u, int v) {
+      const cv::Vec3b& s = c.scene.hsv.at<cv::Vec3b>(v, u);
+      const bool scene_chromatic = s[1] >= o.min_saturation && s[2] >= o.min_value;
+      return chromatic ? (scene_chromatic && HueClose(p[0], s[0], o.hue_tolerance))
+                       : (!scene_chromatic && !(dark && s[2] >= o.achromatic_light) &&
+                          !(light && s[2] < o.min_value));
+    });
+  });
+}
+
+}  // namespace
+
+const char* ToString(VerifyTest test) {
+  switch (test) {
+    case VerifyTest::kNone:
+      return "passed";
+    case VerifyTest::kSize:
+      return "I";
+    case VerifyTest::kNormals:
+      return "II";
+    case VerifyTest::kGradients:
+      return "III";
+    case VerifyTest::kDepth:
+      return "IV";
+    case VerifyTest::kColor:
+      return "V";
+    case VerifyTest::kSilhouette:
+      return "VI";
+  }
+  return "?";
+}
+
+RejectionCounts& RejectionCounts::operator+=(const RejectionCounts& other) {
+  for (int i = 0; i < kNumVerifyTests; ++i) counts[i] += other.counts[i];
+  return *this;
+}
+
+// The tests run in the order of least expected cost per rejected candidate (III first, whose
+// early exit rejects most candidates cheaply); which candidates pass, and their scores, do not
+// depend on the order.
 VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, double diameter,
                              const WindowPlacement& placement, const VerifyOptions& options) {
   VerifyResult result;
-  const int cols = scene.depth.cols, rows = scene.depth.rows;
-  const int spread = placement.spread > 0
-                         ? placement.spread
-                         : SpreadSizeForScale(options.neighbourhood, placement.scale);
-  const int n_normals = static_cast<int>(t.normal_features.size());
-  const int n_gradients = static_cast<int>(t.gradient_features.size());
-  if (n_normals == 0) {
-    result.failed_test = 1;
+  auto fail = [&](VerifyTest test) {
+    result.failed_test = test;
     return result;
-  }
-
+  };
+  const int n_normals = static_cast<int>(t.normal_features.size());
+  if (n_normals == 0) return fail(VerifyTest::kSize);
   thread_local PlacementLut lut;
-  lut.Update(placement, cols, rows,
+  lut.Update(placement, scene.depth.cols, scene.depth.rows,
              t.size.empty() ? PlacementLut::kLutSize : std::max(t.size.width, t.size.height));
+  thread_local std::vector<MappedPoint> mapped;
+  const CandidateView c{scene,
+                        t,
+                        placement,
+                        options,
+                        lut,
+                        placement.spread > 0
+                            ? placement.spread
+                            : SpreadSizeForScale(options.neighbourhood, placement.scale),
+                        n_normals,
+                        static_cast<int>(t.gradient_features.size()),
+                        static_cast<int>(std::ceil(options.theta_c * n_normals)),
+                        &mapped};
   double sum = 0.0;
   int tests_run = 0;
-  // Tests III and VI: the gradient (contour) features for which `match` holds at their frame
-  // position (inside the frame), counted until more than allowed_misses have failed.
-  auto count_gradient_matches = [&](int allowed_misses, auto match) {
-    int matched = 0, missed = 0;
-    for (int i = 0; i < n_gradients && missed <= allowed_misses; ++i) {
-      const FeaturePoint& g = t.gradient_features[i];
-      const MappedPoint m = lut.Map(placement, g.x, g.y);
-      (m.inside && match(g, m)) ? ++matched : ++missed;
-    }
-    return std::pair<int, int>{matched, missed};
-  };
-  // Test III runs first. Whether a candidate passes does not depend on the order (it must pass
-  // every test, and the score sums them all), only the cost does: on the cluttered frames of
-  // bench_detect III rejects nearly every candidate that passes I and II, and it exits after 41
-  // of its 100 points, while I always maps and reads all 100 normal features.
-  // III: colour gradients.
-  if (options.test_gradients && n_gradients > 0) {
-    const cv::Mat& spread_g = scene.SpreadGradients(spread);
-    const int needed = static_cast<int>(std::ceil(options.theta_c * n_gradients));
-    const int allowed_misses = n_gradients - needed;
-    const auto [matched, missed] = count_gradient_matches(
-        allowed_misses, [&](const FeaturePoint& g, const MappedPoint& m) {
-          return g.bin < 8 && (spread_g.at<uint8_t>(m.v, m.u) & (1u << g.bin));
-        });
-    if (missed > allowed_misses) {
-      result.failed_test = 3;
-      return result;
-    }
-    result.fractions[1] = static_cast<double>(matched) / n_gradients;
-    sum += result.fractions[1];
+  // Adds the fraction of test c_II .. c_V (index 0 .. 3) to the score.
+  auto add = [&](int index, double fraction) {
+    result.fractions[index] = fraction;
+    sum += fraction;
     ++tests_run;
+  };
+  if (options.test_gradients && c.n_gradients > 0) {
+    const double f = TestGradients(c);
+    if (f < 0) return fail(VerifyTest::kGradients);
+    add(1, f);
   }
-  // Frame positions of the normal features (used by tests I, II, IV, V).
-  thread_local std::vector<MappedPoint> mapped;
   mapped.resize(n_normals);
   for (int i = 0; i < n_normals; ++i)
     mapped[i] = lut.Map(placement, t.normal_features[i].x, t.normal_features[i].y);
-
-  // I: the distance of the object centre, measured as the median over the normal features of the
-  // scene depth minus the template's relief (d_t - Z_t), against Z_e = Z_t / s. The band test needs
-  // no median: the median lies in [lo, hi] exactly when fewer than half of the values lie below lo
-  // and fewer than half above hi. The median itself (the measured distance, and test IV's d_m) is
-  // computed only for candidates that reach test IV.
   thread_local std::vector<float> distances;
-  distances.clear();
-  for (int i = 0; i < n_normals; ++i) {
-    if (!mapped[i].inside) continue;
-    const float d = scene.depth.at<float>(mapped[i].v, mapped[i].u);
-    if (d > 0) distances.push_back(d - (t.normal_features[i].depth - static_cast<float>(t.z_t)));
-  }
-  const int needed_normals = static_cast<int>(std::ceil(options.theta_c * n_normals));
-  const int n_distances = static_cast<int>(distances.size());
-  if (n_distances < std::max(3, needed_normals / 2)) {
-    result.failed_test = 1;
-    return result;
-  }
-  if (options.test_size) {
-    const double z_e = placement.ExpectedDistance(t.z_t);
-    const double sqrt_f = std::sqrt(options.scale_factor);
-    if (!MedianWithin(distances, static_cast<float>(z_e / sqrt_f),
-                      static_cast<float>(z_e * sqrt_f))) {
-      result.failed_test = 1;
-      return result;
-    }
-  }
-  bool have_median = false;
-  auto measured = [&]() {
-    if (!have_median) {
-      result.measured_distance = Median(distances);
-      have_median = true;
-    }
-    return result.measured_distance;
-  };
-
-  // II: normals.
+  if (!MeasureDistances(c, &distances)) return fail(VerifyTest::kSize);
+  if (options.test_size && !TestSize(c, distances)) return fail(VerifyTest::kSize);
   if (options.test_normals) {
-    const cv::Mat& spread_n = scene.SpreadNormals(spread);
-    const int allowed_misses = n_normals - needed_normals;
-    int matched = 0, missed = 0;
-    for (int i = 0; i < n_normals && missed <= allowed_misses; ++i) {
-      const uint8_t bin = t.normal_features[i].bin;
-      if (mapped[i].inside && bin < 8 &&
-          (spread_n.at<uint8_t>(mapped[i].v, mapped[i].u) & (1u << bin))) {
-        ++matched;
-      } else {
-        ++missed;
-      }
-    }
-    if (missed > allowed_misses) {
-      result.failed_test = 2;
-      return result;
-    }
-    result.fractions[0] = static_cast<double>(matched) / n_normals;
-    sum += result.fractions[0];
-    ++tests_run;
+    const double f = TestNormals(c);
+    if (f < 0) return fail(VerifyTest::kNormals);
+    add(0, f);
   }
-  // VI: silhouette on depth discontinuities.
-  const cv::Mat& spread_e = scene.SpreadEdges(spread);
-  if (options.test_silhouette && n_gradients > 0 && !spread_e.empty()) {
-    const int needed = static_cast<int>(std::ceil(options.silhouette_fraction * n_gradients));
-    const int allowed_misses = n_gradients - needed;
-    const auto [matched, missed] =
-        count_gradient_matches(allowed_misses, [&](const FeaturePoint&, const MappedPoint& m) {
-          return spread_e.at<uint8_t>(m.v, m.u) != 0;
-        });
-    result.silhouette_fraction = static_cast<double>(matched) / n_gradients;
-    if (missed > allowed_misses) {
-      result.failed_test = 6;
-      return result;
-    }
-  }
-  const std::vector<cv::Point> probes = ProbeOffsets(spread);
-  // IV: depth. d_i = scene depth - template depth; matched when some probe of the
-  // neighbourhood has |d - d_m| < k D, d_m the median of the d_i.
+  const cv::Mat& spread_e = scene.SpreadEdges(c.spread);
+  if (options.test_silhouette && c.n_gradients > 0 && !spread_e.empty() &&
+      !TestSilhouette(c, spread_e, &result.silhouette_fraction))
+    return fail(VerifyTest::kSilhouette);
+  // The median measured distance (test IV's d_m + Z_t), computed only for candidates that get
+  // this far.
+  result.measured_distance = Median(distances);
+  const std::vector<cv::Point> probes = ProbeOffsets(c.spread);
   if (options.test_depth) {
-    // d_i = (scene depth - relief) - Z_t over the same points as test I, so d_m is the measured
-    // distance minus Z_t.
-    const double d_m = measured() - t.z_t;
-    const double tolerance = options.depth_k * diameter;
-    const int allowed_misses = n_normals - needed_normals;
-    int matched = 0, missed = 0;
-    for (int i = 0; i < n_normals && missed <= allowed_misses; ++i) {
-      bool ok = false;
-      for (const cv::Point& o : probes) {
-        const int u = mapped[i].u + o.x, v = mapped[i].v + o.y;
-        if (u < 0 || v < 0 || u >= cols || v >= rows) continue;
-        const float d = scene.depth.at<float>(v, u);
-        if (d > 0 && std::abs(d - t.normal_features[i].depth - d_m) < tolerance) {
-          ok = true;
-          break;
-        }
-      }
-      ok ? ++matched : ++missed;
-    }
-    if (missed > allowed_misses) {
-      result.failed_test = 4;
-      return result;
-    }
-    result.fractions[2] = static_cast<double>(matched) / n_normals;
-    sum += result.fractions[2];
-    ++tests_run;
+    const double f = TestDepth(c, probes, result.measured_distance - t.z_t, diameter);
+    if (f < 0) return fail(VerifyTest::kDepth);
+    add(2, f);
   }
-  // V: colour in HSV.
   if (options.test_color) {
-    const int allowed_misses = n_normals - needed_normals;
-    int matched = 0, missed = 0;
-    for (int i = 0; i < n_normals && missed <= allowed_misses; ++i) {
-      const cv::Vec3b& c = t.normal_features[i].hsv;
-      const bool chromatic = c[1] >= options.min_saturation && c[2] >= options.min_value;
-      // An achromatic point: the scene values (V) it must not meet, black against white.
-      const bool dark = c[2] < options.min_value, light = c[2] >= options.achromatic_light;
-      bool ok = false;
-      for (const cv::Point& o : probes) {
-        const int u = mapped[i].u + o.x, v = mapped[i].v + o.y;
-        if (u < 0 || v < 0 || u >= cols || v >= rows) continue;
-        const cv::Vec3b& s = scene.hsv.at<cv::Vec3b>(v, u);
-        const bool scene_chromatic = s[1] >= options.min_saturation && s[2] >= options.min_value;
-        if (chromatic ? (scene_chromatic && HueClose(c[0], s[0], options.hue_tolerance))
-                      : (!scene_chromatic && !(dark && s[2] >= options.achromatic_light) &&
-                         !(light && s[2] < options.min_value))) {
-          ok = true;
-          break;
-        }
-      }
-      ok ? ++matched : ++missed;
-    }
-    if (missed > allowed_misses) {
-      result.failed_test = 5;
-      return result;
-    }
-    result.fractions[3] = static_cast<double>(matched) / n_normals;
-    sum += result.fractions[3];
-    ++tests_run;
+    const double f = TestColor(c, probes);
+    if (f < 0) return fail(VerifyTest::kColor);
+    add(3, f);
   }
-  measured();
   result.passed = true;
   result.score = tests_run > 0 ? sum / tests_run : 0.0;
   return result;
@@ -461,6 +373,25 @@ VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, doub
 
 // ---------------------------------------------------------------------------------------
 // NMS and pose
+
+Candidate MakeCandidate(const Template& t, int obj_id, uint32_t template_id,
+                        const WindowPlacement& placement, const VerifyResult& r) {
+  Candidate c;
+  c.obj_id = obj_id;
+  c.template_id = template_id;
+  c.placement = placement;
+  const cv::Point2d tl = placement.Map(t.mask_box.x - 0.5, t.mask_box.y - 0.5);
+  const cv::Point2d br = placement.Map(t.mask_box.x + t.mask_box.width - 0.5,
+                                       t.mask_box.y + t.mask_box.height - 0.5);
+  c.bbox = cv::Rect(cv::Point(static_cast<int>(std::lround(tl.x + 0.5)),
+                              static_cast<int>(std::lround(tl.y + 0.5))),
+                    cv::Point(static_cast<int>(std::lround(br.x + 0.5)),
+                              static_cast<int>(std::lround(br.y + 0.5))));
+  c.score = r.score;
+  c.nms_score = r.score * t.area * placement.scale;
+  c.measured_distance = r.measured_distance;
+  return c;
+}
 
 double BoxIoU(const cv::Rect& a, const cv::Rect& b) {
   const double inter = (a & b).area();

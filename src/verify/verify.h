@@ -20,6 +20,7 @@
 // depend on the order.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <opencv2/core.hpp>
@@ -29,6 +30,7 @@
 #include "core/frame.h"
 #include "core/image_ops.h"
 #include "core/rigid3.h"
+#include "scene/scene.h"
 #include "templates/templates.h"
 
 namespace cascade {
@@ -71,66 +73,36 @@ struct VerifyOptions {
   void Check() const;
 };
 
-// Scene features of one frame, shared by all windows and scales.
-struct SceneFeatures {
-  Camera camera;
-  cv::Mat depth;            // CV_32F mm, 0 unknown
-  cv::Mat normal_bins;      // CV_8U, QuantizeNormals of EstimateNormals(depth)
-  cv::Mat normal_alt_bins;  // CV_8U, NeighbourNormalBins (multi-probe hashing)
-  cv::Mat gradient_bins;    // CV_8U, ComputeColorGradients orientation
-  cv::Mat hsv;              // CV_8UC3
-  // Orientation bits (1 << bin) OR-ed over a T x T neighbourhood, for each odd T used.
-  std::vector<int> spread_sizes;
-  std::vector<cv::Mat> spread_normals;    // CV_8U each
-  std::vector<cv::Mat> spread_gradients;  // CV_8U each
-  // Depth discontinuities dilated over each neighbourhood of spread_sizes (test VI); empty when
-  // not prepared (AddSilhouetteEdges), and test VI is then skipped.
-  std::vector<cv::Mat> spread_edges;  // CV_8U each, 255 near an edge
-
-  // The spread images for neighbourhood T (must be one of spread_sizes).
-  const cv::Mat& SpreadNormals(int t) const;
-  const cv::Mat& SpreadGradients(int t) const;
-  const cv::Mat& SpreadEdges(int t) const;
+// The tests, numbered as in the paper (VI, silhouette, is not in the paper).
+enum class VerifyTest : int {
+  kNone = 0,  // passed
+  kSize = 1,       // I: object size against the measured distance
+  kNormals = 2,    // II: surface normals
+  kGradients = 3,  // III: colour gradients
+  kDepth = 4,      // IV: depth
+  kColor = 5,      // V: colour
+  kSilhouette = 6  // VI: contour on depth discontinuities
 };
+constexpr int kNumVerifyTests = 6;
+// The tests in the order they run.
+constexpr VerifyTest kVerifyTestOrder[kNumVerifyTests] = {
+    VerifyTest::kGradients, VerifyTest::kSize,  VerifyTest::kNormals,
+    VerifyTest::kSilhouette, VerifyTest::kDepth, VerifyTest::kColor};
+// "I" .. "VI".
+const char* ToString(VerifyTest test);
 
-// Prepares test VI: DepthEdges(depth, threshold, reference_depth) dilated over each
-// neighbourhood of scene->spread_sizes. `depth`: CV_32F mm, the frame's size (e.g. the
-// pre-filter's hole-filled, median-filtered depth).
-void AddSilhouetteEdges(const cv::Mat& depth, double threshold, double reference_depth,
-                        SceneFeatures* scene);
-
-// Bit image (1 << bin, 0 for kInvalidBin) OR-ed over a t x t neighbourhood centred on each
-// pixel (t odd, clipped at the border).
-cv::Mat SpreadOrientations(const cv::Mat& bins, int t);
-
-// The odd neighbourhood size in frame pixels for a window of scale s (>= 1).
-int SpreadSizeForScale(int neighbourhood, double scale);
-
-// Computes the scene features; `spread_sizes` lists the neighbourhoods to prepare;
-// normal_probe_margin (rad) sets normal_alt_bins (0: none).
-SceneFeatures ComputeSceneFeatures(const RgbdFrame& frame, const NormalEstimationOptions& normals,
-                                   const GradientOptions& gradients,
-                                   const std::vector<int>& spread_sizes,
-                                   double normal_probe_margin = 0.0);
-
-// A template placed in a window.
-struct WindowPlacement {
-  int x0 = 0, y0 = 0;  // window's top-left corner, frame px
-  double scale = 1.0;  // window side = template_size * scale
-  // Focal length of the frame over that of the templates' camera: an object at distance Z
-  // appears at scale focal_ratio * Z_t / Z, so Z_e = focal_ratio * Z_t / scale.
-  double focal_ratio = 1.0;
-  double ExpectedDistance(double z_t) const { return focal_ratio * z_t / scale; }
-  // Neighbourhood (odd, frame px) of tests II-V; 0 = SpreadSizeForScale(neighbourhood, scale).
-  int spread = 0;
-  cv::Point2d Map(double tx, double ty) const {
-    return {x0 + (tx + 0.5) * scale - 0.5, y0 + (ty + 0.5) * scale - 0.5};
-  }
+// Candidates rejected per test.
+struct RejectionCounts {
+  std::array<long long, kNumVerifyTests> counts{};
+  long long& operator[](VerifyTest test) { return counts[static_cast<int>(test) - 1]; }
+  long long operator[](VerifyTest test) const { return counts[static_cast<int>(test) - 1]; }
+  RejectionCounts& operator+=(const RejectionCounts& other);
+  bool operator==(const RejectionCounts& other) const = default;
 };
 
 struct VerifyResult {
   bool passed = false;
-  int failed_test = 0;                 // 1..6 = I..VI when not passed, 0 when passed
+  VerifyTest failed_test = VerifyTest::kNone;
   double fractions[4] = {0, 0, 0, 0};  // c_II .. c_V (of the tests run)
   double score = 0.0;                  // m / 4 in [0, 1]
   double measured_distance = 0.0;      // Z_w, mm: distance of the object centre
@@ -141,14 +113,6 @@ struct VerifyResult {
 // without sorting: fewer than n / 2 + 1 values lie below lo and fewer than n - n / 2 above hi. Test
 // I's band check.
 bool MedianWithin(const std::vector<float>& values, float lo, float hi);
-
-// The hashing grid of a window: `grid_points` = GridPoints(template_size, grid_size) (row-major,
-// grid_size distinct x and y values), mapped by `placement` and read from the scene's depth,
-// normal bins and multi-probe bins (invalid where the depth or the normal is unknown). Each of
-// the grid_size columns and rows is rounded once. `grid` is resized.
-void SampleWindowGrid(const SceneFeatures& scene, const WindowPlacement& placement,
-                      const std::vector<cv::Point>& grid_points, int grid_size,
-                      std::vector<GridSample>* grid);
 
 // Runs tests I-V for template `t` (of an object of `diameter` mm) at `placement`.
 VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, double diameter,
@@ -166,6 +130,12 @@ struct Candidate {
   // The verified template when it is not one of the DB's (the pyramid's grid poses).
   std::shared_ptr<const Template> verify_template;
 };
+
+// The candidate of a template `t` (of object obj_id, DB id template_id) that passed
+// verification `r` at `placement`: its box is the template's mask box mapped into the frame, its
+// NMS score r = m a s (a: the template's mask area).
+Candidate MakeCandidate(const Template& t, int obj_id, uint32_t template_id,
+                        const WindowPlacement& placement, const VerifyResult& r);
 
 struct NmsOptions {
   double iou_threshold = 0.5;  // a kept detection removes those overlapping it this much

@@ -42,7 +42,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   d.verify.silhouette_fraction = -1;
   d.verify.silhouette_edge = -1;
   d.verify.test_silhouette = false;
-  d.pso.particles = 1;
+  d.pso.swarm.particles = 1;
   d.pso.rotation_range = -1;
   d.pso.grid_samples = {};
   d.pso.polish.loss_scale = -1;
@@ -102,13 +102,13 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_DOUBLE_EQ(d.verify.silhouette_edge, d0.verify.silhouette_edge);
   EXPECT_EQ(d.verify.test_silhouette, d0.verify.test_silhouette);
   EXPECT_TRUE(d.refine == d0.refine);
-  EXPECT_EQ(d.pso.particles, d0.pso.particles);
-  EXPECT_EQ(d.pso.generations, d0.pso.generations);
+  EXPECT_EQ(d.pso.swarm.particles, d0.pso.swarm.particles);
+  EXPECT_EQ(d.pso.swarm.generations, d0.pso.swarm.generations);
   EXPECT_NEAR(d.pso.rotation_range, d0.pso.rotation_range, 1e-6);
   EXPECT_EQ(d.pso.grid_samples, d0.pso.grid_samples);
   EXPECT_EQ(d.pso.strides, d0.pso.strides);
-  EXPECT_EQ(d.pso.stall_generations, d0.pso.stall_generations);
-  EXPECT_DOUBLE_EQ(d.pso.stall_tolerance, d0.pso.stall_tolerance);
+  EXPECT_EQ(d.pso.swarm.stall_generations, d0.pso.swarm.stall_generations);
+  EXPECT_DOUBLE_EQ(d.pso.swarm.stall_tolerance, d0.pso.swarm.stall_tolerance);
   EXPECT_DOUBLE_EQ(d.pso.polish.loss_scale, d0.pso.polish.loss_scale);
   const SynthOptions s0;
   EXPECT_EQ(s.frames_per_scene, s0.frames_per_scene);

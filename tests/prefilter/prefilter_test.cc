@@ -54,5 +54,53 @@ TEST(Prefilter, DepthScaledThresholdIgnoresFarSlopes) {
   EXPECT_EQ(DepthEdges(far, 15, 0).at<uint8_t>(5, 5), 255);
 }
 
+TEST(Prefilter, DepthFillsIsolatedDropoutsWithTheFartherNeighbour) {
+  cv::Mat depth(40, 40, CV_32F, cv::Scalar(800));
+  depth(cv::Rect(20, 0, 20, 40)).setTo(1200);
+  depth.at<float>(10, 10) = 0;  // a dropout on the near side
+  depth.at<float>(10, 20) = 0;  // on the step: takes the far side
+  depth(cv::Rect(25, 25, 12, 12)).setTo(0);  // a hole larger than 5 x 5 stays unknown inside
+  const cv::Mat d = PrefilterDepth(depth);
+  EXPECT_FLOAT_EQ(d.at<float>(10, 10), 800);
+  EXPECT_FLOAT_EQ(d.at<float>(10, 21), 1200);
+  EXPECT_FLOAT_EQ(d.at<float>(31, 31), 0);
+}
+
+TEST(Prefilter, WindowsAreThoseWithEnoughEdgesInTheirLevelsBand) {
+  // Two vertical depth steps: one at 800 mm, one at 1600 mm.
+  cv::Mat depth(120, 160, CV_32F, cv::Scalar(800));
+  depth(cv::Rect(40, 0, 40, 120)).setTo(850);
+  depth(cv::Rect(80, 0, 80, 120)).setTo(1600);
+  depth(cv::Rect(120, 0, 40, 120)).setTo(1700);
+  const PrefilterOptions options;
+  const PrefilterFrame frame = PreparePrefilter(depth, 15, {{700, 900}, {1500, 1800}}, options);
+  ASSERT_EQ(frame.counters.size(), 2u);
+  const std::vector<ScanLevel> levels = {{1.0, 40, 10, 5}, {1.0, 40, 10, 5}};
+  long long scanned = 0;
+  const std::vector<Window> windows =
+      PrefilterWindows(frame, levels, {20, 20}, cv::Size(160, 120), &scanned);
+  EXPECT_EQ(scanned, 2 * 13 * 9);
+  int per_level[2] = {0, 0};
+  for (const Window& w : windows) {
+    ++per_level[w.level];
+    const int count = frame.counters[w.level].Count(cv::Rect(w.x0, w.y0, 40, 40));
+    EXPECT_EQ(count, w.edges);
+    EXPECT_GE(w.edges, 20);
+    // Level 0 counts only edge pixels at 800-850 mm (x < 80), level 1 only those at
+    // 1600-1700 mm (x >= 80).
+    if (w.level == 0) EXPECT_LT(w.x0, 80);
+    if (w.level == 1) EXPECT_GT(w.x0 + 40, 80);
+  }
+  EXPECT_GT(per_level[0], 0);
+  EXPECT_GT(per_level[1], 0);
+  // No window is lost: brute force over the same grid.
+  int expected = 0;
+  for (int l = 0; l < 2; ++l)
+    for (int y = 0; y + 40 <= 120; y += 10)
+      for (int x = 0; x + 40 <= 160; x += 10)
+        expected += frame.counters[l].Count(cv::Rect(x, y, 40, 40)) >= 20;
+  EXPECT_EQ(static_cast<int>(windows.size()), expected);
+}
+
 }  // namespace
 }  // namespace cascade

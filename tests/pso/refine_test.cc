@@ -108,7 +108,7 @@ TEST_F(RefineTest, RefinedPoseIsWithinFivePercentOfTheDiameterFromPerturbedTruth
   for (int trial = 0; trial < trials; ++trial) {
     const Detection det = Make(1000 + trial, 15, 10);
     PsoOptions options = PsoOptions::Fast();
-    options.seed = trial;
+    options.swarm.seed = trial;
     const RefineScene scene = PrepareRefineScene(det.frame, options);
     const RefineResult r =
         RefinePose(scene, *renderer_, model_index_, *model_, det.initial, options);
@@ -130,7 +130,7 @@ TEST_F(RefineTest, RefinedPoseIsWithinFivePercentOfTheDiameterFromPerturbedTruth
 TEST_F(RefineTest, SameSeedSameResult) {
   const Detection det = Make(7, 15, 10);
   PsoOptions options = PsoOptions::Fast();
-  options.seed = 5;
+  options.swarm.seed = 5;
   const RefineScene scene = PrepareRefineScene(det.frame, options);
   const RefineResult a = RefinePose(scene, *renderer_, model_index_, *model_, det.initial, options);
   const RefineResult b = RefinePose(scene, *renderer_, model_index_, *model_, det.initial, options);
@@ -138,7 +138,7 @@ TEST_F(RefineTest, SameSeedSameResult) {
   EXPECT_EQ(a.cam_from_model.translation, b.cam_from_model.translation);
   EXPECT_EQ(a.final_objective, b.final_objective);
   EXPECT_EQ(a.generations, b.generations);
-  options.seed = 6;
+  options.swarm.seed = 6;
   const RefineResult c = RefinePose(scene, *renderer_, model_index_, *model_, det.initial, options);
   EXPECT_NE(a.cam_from_model.translation, c.cam_from_model.translation);
 }
@@ -211,10 +211,10 @@ TEST_F(RefineTest, PsoPlusCeresIsAtLeastAsGoodOnAverage) {
   for (int trial = 0; trial < trials; ++trial) {
     const Detection det = Make(400 + trial, 12, 8);
     PsoOptions options = PsoOptions::Fast();
-    options.seed = trial;
-    options.polish.enabled = true;
+    options.swarm.seed = trial;
     const RefineScene scene = PrepareRefineScene(det.frame, options);
-    const RefineResult r = RefinePose(scene, *renderer_, model_index_, *model_, det.initial, options);
+    const RefineResult r = RefinePose(scene, *renderer_, model_index_, *model_, det.initial,
+                                      options, /*polish=*/true);
     ASSERT_NE(r.termination, RefineTermination::kInsufficientData);
     pso_sum += Add(model_->mesh, r.pso_cam_from_model, det.gt);
     polished_sum += Add(model_->mesh, r.cam_from_model, det.gt);

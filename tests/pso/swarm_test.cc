@@ -53,8 +53,8 @@ TEST(SwarmOptions, DefaultsPassAndBadValuesNameTheField) {
 TEST(PsoOptions, DefaultsAndFastPassAndBadValuesNameTheField) {
   EXPECT_NO_THROW(PsoOptions().Check());
   EXPECT_NO_THROW(PsoOptions::Fast().Check());
-  EXPECT_EQ(PsoOptions().particles, 100);
-  EXPECT_EQ(PsoOptions().generations, 100);
+  EXPECT_EQ(PsoOptions().swarm.particles, 100);
+  EXPECT_EQ(PsoOptions().swarm.generations, 100);
   EXPECT_DOUBLE_EQ(PsoOptions().depth_threshold, 20.0);
   auto expect_field = [](PsoOptions o, const std::string& field) {
     try {
@@ -82,6 +82,23 @@ TEST(PsoOptions, DefaultsAndFastPassAndBadValuesNameTheField) {
   o = PsoOptions();
   o.rotation_range = 4;
   expect_field(o, "rotation_range");
+  // The embedded swarm's fields are named by their config keys.
+  o = PsoOptions();
+  o.swarm.particles = 0;
+  expect_field(o, "pso.particles");
+  o = PsoOptions();
+  o.swarm.stall_tolerance = -1;
+  expect_field(o, "pso.stall_tolerance");
+}
+
+TEST(PsoOptions, SwarmHasOneStagePerStrideOrGridSampleCount) {
+  PsoOptions o;
+  o.swarm.particles = 7;
+  o.strides = {4, 2, 1};
+  EXPECT_EQ(o.Swarm().stages, 3);
+  EXPECT_EQ(o.Swarm().particles, 7);
+  o.grid_samples = {10, 20};
+  EXPECT_EQ(o.Swarm().stages, 2);
 }
 
 TEST(MinimizeSwarm, FindsTheMinimumOfAShiftedSphere) {

@@ -1,4 +1,4 @@
-// Unit tests of the verification stage (tests I-V), the spread response images,
+// Unit tests of the verification stage (tests I-VI), the candidate it makes,
 // NMS and the initial pose, on templates of an embedded default part rendered
 // into clean frames.
 #include "verify/verify.h"
@@ -36,27 +36,41 @@ TEST(Verify, MedianWithinAgreesWithSortedMedian) {
   EXPECT_FALSE(MedianWithin({}, 0, 1));
 }
 
-TEST(Verify, SpreadOrientationsMatchesBruteForce) {
-  std::mt19937 rng(5);
-  cv::Mat bins(23, 31, CV_8U);
-  for (int y = 0; y < bins.rows; ++y)
-    for (int x = 0; x < bins.cols; ++x)
-      bins.at<uint8_t>(y, x) = rng() % 10 == 0 ? kInvalidBin : static_cast<uint8_t>(rng() % 8);
-  for (int t : {1, 3, 5, 7}) {
-    const cv::Mat spread = SpreadOrientations(bins, t);
-    for (int y = 0; y < bins.rows; ++y)
-      for (int x = 0; x < bins.cols; ++x) {
-        uint8_t expected = 0;
-        for (int dy = -t / 2; dy <= t / 2; ++dy)
-          for (int dx = -t / 2; dx <= t / 2; ++dx) {
-            const int u = x + dx, v = y + dy;
-            if (u < 0 || v < 0 || u >= bins.cols || v >= bins.rows) continue;
-            const uint8_t b = bins.at<uint8_t>(v, u);
-            if (b < 8) expected |= static_cast<uint8_t>(1u << b);
-          }
-        ASSERT_EQ(spread.at<uint8_t>(y, x), expected) << "t " << t << " at " << x << "," << y;
-      }
-  }
+TEST(Verify, CandidateBoxIsTheMaskBoxMappedIntoTheFrame) {
+  Template t;
+  t.mask_box = cv::Rect(10, 20, 30, 40);
+  t.area = 900;
+  VerifyResult r;
+  r.passed = true;
+  r.score = 0.75;
+  r.measured_distance = 812;
+  WindowPlacement p;
+  p.x0 = 100;
+  p.y0 = 50;
+  p.scale = 2.0;
+  const Candidate c = MakeCandidate(t, 7, 42, p, r);
+  EXPECT_EQ(c.obj_id, 7);
+  EXPECT_EQ(c.template_id, 42u);
+  // Template px x maps to x0 + (x + 0.5) s - 0.5: the box's edges at x = 9.5 and 39.5.
+  EXPECT_EQ(c.bbox, cv::Rect(120, 90, 60, 80));
+  EXPECT_DOUBLE_EQ(c.score, 0.75);
+  EXPECT_DOUBLE_EQ(c.nms_score, 0.75 * 900 * 2.0);
+  EXPECT_DOUBLE_EQ(c.measured_distance, 812);
+}
+
+TEST(Verify, RejectionsAreCountedPerTest) {
+  RejectionCounts a, b;
+  ++a[VerifyTest::kGradients];
+  ++a[VerifyTest::kSilhouette];
+  b[VerifyTest::kSilhouette] = 4;
+  a += b;
+  EXPECT_EQ(a[VerifyTest::kGradients], 1);
+  EXPECT_EQ(a[VerifyTest::kSilhouette], 5);
+  EXPECT_EQ(a[VerifyTest::kSize], 0);
+  // The order the tests run in names every test once.
+  std::vector<std::string> names;
+  for (const VerifyTest test : kVerifyTestOrder) names.push_back(ToString(test));
+  EXPECT_EQ(names, (std::vector<std::string>{"III", "I", "II", "VI", "IV", "V"}));
 }
 
 TEST(Verify, NmsKeepsBestAndSuppressesOverlaps) {
@@ -177,7 +191,7 @@ TEST_F(VerifyScene, TemplateOnItsOwnRenderingPassesEveryTest) {
     p.x0 = t.offset.x;
     p.y0 = t.offset.y;
     const VerifyResult r = VerifyCandidate(scene, t, model_->diameter, p, VerifyOptions());
-    ASSERT_TRUE(r.passed) << "view " << t.view_index << " failed test " << r.failed_test;
+    ASSERT_TRUE(r.passed) << "view " << t.view_index << " failed test " << ToString(r.failed_test);
     EXPECT_GT(r.score, 0.9);
     EXPECT_NEAR(r.measured_distance, t.z_t, 2.0);
   }
@@ -196,7 +210,7 @@ TEST_F(VerifyScene, MisplacedOrMisscaledWindowsFail) {
   no_gradients.test_gradients = false;
   VerifyResult r = VerifyCandidate(Scene(far), t, model_->diameter, p, no_gradients);
   EXPECT_FALSE(r.passed);
-  EXPECT_EQ(r.failed_test, 1);
+  EXPECT_EQ(r.failed_test, VerifyTest::kSize);
   r = VerifyCandidate(Scene(far), t, model_->diameter, p, VerifyOptions());
   EXPECT_FALSE(r.passed);
   // With test I off the same candidate still fails a later test (the silhouette
@@ -205,7 +219,8 @@ TEST_F(VerifyScene, MisplacedOrMisscaledWindowsFail) {
   no_size.test_size = false;
   r = VerifyCandidate(Scene(far), t, model_->diameter, p, no_size);
   EXPECT_FALSE(r.passed);
-  EXPECT_GE(r.failed_test, 2);
+  EXPECT_NE(r.failed_test, VerifyTest::kNone);
+  EXPECT_NE(r.failed_test, VerifyTest::kSize);
   // The right distance but the window 40 px to the side.
   p.x0 += 40;
   r = VerifyCandidate(Scene(t.cam_from_model), t, model_->diameter, p, VerifyOptions());
@@ -243,7 +258,7 @@ TEST_F(VerifyScene, ColourTestRejectsWrongHue) {
   VerifyOptions o;
   const VerifyResult r = VerifyCandidate(scene, t, model_->diameter, p, o);
   EXPECT_FALSE(r.passed);
-  EXPECT_EQ(r.failed_test, 5);
+  EXPECT_EQ(r.failed_test, VerifyTest::kColor);
   o.test_color = false;
   EXPECT_TRUE(VerifyCandidate(scene, t, model_->diameter, p, o).passed);
 }
@@ -300,7 +315,7 @@ TEST_F(VerifyScene, SilhouetteTestNeedsDepthEdgesOnTheContour) {
   p.y0 = t.offset.y;
   AddSilhouetteEdges(frame.depth, o.silhouette_edge, 1000.0, &scene);
   VerifyResult r = VerifyCandidate(scene, t, model_->diameter, p, o);
-  ASSERT_TRUE(r.passed) << "failed test " << r.failed_test;
+  ASSERT_TRUE(r.passed) << "failed test " << ToString(r.failed_test);
   EXPECT_GT(r.silhouette_fraction, 0.8);
 
   cv::Mat flat(frame.depth.size(), CV_32F, cv::Scalar(t.median_depth));
@@ -309,7 +324,7 @@ TEST_F(VerifyScene, SilhouetteTestNeedsDepthEdgesOnTheContour) {
   AddSilhouetteEdges(flat, o.silhouette_edge, 1000.0, &plane);
   r = VerifyCandidate(plane, t, model_->diameter, p, o);
   EXPECT_FALSE(r.passed);
-  EXPECT_EQ(r.failed_test, 6);
+  EXPECT_EQ(r.failed_test, VerifyTest::kSilhouette);
   EXPECT_LT(r.silhouette_fraction, 0.05);
   o.test_silhouette = false;
   EXPECT_TRUE(VerifyCandidate(plane, t, model_->diameter, p, o).passed);
@@ -340,7 +355,7 @@ TEST_F(VerifyScene, InitialPoseRecoversAnOffAxisPose) {
     VerifyOptions o;
     o.test_normals = false;
     const VerifyResult v = VerifyCandidate(scene, t, model_->diameter, p, o);
-    ASSERT_TRUE(v.passed) << "view " << t.view_index << " failed test " << v.failed_test;
+    ASSERT_TRUE(v.passed) << "view " << t.view_index << " failed test " << ToString(v.failed_test);
     const Rigid3d pose = InitialPose(t, model_->box.Center(), p, v.measured_distance, camera);
     EXPECT_LT((pose * model_->box.Center() - c).norm(), 5.0) << "view " << t.view_index;
     EXPECT_LT(RotationAngleBetween(pose.rotation, r), 2.0 * M_PI / 180) << "view " << t.view_index;

@@ -1,0 +1,230 @@
+#include "scene/scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <opencv2/imgproc.hpp>
+
+#include "core/errors.h"
+
+namespace cascade {
+
+void ScaleOptions::Check() const {
+  CASCADE_INPUT_CHECK(num_larger >= 0 && num_larger <= 20,
+                      "scales.num_larger must be in [0, 20] (got " << num_larger << ")");
+  CASCADE_INPUT_CHECK(num_smaller >= 0 && num_smaller <= 20,
+                      "scales.num_smaller must be in [0, 20] (got " << num_smaller << ")");
+  CASCADE_INPUT_CHECK(factor > 1.01 && factor <= 2,
+                      "scales.factor must be in (1.01, 2] (got " << factor << ")");
+  CASCADE_INPUT_CHECK(min_depth > 0 && max_depth > min_depth,
+                      "scales.min_depth and scales.max_depth must satisfy 0 < min < max (got "
+                          << min_depth << ", " << max_depth << ")");
+  CASCADE_INPUT_CHECK(min_window >= 8,
+                      "scales.min_window must be >= 8 px (got " << min_window << ")");
+  CASCADE_INPUT_CHECK(step >= 1 && step <= 54,
+                      "scales.step must be in [1, 54] px (got " << step << ")");
+  CASCADE_INPUT_CHECK(min_step >= 1 && min_step <= 54,
+                      "scales.min_step must be in [1, 54] px (got " << min_step << ")");
+}
+
+double FocalRatio(const Camera& frame, const Camera& templates) {
+  return 0.5 * (frame.fx() / templates.fx() + frame.fy() / templates.fy());
+}
+
+namespace {
+
+// Percentile of the valid depths (sampled on a grid for speed).
+std::pair<double, double> DepthRange(const cv::Mat& depth) {
+  std::vector<float> values;
+  for (int y = 0; y < depth.rows; y += 4) {
+    const float* row = depth.ptr<float>(y);
+    for (int x = 0; x < depth.cols; x += 4)
+      if (row[x] > 0) values.push_back(row[x]);
+  }
+  if (values.size() < 10) return {0, 0};
+  std::sort(values.begin(), values.end());
+  return {values[values.size() / 100], values[values.size() * 99 / 100]};
+}
+
+}  // namespace
+
+std::vector<double> ScanScales(const ScaleOptions& o, const RgbdFrame& frame, int template_size,
+                               const std::vector<double>& z_t) {
+  const double max_scale =
+      std::min(frame.camera.width, frame.camera.height) / static_cast<double>(template_size);
+  const double min_scale = o.min_window / template_size;
+  std::vector<double> scales;
+  if (!o.auto_range) {
+    for (int k = -o.num_smaller; k <= o.num_larger; ++k) scales.push_back(std::pow(o.factor, k));
+  } else {
+    double lo = o.min_depth, hi = o.max_depth;
+    if (frame.HasDepth()) {
+      const auto [d_lo, d_hi] = DepthRange(frame.depth);
+      if (d_hi > 0) {
+        lo = std::max(lo, d_lo);
+        hi = std::min(hi, d_hi);
+      }
+    }
+    if (hi < lo) std::swap(lo, hi);
+    const double sqrt_f = std::sqrt(o.factor);
+    std::map<int, bool> ks;
+    for (const double z : z_t) {
+      // Scale s covers distances [z / sqrt f, z sqrt f] with z = Z_t / s.
+      const double s_lo = z / (hi * sqrt_f), s_hi = z * sqrt_f / lo;
+      const int k_lo = static_cast<int>(std::ceil(std::log(s_lo) / std::log(o.factor) - 0.5));
+      const int k_hi = static_cast<int>(std::floor(std::log(s_hi) / std::log(o.factor) + 0.5));
+      for (int i = k_lo; i <= k_hi; ++i) ks[i] = true;
+    }
+    for (const auto& [k, unused] : ks) scales.push_back(std::pow(o.factor, k));
+  }
+  std::vector<double> out;
+  for (double s : scales)
+    if (s >= min_scale - 1e-9 && s <= max_scale + 1e-9) out.push_back(s);
+  return out;
+}
+
+int WindowStep(const ScaleOptions& options, double s) {
+  return std::max(options.min_step, static_cast<int>(std::lround(options.step * s)));
+}
+
+int SpreadFor(const ScaleOptions& options, int neighbourhood, double s) {
+  return std::max(SpreadSizeForScale(neighbourhood, s), WindowStep(options, s) | 1);
+}
+
+std::vector<ScanLevel> ScanLevels(const ScaleOptions& options, const std::vector<double>& scales,
+                                  int template_size, int neighbourhood) {
+  std::vector<ScanLevel> levels;
+  for (const double s : scales) {
+    levels.push_back({s, static_cast<int>(std::lround(template_size * s)), WindowStep(options, s),
+                      SpreadFor(options, neighbourhood, s)});
+  }
+  return levels;
+}
+
+cv::Mat SpreadOrientations(const cv::Mat& bins, int t) {
+  CASCADE_CHECK(bins.type() == CV_8U, "orientation bins must be CV_8U");
+  CASCADE_CHECK(t >= 1 && t % 2 == 1, "spread size must be odd");
+  const int rows = bins.rows, cols = bins.cols, r = t / 2;
+  cv::Mat bits(bins.size(), CV_8U);
+  for (int y = 0; y < rows; ++y) {
+    const uint8_t* src = bins.ptr<uint8_t>(y);
+    uint8_t* dst = bits.ptr<uint8_t>(y);
+    for (int x = 0; x < cols; ++x) dst[x] = src[x] < 8 ? static_cast<uint8_t>(1u << src[x]) : 0;
+  }
+  if (r == 0) return bits;
+  // Separable OR: rows, then columns.
+  cv::Mat horizontal(bins.size(), CV_8U);
+  for (int y = 0; y < rows; ++y) {
+    const uint8_t* src = bits.ptr<uint8_t>(y);
+    uint8_t* dst = horizontal.ptr<uint8_t>(y);
+    for (int x = 0; x < cols; ++x) {
+      uint8_t v = 0;
+      const int a = std::max(0, x - r), b = std::min(cols - 1, x + r);
+      for (int k = a; k <= b; ++k) v |= src[k];
+      dst[x] = v;
+    }
+  }
+  cv::Mat out(bins.size(), CV_8U);
+  for (int y = 0; y < rows; ++y) {
+    uint8_t* dst = out.ptr<uint8_t>(y);
+    std::fill(dst, dst + cols, 0);
+    const int a = std::max(0, y - r), b = std::min(rows - 1, y + r);
+    for (int k = a; k <= b; ++k) {
+      const uint8_t* src = horizontal.ptr<uint8_t>(k);
+      for (int x = 0; x < cols; ++x) dst[x] |= src[x];
+    }
+  }
+  return out;
+}
+
+int SpreadSizeForScale(int neighbourhood, double scale) {
+  int t = static_cast<int>(std::lround(neighbourhood * scale));
+  if (t % 2 == 0) ++t;
+  return std::max(1, t);
+}
+
+const cv::Mat& SceneFeatures::SpreadNormals(int t) const {
+  for (size_t i = 0; i < spread_sizes.size(); ++i)
+    if (spread_sizes[i] == t) return spread_normals[i];
+  CASCADE_CHECK(false, "no spread image of size " << t);
+}
+
+const cv::Mat& SceneFeatures::SpreadGradients(int t) const {
+  for (size_t i = 0; i < spread_sizes.size(); ++i)
+    if (spread_sizes[i] == t) return spread_gradients[i];
+  CASCADE_CHECK(false, "no spread image of size " << t);
+}
+
+const cv::Mat& SceneFeatures::SpreadEdges(int t) const {
+  static const cv::Mat kEmpty;
+  if (spread_edges.size() != spread_sizes.size()) return kEmpty;
+  for (size_t i = 0; i < spread_sizes.size(); ++i)
+    if (spread_sizes[i] == t) return spread_edges[i];
+  CASCADE_CHECK(false, "no spread image of size " << t);
+}
+
+void AddSilhouetteEdges(const cv::Mat& depth, double threshold, double reference_depth,
+                        SceneFeatures* scene) {
+  const cv::Mat edges = DepthEdges(depth, threshold, reference_depth);
+  scene->spread_edges.resize(scene->spread_sizes.size());
+#pragma omp parallel for schedule(dynamic)
+  for (int i = 0; i < static_cast<int>(scene->spread_sizes.size()); ++i) {
+    const int t = scene->spread_sizes[i];
+    cv::dilate(edges, scene->spread_edges[i], cv::Mat::ones(t, t, CV_8U));
+  }
+}
+
+SceneFeatures ComputeSceneFeatures(const RgbdFrame& frame, const NormalEstimationOptions& normals,
+                                   const GradientOptions& gradients,
+                                   const std::vector<int>& spread_sizes,
+                                   double normal_probe_margin) {
+  SceneFeatures f;
+  f.camera = frame.camera;
+  f.depth = frame.depth.empty() ? cv::Mat(frame.rgb.size(), CV_32F, cv::Scalar(0)) : frame.depth;
+  const cv::Mat n = EstimateNormals(f.depth, frame.camera, normals);
+  QuantizeNormals(n, normal_probe_margin, &f.normal_bins, &f.normal_alt_bins);
+  f.gradient_bins = ComputeColorGradients(frame.rgb, gradients).orientation;
+  f.hsv = BgrToHsv(frame.rgb);
+  std::vector<int> sizes = spread_sizes;
+  std::sort(sizes.begin(), sizes.end());
+  sizes.erase(std::unique(sizes.begin(), sizes.end()), sizes.end());
+  f.spread_sizes = sizes;
+  f.spread_normals.resize(sizes.size());
+  f.spread_gradients.resize(sizes.size());
+#pragma omp parallel for schedule(dynamic)
+  for (int i = 0; i < static_cast<int>(2 * sizes.size()); ++i) {
+    const int k = i / 2;
+    if (i % 2 == 0) {
+      f.spread_normals[k] = SpreadOrientations(f.normal_bins, sizes[k]);
+    } else {
+      f.spread_gradients[k] = SpreadOrientations(f.gradient_bins, sizes[k]);
+    }
+  }
+  return f;
+}
+
+void SampleWindowGrid(const SceneFeatures& scene, const WindowPlacement& placement,
+                      const std::vector<cv::Point>& grid_points, int grid_size,
+                      std::vector<GridSample>* grid) {
+  CASCADE_CHECK(static_cast<int>(grid_points.size()) == grid_size * grid_size,
+                "SampleWindowGrid: " << grid_points.size() << " points for grid " << grid_size);
+  int columns[256], rows[256];
+  CASCADE_CHECK(grid_size <= 256, "SampleWindowGrid: grid " << grid_size << " too large");
+  for (int i = 0; i < grid_size; ++i) {
+    const cv::Point2d p = placement.Map(grid_points[i].x, grid_points[i * grid_size].y);
+    columns[i] = std::clamp(static_cast<int>(std::lround(p.x)), 0, scene.depth.cols - 1);
+    rows[i] = std::clamp(static_cast<int>(std::lround(p.y)), 0, scene.depth.rows - 1);
+  }
+  grid->resize(grid_points.size());
+  for (size_t g = 0; g < grid_points.size(); ++g) {
+    const int u = columns[g % grid_size], v = rows[g / grid_size];
+    GridSample& sample = (*grid)[g];
+    sample.depth = scene.depth.at<float>(v, u);
+    sample.normal_bin = scene.normal_bins.at<uint8_t>(v, u);
+    sample.alt_normal_bin = scene.normal_alt_bins.at<uint8_t>(v, u);
+    sample.valid = sample.depth > 0 && sample.normal_bin != kInvalidBin;
+    if (!sample.valid) sample.depth = 0;
+  }
+}
+
+}  // namespace cascade

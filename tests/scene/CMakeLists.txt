@@ -1,0 +1,1 @@
+cascade_add_test(scene_test SOURCES scene_test.cc DEPS cascade_scene)
