@@ -65,10 +65,8 @@ struct DetectorOptions {
   double depth_gate = 1.0;
   VerifyOptions verify;
   NmsOptions nms;
-  // Detections after NMS below this normalised score (m / 4) are dropped. Verification
-  // already requires theta_c = 60 % on every test; on the synthetic Kinect-like scenes true
-  // detections score 0.83-0.97 and most false ones 0.67-0.80, hence 0.8 (the paper gives no
-  // value).
+  // Detections after NMS below this normalised score (m / 4) are dropped (the paper gives no
+  // value; chosen between true and false detections' scores on synthetic frames).
   double min_score = 0.8;
   int max_detections = 0;    // 0 = all; else the best ones after NMS
   std::vector<int> objects;  // obj_ids to detect (empty = all in the DB)

@@ -15,10 +15,9 @@ struct PrefilterOptions {
   // A window passes when its depth-edge count is at least this fraction of the least
   // depth-edge count over all templates, scaled to the window's scale (paper: 30 %).
   double min_edge_fraction = 0.3;
-  // mm: the paper's theta_e (30 % of the smallest diameter) holds at this distance; farther
-  // away the threshold grows in proportion, min(1, z / reference_depth), since the step between
-  // neighbouring pixels of a slanted surface grows with the distance. 0 = the paper's constant
-  // threshold.
+  // mm: the paper's theta_e (30 % of the smallest diameter) holds up to this distance; farther
+  // away it is theta_e * z / reference_depth, since the step between neighbouring pixels of a
+  // slanted surface grows with the distance. 0 = the paper's constant threshold.
   double reference_depth = 1000.0;
 
   void Check() const;

@@ -146,11 +146,9 @@ struct PsoOptions {
 
   PolishOptions polish;
 
-  // The measured fast configuration (bench/bench_pso.cc): 16 particles, at most 24
-  // generations, two stages rendering about 10 then 20 samples across the object, stall stop
-  // after 5 generations without a 0.2 % gain. On 100 synthetic LM-O detections it had the same
-  // recall at 0.1 d as the paper configuration (100 %) at ~31 ms CPU instead of ~12 s; the mean
-  // ADD is higher (2.4 vs 0.4 mm) and is recovered by the Ceres polish (0.5 mm).
+  // The fast configuration (measured in bench/bench_pso.cc, see docs/DECISIONS.md): 16
+  // particles, at most 24 generations, two stages rendering about 10 then 20 samples across
+  // the object, stall stop after 5 generations without a 0.2 % gain.
   static PsoOptions Fast();
 
   void Check() const;

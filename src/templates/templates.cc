@@ -144,43 +144,31 @@ std::vector<cv::Point> GridPoints(int window_size, int grid_size) {
   return points;
 }
 
-void ExtractTemplateFeatures(const TemplateImage& image, const Camera& crop_camera,
-                             const TrainingOptions& options, double theta_e, Template* out) {
-  const cv::Mat& depth = image.depth;
-  const int rows = depth.rows, cols = depth.cols;
-  CASCADE_CHECK(image.mask.size() == depth.size() && image.color.size() == depth.size(),
-                "template images differ in size");
-  cv::Mat mask = image.mask.clone();
-  mask.setTo(0, depth <= 0);
-  out->mask = mask;
-  out->size = mask.size();
-  out->area = cv::countNonZero(mask);
-  out->mask_box = out->area > 0 ? cv::boundingRect(mask) : cv::Rect();
+namespace {
 
-  const cv::Mat edges = DepthEdges(depth, theta_e);
-  out->depth_edge_count = cv::countNonZero(edges);
-
+// The median depth of the mask's pixels (0 for an empty mask).
+float MedianMaskDepth(const cv::Mat& depth, const cv::Mat& mask, int area) {
   std::vector<float> depths;
-  depths.reserve(out->area);
-  for (int y = 0; y < rows; ++y) {
+  depths.reserve(area);
+  for (int y = 0; y < depth.rows; ++y) {
     const uint8_t* m = mask.ptr<uint8_t>(y);
     const float* d = depth.ptr<float>(y);
-    for (int x = 0; x < cols; ++x) {
+    for (int x = 0; x < depth.cols; ++x) {
       if (m[x]) depths.push_back(d[x]);
     }
   }
-  if (!depths.empty()) {
-    std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
-    out->median_depth = depths[depths.size() / 2];
-  } else {
-    out->median_depth = 0.0f;
-  }
+  if (depths.empty()) return 0.0f;
+  std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
+  return depths[depths.size() / 2];
+}
 
-  const cv::Mat normals = EstimateNormals(depth, crop_camera, options.normals);
-  const cv::Mat nbins = QuantizeNormals(normals);
-  const cv::Mat hsv = BgrToHsv(image.color);
-
-  // Normal features: far from the mask border and depth edges, stable quantised normal.
+// Normal features: far from the mask border and depth edges, stable quantised normal (the same
+// bin in the 3 x 3 neighbourhood); unstable ones only when too few are stable.
+std::vector<NormalFeature> SelectNormalFeatures(const cv::Mat& depth, const cv::Mat& mask,
+                                                const cv::Mat& edges, const cv::Mat& nbins,
+                                                const cv::Mat& hsv,
+                                                const TrainingOptions& options) {
+  const int rows = depth.rows, cols = depth.cols;
   cv::Mat free_space = mask.clone();
   free_space.setTo(0, edges);
   cv::Mat edge_distance;
@@ -206,16 +194,16 @@ void ExtractTemplateFeatures(const TemplateImage& image, const Camera& crop_came
       (same ? stable : unstable).push_back({dist[x], y * cols + x});
     }
   }
-  std::vector<Candidate> normal_candidates = stable;
+  std::vector<Candidate> candidates = stable;
   if (static_cast<int>(stable.size()) < options.num_normal_features) {
     // Not enough stable points (small or strongly curved views): the others rank after them.
     for (Candidate c : unstable) {
       c.score -= 1e6f;
-      normal_candidates.push_back(c);
+      candidates.push_back(c);
     }
   }
-  out->normal_features.clear();
-  for (int index : SelectSpread(normal_candidates, cols, rows, options.num_normal_features,
+  std::vector<NormalFeature> features;
+  for (int index : SelectSpread(candidates, cols, rows, options.num_normal_features,
                                 options.min_feature_spacing, options.spacing_shrink)) {
     NormalFeature f;
     f.x = static_cast<int16_t>(index % cols);
@@ -223,18 +211,24 @@ void ExtractTemplateFeatures(const TemplateImage& image, const Camera& crop_came
     f.bin = nbins.at<uint8_t>(f.y, f.x);
     f.depth = depth.at<float>(f.y, f.x);
     f.hsv = hsv.at<cv::Vec3b>(f.y, f.x);
-    out->normal_features.push_back(f);
+    features.push_back(f);
   }
+  return features;
+}
 
-  // Gradient features: strong colour gradients in a band along the inside of the contour.
-  const ColorGradients gradients = ComputeColorGradients(image.color, options.gradients);
+// Gradient features: strong colour gradients in a band along either side of the contour; weak
+// ones only when too few are strong.
+std::vector<FeaturePoint> SelectGradientFeatures(const cv::Mat& color, const cv::Mat& mask,
+                                                 const TrainingOptions& options) {
+  const int rows = mask.rows, cols = mask.cols;
+  const ColorGradients gradients = ComputeColorGradients(color, options.gradients);
   // Distance to the contour from either side: inside pixels to the nearest background
   // pixel, outside pixels to the nearest object pixel.
   cv::Mat inside_distance, outside_distance;
   cv::distanceTransform(mask, inside_distance, cv::DIST_L2, 3);
   cv::distanceTransform(255 - mask, outside_distance, cv::DIST_L2, 3);
   cv::Mat border_distance = inside_distance + outside_distance;
-  std::vector<Candidate> gradient_candidates;
+  std::vector<Candidate> candidates;
   std::vector<Candidate> weak;
   for (int y = 0; y < rows; ++y) {
     const float* dist = border_distance.ptr<float>(y);
@@ -242,29 +236,33 @@ void ExtractTemplateFeatures(const TemplateImage& image, const Camera& crop_came
     const uint8_t* ori = gradients.orientation.ptr<uint8_t>(y);
     for (int x = 0; x < cols; ++x) {
       if (dist[x] <= 0 || dist[x] > options.contour_band || ori[x] == kInvalidBin) continue;
-      (mag[x] >= options.strong_gradient ? gradient_candidates : weak)
-          .push_back({mag[x], y * cols + x});
+      (mag[x] >= options.strong_gradient ? candidates : weak).push_back({mag[x], y * cols + x});
     }
   }
-  if (static_cast<int>(gradient_candidates.size()) < options.num_gradient_features) {
+  if (static_cast<int>(candidates.size()) < options.num_gradient_features) {
     for (Candidate c : weak) {
       c.score -= 1e6f;
-      gradient_candidates.push_back(c);
+      candidates.push_back(c);
     }
   }
-  out->gradient_features.clear();
-  for (int index : SelectSpread(gradient_candidates, cols, rows, options.num_gradient_features,
+  std::vector<FeaturePoint> features;
+  for (int index : SelectSpread(candidates, cols, rows, options.num_gradient_features,
                                 options.min_feature_spacing, options.spacing_shrink)) {
     FeaturePoint f;
     f.x = static_cast<int16_t>(index % cols);
     f.y = static_cast<int16_t>(index / cols);
     f.bin = gradients.orientation.at<uint8_t>(f.y, f.x);
-    out->gradient_features.push_back(f);
+    features.push_back(f);
   }
+  return features;
+}
 
-  // Grid samples for hashing.
-  out->grid.clear();
-  for (const cv::Point& p : GridPoints(cols, options.grid_size)) {
+// The hashing grid: depth, normal bin and turn at each grid point inside the mask.
+std::vector<GridSample> SampleTemplateGrid(const cv::Mat& depth, const cv::Mat& mask,
+                                           const cv::Mat& normals, const cv::Mat& nbins,
+                                           int grid_size) {
+  std::vector<GridSample> grid;
+  for (const cv::Point& p : GridPoints(depth.cols, grid_size)) {
     GridSample s;
     const uint8_t bin = nbins.at<uint8_t>(p);
     if (mask.at<uint8_t>(p) && bin != kInvalidBin) {
@@ -274,8 +272,33 @@ void ExtractTemplateFeatures(const TemplateImage& image, const Camera& crop_came
       s.normal_turn = NormalTurn(n[0], n[1], n[2]);
       s.valid = true;
     }
-    out->grid.push_back(s);
+    grid.push_back(s);
   }
+  return grid;
+}
+
+}  // namespace
+
+void ExtractTemplateFeatures(const TemplateImage& image, const Camera& crop_camera,
+                             const TrainingOptions& options, double theta_e, Template* out) {
+  const cv::Mat& depth = image.depth;
+  CASCADE_CHECK(image.mask.size() == depth.size() && image.color.size() == depth.size(),
+                "template images differ in size");
+  cv::Mat mask = image.mask.clone();
+  mask.setTo(0, depth <= 0);
+  out->mask = mask;
+  out->size = mask.size();
+  out->area = cv::countNonZero(mask);
+  out->mask_box = out->area > 0 ? cv::boundingRect(mask) : cv::Rect();
+  const cv::Mat edges = DepthEdges(depth, theta_e);
+  out->depth_edge_count = cv::countNonZero(edges);
+  out->median_depth = MedianMaskDepth(depth, mask, out->area);
+  const cv::Mat normals = EstimateNormals(depth, crop_camera, options.normals);
+  const cv::Mat nbins = QuantizeNormals(normals);
+  out->normal_features =
+      SelectNormalFeatures(depth, mask, edges, nbins, BgrToHsv(image.color), options);
+  out->gradient_features = SelectGradientFeatures(image.color, mask, options);
+  out->grid = SampleTemplateGrid(depth, mask, normals, nbins, options.grid_size);
 }
 
 std::vector<Template> TrainObjectTemplates(const ObjectModel& model, const Renderer& renderer,

@@ -1,23 +1,14 @@
-// Hypothesis verification (Hodan et al. 2015, Sec. III-C) and non-maxima suppression
-// (Sec. III-D).
+// Hypothesis verification (Hodan et al. 2015, Sec. III-C), the initial pose and non-maxima
+// suppression (Sec. III-D).
 //
-// Scene features are computed once per frame (SceneFeatures). A candidate is a template
-// placed in a sliding window of scale s: the window's side is template_size * s px of the
-// frame, template pixel (x, y) maps to frame pixel (x0 + (x + 0.5) s - 0.5, y0 + (y + 0.5) s
-// - 0.5), and the object is expected at the distance Z_e = Z_t / s. (The paper scans an
-// image pyramid; its level factor s_paper is 1 / s, so its Z_e = Z_t s_paper and its NMS
-// score r = m a / s_paper are the same quantities as here.) Features are looked up at the
-// original resolution; the tolerance neighbourhood and the scan step scale with s, so they
-// are the paper's 5x5 px and 5 px in template pixels at every scale.
-//
-// Tests, each with early exit: I object size vs measured distance, II surface normals,
-// III colour gradients, IV depth, V colour. A test passes when at least theta_c of its feature
-// points match within the neighbourhood; the score is m = c_II + c_III + c_IV + c_V (fractions of
-// matching points), reported normalised as m / 4. They run in the order of least expected cost per
-// rejected candidate: III, I, II, VI, IV, V. The paper orders by cost alone (I first), but III
-// rejects 99.9 % of the hashing candidates on cluttered frames and stops after 41 of its 100
-// points, while I reads all 100 normal features; which candidates pass, and their scores, do not
-// depend on the order.
+// A candidate is a template placed in a sliding window of scale s (scene/scene.h): template
+// pixel (x, y) maps to frame pixel (x0 + (x + 0.5) s - 0.5, y0 + (y + 0.5) s - 0.5), and the
+// object is expected at Z_e = Z_t / s (the paper's image-pyramid factor is 1 / s). Tests, each
+// with early exit: I object size vs measured distance, II surface normals, III colour gradients,
+// IV depth, V colour, VI silhouette on depth edges (not in the paper). A test passes when at
+// least theta_c of its points match within the tolerance neighbourhood; the score is
+// m = c_II + c_III + c_IV + c_V, reported as m / 4. They run cheapest rejection first (III, I,
+// II, VI, IV, V); which candidates pass, and their scores, do not depend on the order.
 #pragma once
 
 #include <array>
