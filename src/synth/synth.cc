@@ -215,6 +215,70 @@ Rigid3d RestingPose(const Mesh& mesh, const AlignedBox& box, bool upright, Rng& 
   return Rigid3d(r, Eigen::Vector3d(0, 0, -min_z));
 }
 
+// A camera looking at the scene centre (jittered) from a random distance, elevation, azimuth
+// and roll.
+Rigid3d RandomCameraPose(const SynthOptions& o, const Eigen::Vector3d& center, Rng* rng) {
+  const double dist = rng->Uniform(o.camera_distance_min_mm, o.camera_distance_max_mm);
+  const double el = rng->Uniform(o.camera_elevation_min_deg, o.camera_elevation_max_deg) * kDeg;
+  const double az = rng->Uniform(0, 2 * M_PI);
+  const double roll = rng->Uniform(-o.camera_roll_max_deg, o.camera_roll_max_deg) * kDeg;
+  const double jr = o.look_at_jitter_mm * std::sqrt(rng->Uniform());
+  const double ja = rng->Uniform(0, 2 * M_PI);
+  const Eigen::Vector3d look = center + Eigen::Vector3d(jr * std::cos(ja), jr * std::sin(ja), 0);
+  const Eigen::Vector3d eye =
+      look + dist * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
+                                    std::sin(el));
+  const Eigen::Vector3d z = (look - eye).normalized();
+  const Eigen::Vector3d x0 = Eigen::Vector3d(0, 0, -1).cross(z).normalized();
+  const Eigen::Vector3d y0 = z.cross(x0);
+  Eigen::Matrix3d world_from_cam_r;
+  world_from_cam_r.col(0) = std::cos(roll) * x0 + std::sin(roll) * y0;
+  world_from_cam_r.col(1) = -std::sin(roll) * x0 + std::cos(roll) * y0;
+  world_from_cam_r.col(2) = z;
+  return Rigid3d(world_from_cam_r, eye).Inverse();
+}
+
+// A random light inside the cone around the optical axis, with random diffuse and ambient
+// strengths.
+void RandomLight(const SynthOptions& o, Rng* rng, RenderOptions* ro) {
+  const double cone = o.light_cone_deg * kDeg;
+  const double alpha = std::acos(1.0 - rng->Uniform() * (1.0 - std::cos(cone)));
+  const double phi = rng->Uniform(0, 2 * M_PI);
+  ro->light_direction_cam = Eigen::Vector3d(std::sin(alpha) * std::cos(phi),
+                                            std::sin(alpha) * std::sin(phi), -std::cos(alpha));
+  ro->diffuse = rng->Uniform(o.light_min, o.light_max);
+  ro->ambient = rng->Uniform(o.ambient_min, o.ambient_max);
+  ro->smooth_normals = true;
+}
+
+// Value-noise textures on the support plane (in world mm) and on the background (in px).
+void PaintTextures(const SynthOptions& o, const SynthScene& scene, int im_id, const Rendering& r,
+                   int plane_index, const Rigid3d& world_from_cam, cv::Mat* rgb) {
+  const Camera& camera = o.camera;
+  const ValueNoise plane_noise(DeriveSeed(o.seed, scene.scene_id, 0, 11));
+  const ValueNoise back_noise(DeriveSeed(o.seed, scene.scene_id, im_id + 1, 12));
+  const Eigen::Vector3d bg = scene.background_color;
+  for (int v = 0; v < camera.height; ++v) {
+    const int* id = r.instance.ptr<int>(v);
+    const float* d = r.depth.ptr<float>(v);
+    cv::Vec3b* px = rgb->ptr<cv::Vec3b>(v);
+    for (int u = 0; u < camera.width; ++u) {
+      if (id[u] == plane_index && o.texture_contrast > 0) {
+        const Eigen::Vector3d p = world_from_cam * camera.Backproject(u, v, d[u]);
+        const double f = 1.0 + o.texture_contrast * plane_noise(p.x() / o.plane_texture_cell_mm,
+                                                                p.y() / o.plane_texture_cell_mm);
+        for (int c = 0; c < 3; ++c) px[u][c] = cv::saturate_cast<uint8_t>(px[u][c] * f);
+      } else if (id[u] < 0) {
+        const double f = 1.0 + o.texture_contrast * back_noise(u / o.background_texture_cell_px,
+                                                               v / o.background_texture_cell_px);
+        px[u] = cv::Vec3b(cv::saturate_cast<uint8_t>(255 * bg.z() * f),
+                          cv::saturate_cast<uint8_t>(255 * bg.y() * f),
+                          cv::saturate_cast<uint8_t>(255 * bg.x() * f));
+      }
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<GtInfo> ComputeGtInfo(const Renderer& renderer,
@@ -465,25 +529,7 @@ SynthFrame Synthesizer::RenderFrame(const SynthScene& scene, int im_id) const {
   coarse_options.outputs = kRenderInstance;
   for (int attempt = 0; attempt < o.max_camera_tries; ++attempt) {
     frame.camera_tries = attempt + 1;
-    const double dist = rng.Uniform(o.camera_distance_min_mm, o.camera_distance_max_mm);
-    const double el = rng.Uniform(o.camera_elevation_min_deg, o.camera_elevation_max_deg) * kDeg;
-    const double az = rng.Uniform(0, 2 * M_PI);
-    const double roll = rng.Uniform(-o.camera_roll_max_deg, o.camera_roll_max_deg) * kDeg;
-    const double jr = o.look_at_jitter_mm * std::sqrt(rng.Uniform());
-    const double ja = rng.Uniform(0, 2 * M_PI);
-    const Eigen::Vector3d look =
-        scene.center + Eigen::Vector3d(jr * std::cos(ja), jr * std::sin(ja), 0);
-    const Eigen::Vector3d eye =
-        look + dist * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
-                                      std::sin(el));
-    const Eigen::Vector3d z = (look - eye).normalized();
-    const Eigen::Vector3d x0 = Eigen::Vector3d(0, 0, -1).cross(z).normalized();
-    const Eigen::Vector3d y0 = z.cross(x0);
-    Eigen::Matrix3d world_from_cam_r;
-    world_from_cam_r.col(0) = std::cos(roll) * x0 + std::sin(roll) * y0;
-    world_from_cam_r.col(1) = -std::sin(roll) * x0 + std::cos(roll) * y0;
-    world_from_cam_r.col(2) = z;
-    const Rigid3d cam_from_world = Rigid3d(world_from_cam_r, eye).Inverse();
+    const Rigid3d cam_from_world = RandomCameraPose(o, scene.center, &rng);
     if (o.max_occlusion >= 1.0 || targets.empty()) {
       best_pose = cam_from_world;
       break;
@@ -508,45 +554,14 @@ SynthFrame Synthesizer::RenderFrame(const SynthScene& scene, int im_id) const {
   const std::vector<RenderInstance> inst = instances_for(best_pose);
   RenderOptions ro;
   ro.outputs = kRenderDepth | kRenderNormals | kRenderColor | kRenderInstance;
-  {
-    const double cone = o.light_cone_deg * kDeg;
-    const double alpha = std::acos(1.0 - rng.Uniform() * (1.0 - std::cos(cone)));
-    const double phi = rng.Uniform(0, 2 * M_PI);
-    ro.light_direction_cam = Eigen::Vector3d(std::sin(alpha) * std::cos(phi),
-                                             std::sin(alpha) * std::sin(phi), -std::cos(alpha));
-    ro.diffuse = rng.Uniform(o.light_min, o.light_max);
-    ro.ambient = rng.Uniform(o.ambient_min, o.ambient_max);
-    ro.smooth_normals = true;
-  }
+  RandomLight(o, &rng, &ro);
   const Rendering r = renderer_.RenderScene(inst, camera, {}, ro);
   frame.clean_depth = r.depth;
 
   // Plane and background textures.
   frame.rgb = r.color.clone();
-  const int plane_index = static_cast<int>(inst.size()) - 1;
-  const ValueNoise plane_noise(DeriveSeed(o.seed, scene.scene_id, 0, 11));
-  const ValueNoise back_noise(DeriveSeed(o.seed, scene.scene_id, im_id + 1, 12));
-  const Rigid3d world_from_cam = best_pose.Inverse();
-  const Eigen::Vector3d bg = scene.background_color;
-  for (int v = 0; v < camera.height; ++v) {
-    const int* id = r.instance.ptr<int>(v);
-    const float* d = r.depth.ptr<float>(v);
-    cv::Vec3b* px = frame.rgb.ptr<cv::Vec3b>(v);
-    for (int u = 0; u < camera.width; ++u) {
-      if (id[u] == plane_index && o.texture_contrast > 0) {
-        const Eigen::Vector3d p = world_from_cam * camera.Backproject(u, v, d[u]);
-        const double f = 1.0 + o.texture_contrast * plane_noise(p.x() / o.plane_texture_cell_mm,
-                                                                p.y() / o.plane_texture_cell_mm);
-        for (int c = 0; c < 3; ++c) px[u][c] = cv::saturate_cast<uint8_t>(px[u][c] * f);
-      } else if (id[u] < 0) {
-        const double f = 1.0 + o.texture_contrast * back_noise(u / o.background_texture_cell_px,
-                                                               v / o.background_texture_cell_px);
-        px[u] = cv::Vec3b(cv::saturate_cast<uint8_t>(255 * bg.z() * f),
-                          cv::saturate_cast<uint8_t>(255 * bg.y() * f),
-                          cv::saturate_cast<uint8_t>(255 * bg.x() * f));
-      }
-    }
-  }
+  PaintTextures(o, scene, im_id, r, static_cast<int>(inst.size()) - 1, best_pose.Inverse(),
+                &frame.rgb);
 
   // Sensor model.
   frame.depth = SimulateSensorDepth(r.depth, r.normals, camera, o.noise,
