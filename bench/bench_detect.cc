@@ -33,7 +33,7 @@
 #include "core/errors.h"
 #include "core/progress.h"
 #include "hashing/vote.h"
-#include "io/config.h"
+#include "options/options.h"
 #include "io/io.h"
 #include "pipeline/pipeline.h"
 #include "synth/synth.h"
@@ -165,14 +165,11 @@ int main(int argc, char** argv) {
     if (models.size() != ids.size())
       throw InputError("--objects: unknown id among " + objects_text);
 
-    TrainingOptions training;
-    HashingOptions hashing;
-    DetectorOptions options;
-    if (!config_path.empty()) {
-      const Config config = Config::Load(config_path);
-      ApplyConfig(config, &training, &hashing);
-      ApplyConfig(config, &options);
-    }
+    CascadeOptions all;
+    if (!config_path.empty()) LoadOptions(config_path, &all);
+    const TrainingOptions& training = all.training;
+    const HashingOptions& hashing = all.hashing;
+    const DetectorOptions& options = all.detector;
     if (vote_diagnostics && options.candidates != CandidateSource::kHashing)
       throw InputError("--vote-diagnostics explains hashing votes; the config sets candidates: " +
                        ToString(options.candidates));

@@ -37,7 +37,7 @@
 #include <vector>
 
 #include "core/errors.h"
-#include "io/config.h"
+#include "options/options.h"
 #include "io/io.h"
 #include "peers/peers.h"
 #include "synth/synth.h"
@@ -193,9 +193,14 @@ int main(int argc, char** argv) {
       options.pyramid.grid.inplane_step = a[2] * M_PI / 180;
     }
     if (!config_path.empty()) {
-      const Config config = Config::Load(config_path);
-      ApplyConfig(config, &options.training, &options.hashing);
-      ApplyConfig(config, &options.detector);
+      CascadeOptions all;
+      all.training = options.training;
+      all.hashing = options.hashing;
+      all.detector = options.detector;
+      LoadOptions(config_path, &all);
+      options.training = all.training;
+      options.hashing = all.hashing;
+      options.detector = all.detector;
       options.pso = options.detector.pso;
     }
 

@@ -58,6 +58,46 @@ hashing:                       # hashing/tables.h HashingOptions, vote.h VoteOpt
   depth_gate: 1.0              # window votes for an object only if its central depth is within
                                # test I's band widened by depth_gate x bounding radius (0 = off)
 
+pyramid:                       # pyramid/pyramid.h PyramidOptions (template pyramid paper); stored in each pyramid file
+  max_levels: 5                # levels built (the search may use fewer)
+  batch_size: 256              # templates rendered per batch
+  grid:                        # pose grid of level 1: latitude, longitude, radius, in-plane
+    latitude_min_deg: 0        # inclusive
+    latitude_max_deg: 90       # exclusive (the pole is left out)
+    latitude_step_deg: 3
+    longitude_step_deg: 5      # cyclic over 360
+    radius_min: 500.0          # mm, inclusive
+    radius_max: 680.0          # mm, inclusive
+    radius_step: 30.0          # mm
+    inplane_min_deg: 0         # min = max: no in-plane dimension
+    inplane_max_deg: 0
+    inplane_step_deg: 10
+  features:
+    num_gradient_features: 63  # on the silhouette contour (paper: 63)
+    use_normals: false         # surface normals as a second modality (false = LINE2D)
+    num_normal_features: 63    # inside the silhouette
+    normal_min_contour_distance: 3.0  # px
+    min_feature_spacing: 1.0   # px, least spacing
+    spacing_shrink: 0.8        # spacing shrinks by this until enough features are found
+    edges: canny               # canny (paper's thin edges) | thick (LINE2D)
+    canny_low: 20.0            # hysteresis thresholds, Sobel magnitude units
+    canny_high: 50.0
+    gradients:
+      magnitude_threshold: 20.0
+      blur_size: 5
+    normals:
+      radius: 2
+      max_depth_difference: 20.0
+      min_valid: 6
+  search:                      # coarse-to-fine search (detect.pyramid_levels and hashing.max_candidates override the first and last at detection)
+    num_levels: 3
+    spread: [7, 11, 15, 15, 15]          # px per level (paper)
+    thresholds: [0.80, 0.75, 0.60, 0.50, 0.50]  # score per level (paper)
+    num_tracked: 4             # candidates tracked to the next level (paper: 4)
+    window_step: 4             # px, lattice of positions
+    track_radius: 12           # px, children searched around the parent's position
+    max_results: 100
+
 scales:                        # pipeline/pipeline.h ScaleOptions (paper Sec. V-A)
   num_larger: 4                # fixed set (auto_range false): 4 larger, 4 smaller
   num_smaller: 4

@@ -5,23 +5,27 @@
 #include <sstream>
 
 #include "core/errors.h"
-#include "io/config.h"
+#include "options/options.h"
 
 namespace cascade::tools {
 
 void LoadOptionsFile(const std::string& path, TrainingOptions* training, HashingOptions* hashing,
-                     DetectorOptions* detector, SynthOptions* synth, EvalOptions* eval) {
-  const Config config = Config::Load(path);
-  TrainingOptions t;
-  HashingOptions h;
-  DetectorOptions d;
-  SynthOptions s;
-  EvalOptions e;
-  ApplyConfig(config, training ? training : &t, hashing ? hashing : &h);
-  ApplyConfig(config, detector ? detector : &d);
-  ApplyConfig(config, synth ? synth : &s);
-  ApplyConfig(config, eval ? eval : &e);
-  config.CheckAllKeysUsed();
+                     DetectorOptions* detector, SynthOptions* synth, EvalOptions* eval,
+                     PyramidOptions* pyramid) {
+  CascadeOptions o;
+  if (training) o.training = *training;
+  if (hashing) o.hashing = *hashing;
+  if (detector) o.detector = *detector;
+  if (synth) o.synth = *synth;
+  if (eval) o.eval = *eval;
+  if (pyramid) o.pyramid = *pyramid;
+  LoadOptions(path, &o);
+  if (training) *training = o.training;
+  if (hashing) *hashing = o.hashing;
+  if (detector) *detector = o.detector;
+  if (synth) *synth = o.synth;
+  if (eval) *eval = o.eval;
+  if (pyramid) *pyramid = o.pyramid;
 }
 
 std::vector<int> ParseIdList(const std::string& text, const std::string& flag) {

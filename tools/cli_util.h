@@ -13,12 +13,12 @@
 
 namespace cascade::tools {
 
-// Loads a YAML options file (configs/default.yaml documents every key) and applies each of
-// its sections to the given structs (null: read into defaults and dropped); every command
-// accepts the whole file, and a key no section knows is an error naming it. `eval` takes the
-// `eval` section (EvalOptions).
+// Loads a YAML options file (configs/default.yaml documents every key; options/options.h binds
+// it) into the given structs (null: read into defaults and dropped); every command accepts the
+// whole file, and a key no section knows is an error naming it.
 void LoadOptionsFile(const std::string& path, TrainingOptions* training, HashingOptions* hashing,
-                     DetectorOptions* detector, SynthOptions* synth, EvalOptions* eval = nullptr);
+                     DetectorOptions* detector, SynthOptions* synth, EvalOptions* eval = nullptr,
+                     PyramidOptions* pyramid = nullptr);
 
 // File name of an object's template pyramid in a pyramid folder: obj_NNNNNN.pyr.
 std::string PyramidFileName(int obj_id);

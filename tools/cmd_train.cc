@@ -36,8 +36,10 @@ void RunTrain(const TrainFlags& f) {
   CASCADE_INPUT_CHECK(!f.out.empty(), "train: --out DB is required");
   TrainingOptions training;
   HashingOptions hashing;
+  PyramidOptions pyramid_options;
   if (!f.common.config.empty())
-    LoadOptionsFile(f.common.config, &training, &hashing, nullptr, nullptr);
+    LoadOptionsFile(f.common.config, &training, &hashing, nullptr, nullptr, nullptr,
+                    &pyramid_options);
   if (f.seed_given) hashing.seed = f.common.seed;
   if (!f.sampler.empty()) training.viewpoints.sampler = ParseViewSampler(f.sampler, "--sampler");
   if (f.step_deg > 0) {
@@ -47,6 +49,7 @@ void RunTrain(const TrainFlags& f) {
   }
   training.Check();
   hashing.Check();
+  pyramid_options.Check();
 
   Camera camera = Camera::KinectV1();
   fs::path camera_file = f.camera;
@@ -84,7 +87,6 @@ void RunTrain(const TrainFlags& f) {
     // One pose-space pyramid per object (pyramid/pyramid.h, the paper's grid by default).
     fs::create_directories(f.pyramid);
     Renderer renderer;
-    const PyramidOptions pyramid_options;
     for (const ObjectModel& m : models) {
       const int index = renderer.AddModel(m);
       Timer pyramid_timer;

@@ -50,7 +50,6 @@ namespace cascade {
 
 class Renderer;
 struct TemplatePyramid;
-class Config;
 struct TemplateDb;
 struct DetectorOptions;
 
@@ -81,8 +80,6 @@ struct EvalOptions {
   void Check() const;
 };
 
-// Reads the `eval` section of a configuration (keys as the fields; lists as YAML lists).
-void ApplyConfig(const Config& config, EvalOptions* options);
 
 // --------------------------------------------------------------------------------------- Pose
 // errors

@@ -5,7 +5,6 @@
 
 #include "core/errors.h"
 #include "eval/eval.h"
-#include "io/config.h"
 #include "render/render.h"
 
 namespace cascade {
@@ -36,19 +35,6 @@ void EvalOptions::Check() const {
                       "eval.false_positive_km must be > 0, got " << false_positive_km);
 }
 
-void ApplyConfig(const Config& config, EvalOptions* o) {
-  const ConfigSection s = config.Section("eval");
-  s.Get("km", &o->km);
-  s.Get("km_highlight", &o->km_highlight);
-  s.Get("max_model_points", &o->max_model_points);
-  s.Get("vsd_taus", &o->vsd_taus);
-  s.Get("vsd_delta", &o->vsd_delta);
-  s.Get("vsd_thresholds", &o->vsd_thresholds);
-  s.Get("compute_vsd", &o->compute_vsd);
-  s.Get("mssd_thresholds", &o->mssd_thresholds);
-  s.Get("mspd_thresholds", &o->mspd_thresholds);
-  s.Get("false_positive_km", &o->false_positive_km);
-}
 
 // ---------------------------------------------------------------------------------------
 // Closest-point grid

@@ -10,7 +10,6 @@
 
 #include "core/errors.h"
 #include "core/progress.h"
-#include "io/config.h"
 #include "render/render.h"
 
 namespace cascade {
@@ -69,91 +68,6 @@ void DetectorOptions::Check() const {
                       "detect.max_detections must be >= 0 (got " << max_detections << ")");
 }
 
-void ApplyConfig(const Config& config, DetectorOptions* o) {
-  const ConfigSection scales = config.Section("scales");
-  scales.Get("num_larger", &o->scales.num_larger);
-  scales.Get("num_smaller", &o->scales.num_smaller);
-  scales.Get("factor", &o->scales.factor);
-  scales.Get("auto_range", &o->scales.auto_range);
-  scales.Get("min_depth", &o->scales.min_depth);
-  scales.Get("max_depth", &o->scales.max_depth);
-  scales.Get("min_window", &o->scales.min_window);
-  scales.Get("step", &o->scales.step);
-  scales.Get("min_step", &o->scales.min_step);
-  config.Section("prefilter").Get("min_edge_fraction", &o->prefilter.min_edge_fraction);
-  config.Section("prefilter").Get("reference_depth", &o->prefilter.reference_depth);
-  const ConfigSection hashing = config.Section("hashing");
-  hashing.Get("min_votes", &o->vote.min_votes);
-  hashing.Get("max_candidates", &o->vote.max_candidates);
-  hashing.GetDegrees("normal_probe_margin_deg", &o->vote.normal_probe_margin);
-  hashing.Get("depth_probe_margin", &o->vote.depth_probe_margin);
-  hashing.Get("max_bin_fraction", &o->vote.max_bin_fraction);
-  hashing.Get("votes_per_table", &o->vote.votes_per_table);
-  hashing.Get("depth_gate", &o->vote.depth_gate);
-  const ConfigSection verify = config.Section("verify");
-  verify.Get("theta_c", &o->verify.theta_c);
-  verify.Get("neighbourhood", &o->verify.neighbourhood);
-  verify.Get("depth_k", &o->verify.depth_k);
-  verify.Get("hue_tolerance", &o->verify.hue_tolerance);
-  verify.Get("min_saturation", &o->verify.min_saturation);
-  verify.Get("min_value", &o->verify.min_value);
-  verify.Get("achromatic_light", &o->verify.achromatic_light);
-  verify.Get("silhouette_fraction", &o->verify.silhouette_fraction);
-  verify.Get("silhouette_edge", &o->verify.silhouette_edge);
-  verify.Get("test_silhouette", &o->verify.test_silhouette);
-  verify.Get("test_size", &o->verify.test_size);
-  verify.Get("test_normals", &o->verify.test_normals);
-  verify.Get("test_gradients", &o->verify.test_gradients);
-  verify.Get("test_depth", &o->verify.test_depth);
-  verify.Get("test_color", &o->verify.test_color);
-  const ConfigSection nms = config.Section("nms");
-  nms.Get("iou_threshold", &o->nms.iou_threshold);
-  nms.Get("across_objects", &o->nms.across_objects);
-  nms.Get("containment", &o->nms.containment);
-  const ConfigSection detect = config.Section("detect");
-  detect.Get("min_score", &o->min_score);
-  detect.Get("max_detections", &o->max_detections);
-  detect.Get("objects", &o->objects);
-  detect.Get("pyramid_levels", &o->pyramid_levels);
-  std::string candidates = ToString(o->candidates);
-  detect.Get("candidates", &candidates);
-  try {
-    o->candidates = ParseCandidateSource(candidates);
-  } catch (const InputError& e) {
-    throw InputError(config.name() + ": key 'detect.candidates': " + e.what());
-  }
-  std::string refine = ToString(o->refine);
-  detect.Get("refine", &refine);
-  try {
-    o->refine = ParseRefineMode(refine);
-  } catch (const InputError& e) {
-    throw InputError(config.name() + ": key 'detect.refine': " + e.what());
-  }
-  const ConfigSection pso = config.Section("pso");
-  pso.Get("particles", &o->pso.swarm.particles);
-  pso.Get("generations", &o->pso.swarm.generations);
-  pso.Get("inertia", &o->pso.swarm.inertia);
-  pso.Get("cognitive", &o->pso.swarm.cognitive);
-  pso.Get("social", &o->pso.swarm.social);
-  pso.Get("velocity_clamp", &o->pso.swarm.velocity_clamp);
-  pso.Get("translation_range", &o->pso.translation_range);
-  pso.GetDegrees("rotation_range_deg", &o->pso.rotation_range);
-  pso.Get("depth_threshold", &o->pso.depth_threshold);
-  pso.Get("box_inflation", &o->pso.box_inflation);
-  pso.Get("obb_margin", &o->pso.obb_margin);
-  pso.Get("median_kernel", &o->pso.median_kernel);
-  pso.Get("edge_threshold", &o->pso.edge_threshold);
-  pso.Get("strides", &o->pso.strides);
-  pso.Get("grid_samples", &o->pso.grid_samples);
-  pso.Get("stall_generations", &o->pso.swarm.stall_generations);
-  pso.Get("stall_tolerance", &o->pso.swarm.stall_tolerance);
-  pso.Get("convergence_radius", &o->pso.swarm.convergence_radius);
-  const ConfigSection polish = config.Section("pso").Section("polish");
-  polish.Get("rounds", &o->pso.polish.rounds);
-  polish.Get("solver_iterations", &o->pso.polish.solver_iterations);
-  polish.Get("loss_scale", &o->pso.polish.loss_scale);
-  polish.Get("max_distance", &o->pso.polish.max_distance);
-}
 
 Detector::Detector(std::shared_ptr<const TemplateDb> db, std::vector<ObjectModel> models,
                    DetectorOptions options)

@@ -24,7 +24,6 @@
 
 namespace cascade {
 
-class Config;
 
 // Where the candidates of verification come from: the hashing vote over sliding windows (the
 // paper), the hierarchical template pyramid of pyramid/pyramid.h, or flat LINE2D over all of
@@ -62,10 +61,6 @@ struct DetectorOptions {
 
   void Check() const;
 };
-
-// Reads the sections scales, prefilter, hashing (the vote's keys), verify, nms,
-// detect (min_score, max_detections, refine) and pso of a config into `options`.
-void ApplyConfig(const Config& config, DetectorOptions* options);
 
 struct Detection {
   int obj_id = 0;

@@ -288,10 +288,6 @@ class Synthesizer {
   int plane_model_ = -1;
 };
 
-class Config;
-// Reads the `synth` and `noise` sections of a configuration (keys as the SynthOptions and
-// NoiseOptions fields). Absent keys keep their values.
-void ApplyConfig(const Config& config, SynthOptions* options);
 
 // Writes one frame's images into a BOP scene folder (rgb/, depth/, mask_visib/).
 void WriteSynthFrame(const fs::path& scene_dir, const SynthFrame& frame);

@@ -64,16 +64,6 @@ TemplateDb LoadTemplateDb(const std::filesystem::path& path, bool with_masks = t
 bool TrainedWith(const TemplateDb& db, const TrainingOptions& training,
                  const HashingOptions& hashing);
 
-class Config;
-
-// "grid" or "icosphere"; throws InputError naming `where` otherwise.
-ViewSampler ParseViewSampler(const std::string& name, const std::string& where);
-// Reads the `training` (with its `viewpoints`, `normals` and `gradients` subsections) and
-// `hashing` sections of a configuration: keys are the Options fields, angles with a _deg
-// suffix in degrees. Absent keys keep their values. The hashing section's detection-time keys
-// (min_votes, ...) are read into DetectorOptions::vote (pipeline/pipeline.h).
-void ApplyConfig(const Config& config, TrainingOptions* training, HashingOptions* hashing);
-
 struct TrainReport {
   double render_ms = 0.0;
   double features_ms = 0.0;

@@ -74,6 +74,8 @@ struct Viewpoint {
 
 // All viewpoints (viewing directions x in-plane rotations), in-plane rotation fastest.
 std::vector<Viewpoint> SampleViewpoints(const ViewpointOptions& options = {});
+// "grid" or "icosphere"; throws InputError naming `where` otherwise.
+ViewSampler ParseViewSampler(const std::string& name, const std::string& where);
 // Number of viewing directions and of in-plane rotations SampleViewpoints produces.
 int NumViewDirections(const ViewpointOptions& options);
 int NumInplaneRotations(const ViewpointOptions& options);

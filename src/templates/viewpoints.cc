@@ -120,4 +120,10 @@ std::vector<Viewpoint> SampleViewpoints(const ViewpointOptions& o) {
   return views;
 }
 
+ViewSampler ParseViewSampler(const std::string& name, const std::string& where) {
+  if (name == "grid") return ViewSampler::kGrid;
+  if (name == "icosphere") return ViewSampler::kIcosphere;
+  throw InputError(where + ": expected 'grid' or 'icosphere', got '" + name + "'");
+}
+
 }  // namespace cascade

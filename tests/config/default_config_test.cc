@@ -3,14 +3,30 @@
 #include <gtest/gtest.h>
 
 #include "core/errors.h"
-#include "eval/eval.h"
 #include "io/config.h"
-#include "pipeline/pipeline.h"
-#include "synth/synth.h"
-#include "templatedb/templatedb.h"
+#include "options/options.h"
 
 namespace cascade {
 namespace {
+
+// The config applied through the one binder to the given structs (null: not kept).
+void Apply(const Config& config, TrainingOptions* t, HashingOptions* h, DetectorOptions* d,
+           SynthOptions* s, EvalOptions* e = nullptr, PyramidOptions* p = nullptr) {
+  CascadeOptions o;
+  if (t) o.training = *t;
+  if (h) o.hashing = *h;
+  if (d) o.detector = *d;
+  if (s) o.synth = *s;
+  if (e) o.eval = *e;
+  if (p) o.pyramid = *p;
+  ApplyConfig(config, &o);
+  if (t) *t = o.training;
+  if (h) *h = o.hashing;
+  if (d) *d = o.detector;
+  if (s) *s = o.synth;
+  if (e) *e = o.eval;
+  if (p) *p = o.pyramid;
+}
 
 TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   const Config config = Config::Load(CASCADE_DEFAULT_CONFIG);
@@ -62,11 +78,27 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   e.mssd_thresholds = {};
   e.mspd_thresholds = {};
   e.false_positive_km = -1;
-  ApplyConfig(config, &t, &h);
-  ApplyConfig(config, &d);
-  ApplyConfig(config, &s);
-  ApplyConfig(config, &e);
+  PyramidOptions p;
+  p.max_levels = 1;
+  p.grid.latitude_step = 1;
+  p.grid.radius_max = 1;
+  p.features.num_gradient_features = 1;
+  p.features.edges = EdgeMode::kThick;
+  p.features.gradients.blur_size = 99;
+  p.search.spread = {};
+  p.search.track_radius = 1;
+  Apply(config, &t, &h, &d, &s, &e, &p);
   EXPECT_NO_THROW(config.CheckAllKeysUsed());
+  const PyramidOptions p0;
+  EXPECT_EQ(p.max_levels, p0.max_levels);
+  EXPECT_NEAR(p.grid.latitude_step, p0.grid.latitude_step, 1e-12);
+  EXPECT_DOUBLE_EQ(p.grid.radius_max, p0.grid.radius_max);
+  EXPECT_EQ(p.features.num_gradient_features, p0.features.num_gradient_features);
+  EXPECT_TRUE(p.features.edges == p0.features.edges);
+  EXPECT_EQ(p.features.gradients.blur_size, p0.features.gradients.blur_size);
+  EXPECT_EQ(p.search.spread, p0.search.spread);
+  EXPECT_EQ(p.search.track_radius, p0.search.track_radius);
+  EXPECT_NO_THROW(p.Check());
 
   const TrainingOptions t0;
   EXPECT_EQ(t.template_size, t0.template_size);
@@ -151,10 +183,7 @@ TEST(DefaultConfig, FastConfigLoadsAndOnlyLowersTheCandidates) {
   DetectorOptions d;
   SynthOptions s;
   EvalOptions e;
-  ApplyConfig(config, &t, &h);
-  ApplyConfig(config, &d);
-  ApplyConfig(config, &s);
-  ApplyConfig(config, &e);
+  Apply(config, &t, &h, &d, &s, &e);
   EXPECT_NO_THROW(config.CheckAllKeysUsed());
   EXPECT_NO_THROW(d.Check());
   EXPECT_EQ(d.vote.max_candidates, 25);
@@ -167,9 +196,7 @@ TEST(DefaultConfig, MisspeltKeyIsRejected) {
   HashingOptions h;
   DetectorOptions d;
   SynthOptions s;
-  ApplyConfig(config, &t, &h);
-  ApplyConfig(config, &d);
-  ApplyConfig(config, &s);
+  Apply(config, &t, &h, &d, &s, nullptr);
   try {
     config.CheckAllKeysUsed();
     FAIL() << "typo accepted";
@@ -185,10 +212,7 @@ TEST(DefaultConfig, MisspeltEvalKeyIsRejected) {
   DetectorOptions d;
   SynthOptions s;
   EvalOptions e;
-  ApplyConfig(config, &t, &h);
-  ApplyConfig(config, &d);
-  ApplyConfig(config, &s);
-  ApplyConfig(config, &e);
+  Apply(config, &t, &h, &d, &s, &e);
   try {
     config.CheckAllKeysUsed();
     FAIL() << "typo accepted";
@@ -201,11 +225,40 @@ TEST(DefaultConfig, MisspeltEvalKeyIsRejected) {
 TEST(DefaultConfig, OutOfRangeValueFailsCheck) {
   const Config config = Config::FromString("verify:\n  theta_c: 1.7\n", "range.yaml");
   DetectorOptions d;
-  ApplyConfig(config, &d);
+  Apply(config, nullptr, nullptr, &d, nullptr, nullptr);
   EXPECT_THROW(d.Check(), InputError);
   EvalOptions e;
-  ApplyConfig(Config::FromString("eval:\n  vsd_delta: -1\n", "range.yaml"), &e);
+  Apply(Config::FromString("eval:\n  vsd_delta: -1\n", "range.yaml"), nullptr, nullptr, nullptr,
+        nullptr, &e);
   EXPECT_THROW(e.Check(), InputError);
+}
+
+TEST(DefaultConfig, EveryStageIsBoundInOnePlace) {
+  const Config config = Config::FromString(
+      "eval: {vsd_delta: 5, km: [0.1, 0.2]}\n"
+      "pyramid: {features: {edges: thick}, search: {num_levels: 2}}\n"
+      "hashing: {num_tables: 50, min_votes: 4}\n"
+      "pso: {particles: 8, polish: {rounds: 2}}\n",
+      "all.yaml");
+  CascadeOptions o;
+  ApplyConfig(config, &o);
+  EXPECT_NO_THROW(config.CheckAllKeysUsed());
+  EXPECT_EQ(o.eval.vsd_delta, 5);
+  EXPECT_EQ(o.eval.km.size(), 2u);
+  EXPECT_TRUE(o.pyramid.features.edges == EdgeMode::kThick);
+  EXPECT_EQ(o.pyramid.search.num_levels, 2);
+  EXPECT_EQ(o.hashing.num_tables, 50);     // trained
+  EXPECT_EQ(o.detector.vote.min_votes, 4);  // detection time, same section
+  EXPECT_EQ(o.detector.pso.swarm.particles, 8);
+  EXPECT_EQ(o.detector.pso.polish.rounds, 2);
+  EXPECT_NO_THROW(o.Check());
+  // A bad enumerated value names its key.
+  try {
+    ApplyConfig(Config::FromString("pyramid: {features: {edges: wide}}", "bad.yaml"), &o);
+    FAIL() << "edges: wide accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("pyramid.features.edges"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

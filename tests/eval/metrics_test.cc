@@ -62,10 +62,6 @@ TEST(EvalOptions, DefaultsPassAndBadValuesFail) {
   o = EvalOptions();
   o.mspd_thresholds = {5, -1};
   EXPECT_THROW(o.Check(), InputError);
-  EvalOptions from_file;
-  ApplyConfig(Config::FromString("eval: {vsd_delta: 5, km: [0.1, 0.2]}"), &from_file);
-  EXPECT_EQ(from_file.vsd_delta, 5);
-  EXPECT_EQ(from_file.km.size(), 2u);
 }
 
 TEST(PoseErrors, AddOfIdenticalPosesIsZero) {

@@ -1,0 +1,298 @@
+#include "options/options.h"
+
+#include "core/errors.h"
+#include "io/config.h"
+
+namespace cascade {
+namespace {
+
+void BindNormals(const ConfigSection& n, NormalEstimationOptions* o) {
+  n.Get("radius", &o->radius);
+  n.Get("max_depth_difference", &o->max_depth_difference);
+  n.Get("min_valid", &o->min_valid);
+}
+
+void BindGradients(const ConfigSection& g, GradientOptions* o) {
+  g.Get("magnitude_threshold", &o->magnitude_threshold);
+  g.Get("blur_size", &o->blur_size);
+}
+
+// `training` (templates/templates.h TrainingOptions).
+void BindTraining(const Config& config, TrainingOptions* o) {
+  const ConfigSection s = config.Section("training");
+  s.Get("template_size", &o->template_size);
+  s.Get("grid_size", &o->grid_size);
+  s.Get("num_normal_features", &o->num_normal_features);
+  s.Get("num_gradient_features", &o->num_gradient_features);
+  s.Get("min_feature_spacing", &o->min_feature_spacing);
+  s.Get("spacing_shrink", &o->spacing_shrink);
+  s.Get("normal_min_edge_distance", &o->normal_min_edge_distance);
+  s.Get("contour_band", &o->contour_band);
+  s.Get("strong_gradient", &o->strong_gradient);
+  s.Get("depth_edge_fraction", &o->depth_edge_fraction);
+  s.Get("batch_size", &o->batch_size);
+  const ConfigSection v = s.Section("viewpoints");
+  std::string sampler;
+  v.Get("sampler", &sampler);
+  if (!sampler.empty())
+    o->viewpoints.sampler = ParseViewSampler(sampler, config.name() + ": " + v.Path("sampler"));
+  v.GetDegrees("azimuth_step_deg", &o->viewpoints.azimuth_step);
+  v.GetDegrees("elevation_min_deg", &o->viewpoints.elevation_min);
+  v.GetDegrees("elevation_max_deg", &o->viewpoints.elevation_max);
+  v.GetDegrees("elevation_step_deg", &o->viewpoints.elevation_step);
+  v.GetDegrees("inplane_min_deg", &o->viewpoints.inplane_min);
+  v.GetDegrees("inplane_max_deg", &o->viewpoints.inplane_max);
+  v.GetDegrees("inplane_step_deg", &o->viewpoints.inplane_step);
+  v.Get("icosphere_subdivisions", &o->viewpoints.icosphere_subdivisions);
+  BindNormals(s.Section("normals"), &o->normals);
+  BindGradients(s.Section("gradients"), &o->gradients);
+}
+
+// `hashing`: the trained keys (hashing/tables.h HashingOptions); the detection-time keys of the
+// same section are bound by BindDetector.
+void BindHashing(const Config& config, HashingOptions* o) {
+  const ConfigSection hs = config.Section("hashing");
+  hs.Get("num_candidates", &o->num_candidates);
+  hs.Get("num_tables", &o->num_tables);
+  hs.Get("depth_bins", &o->depth_bins);
+  hs.Get("selection_templates", &o->selection_templates);
+  hs.Get("saturation_bits", &o->saturation_bits);
+  hs.Get("seed", &o->seed);
+  hs.Get("entry_depth_margin", &o->entry_depth_margin);
+  hs.GetDegrees("entry_normal_margin_deg", &o->entry_normal_margin);
+}
+
+// `pyramid` (pyramid/pyramid.h PyramidOptions, stored in each pyramid file).
+void BindPyramid(const Config& config, PyramidOptions* o) {
+  const ConfigSection p = config.Section("pyramid");
+  p.Get("max_levels", &o->max_levels);
+  p.Get("batch_size", &o->batch_size);
+  const ConfigSection g = p.Section("grid");
+  g.GetDegrees("latitude_min_deg", &o->grid.latitude_min);
+  g.GetDegrees("latitude_max_deg", &o->grid.latitude_max);
+  g.GetDegrees("latitude_step_deg", &o->grid.latitude_step);
+  g.GetDegrees("longitude_step_deg", &o->grid.longitude_step);
+  g.Get("radius_min", &o->grid.radius_min);
+  g.Get("radius_max", &o->grid.radius_max);
+  g.Get("radius_step", &o->grid.radius_step);
+  g.GetDegrees("inplane_min_deg", &o->grid.inplane_min);
+  g.GetDegrees("inplane_max_deg", &o->grid.inplane_max);
+  g.GetDegrees("inplane_step_deg", &o->grid.inplane_step);
+  const ConfigSection f = p.Section("features");
+  f.Get("num_gradient_features", &o->features.num_gradient_features);
+  f.Get("use_normals", &o->features.use_normals);
+  f.Get("num_normal_features", &o->features.num_normal_features);
+  f.Get("normal_min_contour_distance", &o->features.normal_min_contour_distance);
+  f.Get("min_feature_spacing", &o->features.min_feature_spacing);
+  f.Get("spacing_shrink", &o->features.spacing_shrink);
+  std::string edges = o->features.edges == EdgeMode::kCanny ? "canny" : "thick";
+  f.Get("edges", &edges);
+  CASCADE_INPUT_CHECK(edges == "canny" || edges == "thick",
+                      config.name() << ": key '" << f.Path("edges")
+                                    << "': expected canny or thick, got '" << edges << "'");
+  o->features.edges = edges == "canny" ? EdgeMode::kCanny : EdgeMode::kThick;
+  f.Get("canny_low", &o->features.canny_low);
+  f.Get("canny_high", &o->features.canny_high);
+  BindGradients(f.Section("gradients"), &o->features.gradients);
+  BindNormals(f.Section("normals"), &o->features.normals);
+  const ConfigSection s = p.Section("search");
+  s.Get("num_levels", &o->search.num_levels);
+  s.Get("spread", &o->search.spread);
+  s.Get("thresholds", &o->search.thresholds);
+  s.Get("num_tracked", &o->search.num_tracked);
+  s.Get("window_step", &o->search.window_step);
+  s.Get("track_radius", &o->search.track_radius);
+  s.Get("max_results", &o->search.max_results);
+}
+
+// `scales`, `prefilter`, the detection-time keys of `hashing`, `verify`, `nms`, `detect`, `pso`
+// (pipeline/pipeline.h DetectorOptions).
+void BindDetector(const Config& config, DetectorOptions* o) {
+  const ConfigSection scales = config.Section("scales");
+  scales.Get("num_larger", &o->scales.num_larger);
+  scales.Get("num_smaller", &o->scales.num_smaller);
+  scales.Get("factor", &o->scales.factor);
+  scales.Get("auto_range", &o->scales.auto_range);
+  scales.Get("min_depth", &o->scales.min_depth);
+  scales.Get("max_depth", &o->scales.max_depth);
+  scales.Get("min_window", &o->scales.min_window);
+  scales.Get("step", &o->scales.step);
+  scales.Get("min_step", &o->scales.min_step);
+  config.Section("prefilter").Get("min_edge_fraction", &o->prefilter.min_edge_fraction);
+  config.Section("prefilter").Get("reference_depth", &o->prefilter.reference_depth);
+  const ConfigSection hashing = config.Section("hashing");
+  hashing.Get("min_votes", &o->vote.min_votes);
+  hashing.Get("max_candidates", &o->vote.max_candidates);
+  hashing.GetDegrees("normal_probe_margin_deg", &o->vote.normal_probe_margin);
+  hashing.Get("depth_probe_margin", &o->vote.depth_probe_margin);
+  hashing.Get("max_bin_fraction", &o->vote.max_bin_fraction);
+  hashing.Get("votes_per_table", &o->vote.votes_per_table);
+  hashing.Get("depth_gate", &o->vote.depth_gate);
+  const ConfigSection verify = config.Section("verify");
+  verify.Get("theta_c", &o->verify.theta_c);
+  verify.Get("neighbourhood", &o->verify.neighbourhood);
+  verify.Get("depth_k", &o->verify.depth_k);
+  verify.Get("hue_tolerance", &o->verify.hue_tolerance);
+  verify.Get("min_saturation", &o->verify.min_saturation);
+  verify.Get("min_value", &o->verify.min_value);
+  verify.Get("achromatic_light", &o->verify.achromatic_light);
+  verify.Get("silhouette_fraction", &o->verify.silhouette_fraction);
+  verify.Get("silhouette_edge", &o->verify.silhouette_edge);
+  verify.Get("test_silhouette", &o->verify.test_silhouette);
+  verify.Get("test_size", &o->verify.test_size);
+  verify.Get("test_normals", &o->verify.test_normals);
+  verify.Get("test_gradients", &o->verify.test_gradients);
+  verify.Get("test_depth", &o->verify.test_depth);
+  verify.Get("test_color", &o->verify.test_color);
+  const ConfigSection nms = config.Section("nms");
+  nms.Get("iou_threshold", &o->nms.iou_threshold);
+  nms.Get("across_objects", &o->nms.across_objects);
+  nms.Get("containment", &o->nms.containment);
+  const ConfigSection detect = config.Section("detect");
+  detect.Get("min_score", &o->min_score);
+  detect.Get("max_detections", &o->max_detections);
+  detect.Get("objects", &o->objects);
+  detect.Get("pyramid_levels", &o->pyramid_levels);
+  std::string candidates = ToString(o->candidates);
+  detect.Get("candidates", &candidates);
+  try {
+    o->candidates = ParseCandidateSource(candidates);
+  } catch (const InputError& e) {
+    throw InputError(config.name() + ": key 'detect.candidates': " + e.what());
+  }
+  std::string refine = ToString(o->refine);
+  detect.Get("refine", &refine);
+  try {
+    o->refine = ParseRefineMode(refine);
+  } catch (const InputError& e) {
+    throw InputError(config.name() + ": key 'detect.refine': " + e.what());
+  }
+  const ConfigSection pso = config.Section("pso");
+  pso.Get("particles", &o->pso.swarm.particles);
+  pso.Get("generations", &o->pso.swarm.generations);
+  pso.Get("inertia", &o->pso.swarm.inertia);
+  pso.Get("cognitive", &o->pso.swarm.cognitive);
+  pso.Get("social", &o->pso.swarm.social);
+  pso.Get("velocity_clamp", &o->pso.swarm.velocity_clamp);
+  pso.Get("translation_range", &o->pso.translation_range);
+  pso.GetDegrees("rotation_range_deg", &o->pso.rotation_range);
+  pso.Get("depth_threshold", &o->pso.depth_threshold);
+  pso.Get("box_inflation", &o->pso.box_inflation);
+  pso.Get("obb_margin", &o->pso.obb_margin);
+  pso.Get("median_kernel", &o->pso.median_kernel);
+  pso.Get("edge_threshold", &o->pso.edge_threshold);
+  pso.Get("strides", &o->pso.strides);
+  pso.Get("grid_samples", &o->pso.grid_samples);
+  pso.Get("stall_generations", &o->pso.swarm.stall_generations);
+  pso.Get("stall_tolerance", &o->pso.swarm.stall_tolerance);
+  pso.Get("convergence_radius", &o->pso.swarm.convergence_radius);
+  const ConfigSection polish = config.Section("pso").Section("polish");
+  polish.Get("rounds", &o->pso.polish.rounds);
+  polish.Get("solver_iterations", &o->pso.polish.solver_iterations);
+  polish.Get("loss_scale", &o->pso.polish.loss_scale);
+  polish.Get("max_distance", &o->pso.polish.max_distance);
+}
+
+// `synth` and `noise` (synth/synth.h SynthOptions, NoiseOptions).
+void BindSynth(const Config& config, SynthOptions* o) {
+  const ConfigSection s = config.Section("synth");
+  s.Get("num_scenes", &o->num_scenes);
+  s.Get("frames_per_scene", &o->frames_per_scene);
+  unsigned seed = static_cast<unsigned>(o->seed);
+  s.Get("seed", &seed);
+  o->seed = seed;
+  std::string models = o->models_dir.string();
+  s.Get("models_dir", &models);
+  o->models_dir = models;
+  s.Get("object_ids", &o->object_ids);
+  s.Get("targets_per_scene", &o->targets_per_scene);
+  s.Get("instances_per_target", &o->instances_per_target);
+  s.Get("upright", &o->upright);
+  s.Get("distractor_parts", &o->distractor_parts);
+  s.Get("distractor_boxes", &o->distractor_boxes);
+  s.Get("distractor_cylinders", &o->distractor_cylinders);
+  s.Get("clutter_size_min_mm", &o->clutter_size_min_mm);
+  s.Get("clutter_size_max_mm", &o->clutter_size_max_mm);
+  s.Get("object_gap_mm", &o->object_gap_mm);
+  s.Get("max_occlusion", &o->max_occlusion);
+  s.Get("max_camera_tries", &o->max_camera_tries);
+  s.Get("camera_distance_min_mm", &o->camera_distance_min_mm);
+  s.Get("camera_distance_max_mm", &o->camera_distance_max_mm);
+  s.Get("camera_elevation_min_deg", &o->camera_elevation_min_deg);
+  s.Get("camera_elevation_max_deg", &o->camera_elevation_max_deg);
+  s.Get("camera_roll_max_deg", &o->camera_roll_max_deg);
+  s.Get("look_at_jitter_mm", &o->look_at_jitter_mm);
+  s.Get("light_cone_deg", &o->light_cone_deg);
+  s.Get("light_min", &o->light_min);
+  s.Get("light_max", &o->light_max);
+  s.Get("ambient_min", &o->ambient_min);
+  s.Get("ambient_max", &o->ambient_max);
+  s.Get("texture_contrast", &o->texture_contrast);
+  s.Get("plane_texture_cell_mm", &o->plane_texture_cell_mm);
+  s.Get("background_texture_cell_px", &o->background_texture_cell_px);
+  const ConfigSection n = config.Section("noise");
+  NoiseOptions& z = o->noise;
+  n.Get("enabled", &z.enabled);
+  n.Get("axial_a_mm", &z.axial_a_mm);
+  n.Get("axial_b_mm", &z.axial_b_mm);
+  n.Get("axial_z0_m", &z.axial_z0_m);
+  n.Get("axial_grazing_mm", &z.axial_grazing_mm);
+  n.Get("lateral_sigma_px", &z.lateral_sigma_px);
+  n.Get("discontinuity_min_mm", &z.discontinuity_min_mm);
+  n.Get("discontinuity_relative", &z.discontinuity_relative);
+  n.Get("edge_band_px", &z.edge_band_px);
+  n.Get("edge_dropout", &z.edge_dropout);
+  n.Get("projector_shadow", &z.projector_shadow);
+  n.Get("projector_baseline_mm", &z.projector_baseline_mm);
+  n.Get("quantize_disparity", &z.quantize_disparity);
+  n.Get("disparity_subpixel", &z.disparity_subpixel);
+  n.Get("max_incidence_deg", &z.max_incidence_deg);
+  n.Get("random_dropout", &z.random_dropout);
+  n.Get("min_depth_mm", &z.min_depth_mm);
+  n.Get("max_depth_mm", &z.max_depth_mm);
+  n.Get("rgb_noise_sigma", &z.rgb_noise_sigma);
+  n.Get("rgb_blur_sigma_px", &z.rgb_blur_sigma_px);
+}
+
+// `eval` (eval/eval.h EvalOptions).
+void BindEval(const Config& config, EvalOptions* o) {
+  const ConfigSection s = config.Section("eval");
+  s.Get("km", &o->km);
+  s.Get("km_highlight", &o->km_highlight);
+  s.Get("max_model_points", &o->max_model_points);
+  s.Get("vsd_taus", &o->vsd_taus);
+  s.Get("vsd_delta", &o->vsd_delta);
+  s.Get("vsd_thresholds", &o->vsd_thresholds);
+  s.Get("compute_vsd", &o->compute_vsd);
+  s.Get("mssd_thresholds", &o->mssd_thresholds);
+  s.Get("mspd_thresholds", &o->mspd_thresholds);
+  s.Get("false_positive_km", &o->false_positive_km);
+}
+
+}  // namespace
+
+void CascadeOptions::Check() const {
+  training.Check();
+  hashing.Check();
+  pyramid.Check();
+  detector.Check();
+  synth.Check();
+  eval.Check();
+}
+
+void ApplyConfig(const Config& config, CascadeOptions* options) {
+  BindTraining(config, &options->training);
+  BindHashing(config, &options->hashing);
+  BindPyramid(config, &options->pyramid);
+  BindDetector(config, &options->detector);
+  BindSynth(config, &options->synth);
+  BindEval(config, &options->eval);
+}
+
+void LoadOptions(const std::filesystem::path& path, CascadeOptions* options) {
+  const Config config = Config::Load(path);
+  ApplyConfig(config, options);
+  config.CheckAllKeysUsed();
+}
+
+}  // namespace cascade
