@@ -2,7 +2,7 @@
 // Synthesises a small BOP-style dataset of the procedural parts with Kinect-like noise (upright
 // parts, camera 550-850 mm away), trains their templates (the paper's 2,916 views per object),
 // evaluates the detection cascade with PSO refinement on every frame with the batch runner of
-// `cascade eval` (src/eval), prints the recognition rate at k_m = 0.1 per object and on average
+// `cascade eval` (src/app), prints the recognition rate at k_m = 0.1 per object and on average
 // (the paper's Table I), and writes an overlay of the ground truth and of the detections of one
 // frame.
 #include <algorithm>
@@ -14,6 +14,7 @@
 #include <memory>
 #include <opencv2/imgproc.hpp>
 
+#include "app/batch.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "core/errors.h"

@@ -6,6 +6,7 @@
 #include <memory>
 #include <sstream>
 
+#include "app/batch.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "core/errors.h"

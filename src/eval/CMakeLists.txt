@@ -1,2 +1,2 @@
-cascade_add_library(eval SOURCES pose_errors.cc scores.cc records_io.cc report.cc batch.cc
-  DEPS cascade_core cascade_io cascade_render cascade_hashing cascade_pipeline)
+cascade_add_library(eval SOURCES pose_errors.cc scores.cc records_io.cc report.cc
+  DEPS cascade_core cascade_io cascade_render)

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/errors.h"
+#include "app/batch.h"
 #include "eval/eval.h"
 #include "hashing/hashing.h"
 #include "io/io.h"

@@ -1,0 +1,5 @@
+cascade_add_test(app_batch_test SOURCES batch_test.cc
+  DEPS cascade_app cascade_eval cascade_synth cascade_pipeline cascade_hashing cascade_templates
+       cascade_io)
+target_compile_definitions(app_batch_test PRIVATE CASCADE_BINARY="$<TARGET_FILE:cascade>")
+add_dependencies(app_batch_test cascade)
