@@ -61,24 +61,12 @@ TEST(Peers, EveryMethodReturnsPosesAndTheReportIsWritten) {
   const fs::path root = fs::path(CASCADE_TEST_OUTPUT_DIR) / "peers";
   fs::remove_all(root);
 
-  SynthOptions so;
+  SynthOptions so = BenchScenePreset({1}, /*seed=*/3, /*boxes=*/1, /*cylinders=*/1,
+                                     /*max_occlusion=*/0.1, {580, 640, 35, 60});
   so.models_dir = models;
-  so.object_ids = {1};
   so.num_scenes = 1;
   so.frames_per_scene = 3;
-  so.targets_per_scene = 1;
-  so.upright = true;
-  so.distractor_parts = 0;
-  so.distractor_boxes = 1;
-  so.distractor_cylinders = 1;
-  so.max_occlusion = 0.1;
-  so.camera_distance_min_mm = 580;
-  so.camera_distance_max_mm = 640;
-  so.camera_elevation_min_deg = 35;
-  so.camera_elevation_max_deg = 60;
   so.texture_contrast = 0.1;
-  so.seed = 3;
-  so.progress = false;
   Synthesizer synth(so);
   ASSERT_EQ(synth.WriteDataset(root / "dataset"), 3);
 

@@ -219,6 +219,27 @@ struct SynthOptions {
   void Check() const;
 };
 
+// Camera distance and elevation ranges of a synthetic scene (SynthOptions::camera_*).
+struct CameraRange {
+  double distance_min_mm = 500.0;
+  double distance_max_mm = 1100.0;
+  double elevation_min_deg = 30.0;
+  double elevation_max_deg = 70.0;
+};
+
+// The scenes of the detection benchmarks and tests: every one of `object_ids` in each scene,
+// standing upright on the support plane among `boxes` box and `cylinders` cylinder distractors
+// (no distractor parts), the camera within `camera`, every target instance at most
+// `max_occlusion` occluded, no progress bar. The other fields keep their defaults.
+SynthOptions BenchScenePreset(std::vector<int> object_ids, uint64_t seed, int boxes = 2,
+                              int cylinders = 2, double max_occlusion = 0.2,
+                              const CameraRange& camera = {});
+
+// One object alone (no clutter), upright on a plane of relative texture contrast
+// `texture_contrast`, seen from 500-680 mm at 20-80 deg elevation without roll or look-at jitter:
+// the frames of the template pyramid's benchmark and test.
+SynthOptions IsolatedObjectPreset(int object_id, double texture_contrast);
+
 // One placed object of a synthetic scene.
 struct SynthObject {
   int model = 0;   // index into the synthesiser's renderer

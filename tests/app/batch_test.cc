@@ -1,6 +1,8 @@
 // Batch evaluation end to end on tiny synthetic BOP datasets of the default parts (coarse
 // templates, a few frames), `cascade eval` as a user runs it, --resume after an interruption, a
 // broken image, a T-LESS-like camera, and the LM-O sample's real models.
+#include "app/batch.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -9,7 +11,6 @@
 #include <sstream>
 
 #include "core/errors.h"
-#include "app/batch.h"
 #include "eval/eval.h"
 #include "hashing/hashing.h"
 #include "io/io.h"
@@ -51,23 +52,11 @@ struct TinySet {
 
 TinySet MakeTinySet(const fs::path& dir, int scenes, int frames,
                     const Camera& camera = Camera::KinectV1()) {
-  SynthOptions o;
-  o.object_ids = {kTPipe, kBracket};
-  o.targets_per_scene = 2;
+  SynthOptions o = BenchScenePreset({kTPipe, kBracket}, /*seed=*/5, /*boxes=*/1, /*cylinders=*/1,
+                                    /*max_occlusion=*/0.2, {550, 850, 35, 65});
   o.num_scenes = scenes;
   o.frames_per_scene = frames;
-  o.upright = true;
-  o.distractor_parts = 0;
-  o.distractor_boxes = 1;
-  o.distractor_cylinders = 1;
-  o.max_occlusion = 0.2;
   o.camera = camera;
-  o.camera_distance_min_mm = 550;
-  o.camera_distance_max_mm = 850;
-  o.camera_elevation_min_deg = 35;
-  o.camera_elevation_max_deg = 65;
-  o.seed = 5;
-  o.progress = false;
   TinySet set;
   set.dataset = dir / "dataset";
   Synthesizer synth(o);

@@ -75,21 +75,7 @@ class PipelineTest : public ::testing::Test {
   }
 
   static SynthOptions Scenes(std::vector<int> targets, int clutter, uint64_t seed) {
-    SynthOptions o;
-    o.object_ids = std::move(targets);
-    o.targets_per_scene = static_cast<int>(o.object_ids.size());
-    o.upright = true;
-    o.distractor_parts = 0;
-    o.distractor_boxes = clutter;
-    o.distractor_cylinders = clutter;
-    o.max_occlusion = 0.2;
-    o.camera_distance_min_mm = 500;
-    o.camera_distance_max_mm = 1100;
-    o.camera_elevation_min_deg = 30;
-    o.camera_elevation_max_deg = 70;
-    o.seed = seed;
-    o.progress = false;
-    return o;
+    return BenchScenePreset(std::move(targets), seed, clutter, clutter);
   }
 
   static const ObjectModel& Model(int id) {

@@ -56,20 +56,9 @@ std::shared_ptr<TemplateDb> PyramidCandidates::db_;
 std::shared_ptr<const TemplatePyramid> PyramidCandidates::pyramid_;
 
 TEST_F(PyramidCandidates, FindsTheObjectWithPyramidAndExhaustiveSearch) {
-  SynthOptions so;
-  so.object_ids = {kBracket};
-  so.targets_per_scene = 1;
-  so.upright = true;
-  so.distractor_parts = 0;
-  so.distractor_boxes = so.distractor_cylinders = 2;
-  so.max_occlusion = 0.1;
-  so.camera_distance_min_mm = 560;
-  so.camera_distance_max_mm = 640;
-  so.camera_elevation_min_deg = 30;
-  so.camera_elevation_max_deg = 65;
+  SynthOptions so = BenchScenePreset({kBracket}, /*seed=*/5, /*boxes=*/2, /*cylinders=*/2,
+                                     /*max_occlusion=*/0.1, {560, 640, 30, 65});
   so.texture_contrast = 0.1;
-  so.seed = 5;
-  so.progress = false;
   Synthesizer synth(so);
   for (CandidateSource source : {CandidateSource::kPyramid, CandidateSource::kExhaustive}) {
     DetectorOptions o;

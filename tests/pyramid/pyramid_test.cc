@@ -338,23 +338,11 @@ struct Agreement {
 Agreement MeasureAgreement(EdgeMode edges) {
   TemplatePyramid p = ReducedPyramid();  // a copy: the edge mode is a scene-side option
   p.options.features.edges = edges;
-  SynthOptions so;
-  so.object_ids = {9};
-  so.targets_per_scene = 1;
-  so.distractor_parts = so.distractor_boxes = so.distractor_cylinders = 0;
-  so.upright = true;
-  so.camera_distance_min_mm = 500;
-  so.camera_distance_max_mm = 680;
-  so.camera_elevation_min_deg = 20;
-  so.camera_elevation_max_deg = 80;
-  so.camera_roll_max_deg = 0;
-  so.look_at_jitter_mm = 0;
   // LINE2D's spread orientations match anything on strong texture (the paper's images have
-  // no clutter either).
-  so.texture_contrast = 0.1;
+  // no clutter either): a weakly textured plane.
+  SynthOptions so = IsolatedObjectPreset(9, /*texture_contrast=*/0.1);
   so.num_scenes = 6;
   so.frames_per_scene = 5;
-  so.progress = false;
   Synthesizer synth(so);
   Agreement a;
   PyramidSearchOptions search = p.options.search;
