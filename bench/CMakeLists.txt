@@ -10,7 +10,7 @@ file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cc
 foreach(src ${bench_sources})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE ${CASCADE_ALL_LIBS} OpenMP::OpenMP_CXX)
+  target_link_libraries(${name} PRIVATE ${CASCADE_ALL_LIBS} CLI11::CLI11 OpenMP::OpenMP_CXX)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 endforeach()
 target_link_libraries(bench_peers PRIVATE cascade_peers)

@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_cli.h"
 #include "core/errors.h"
 #include "core/progress.h"
 #include "hashing/hashing.h"
@@ -62,7 +63,7 @@ struct Totals {
   int frames = 0;
   StageStats sum;
   int instances = 0, found = 0, false_detections = 0;
-  double cpu_ms = 0;  // process CPU time over the frames (all threads)
+  double cpu_ms = 0;    // process CPU time over the frames (all threads)
   VoteBreakdown votes;  // --vote-diagnostics: summed over the found instances' detections
   int explained = 0;
 };
@@ -128,41 +129,19 @@ int main(int argc, char** argv) {
   int threads = 2;
   uint64_t seed = 7;
   bool quiet = false, vote_diagnostics = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "bench_detect: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--frames")
-      frames = std::stoi(next());
-    else if (a == "--objects")
-      objects_text = next();
-    else if (a == "--models")
-      models_dir = next();
-    else if (a == "--cache")
-      cache = next();
-    else if (a == "--threads")
-      threads = std::stoi(next());
-    else if (a == "--seed")
-      seed = std::stoull(next());
-    else if (a == "--config")
-      config_path = next();
-    else if (a == "--quiet")
-      quiet = true;
-    else if (a == "--vote-diagnostics")
-      vote_diagnostics = true;
-    else {
-      std::fprintf(stderr,
-                   "usage: bench_detect [--frames N] [--objects ids] [--models "
-                   "DIR] [--cache DIR]"
-                   " [--threads T] [--seed S] [--config FILE] [--quiet] [--vote-diagnostics]\n");
-      return a == "--help" ? 0 : 2;
-    }
-  }
+  CLI::App app{"Detection benchmark: one object's templates against all objects' templates."};
+  bench::ShowDefaults(&app);
+  app.add_option("--frames", frames, "synthetic frames");
+  app.add_option("--objects", objects_text, "object ids; the first is the one-object DB");
+  app.add_option("--models", models_dir, "BOP models folder (default: the embedded parts)");
+  app.add_option("--cache", cache, "folder of the cached template DBs");
+  app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
+  app.add_option("--seed", seed, "seed of the synthetic frames");
+  app.add_option("--config", config_path, "options file (training, hashing, detector)");
+  app.add_flag("--quiet", quiet, "no progress bars");
+  app.add_flag("--vote-diagnostics", vote_diagnostics,
+               "explain the hashing votes of the detections that found an instance");
+  if (const int code = bench::ParseFlags(&app, argc, argv); code >= 0) return code;
   omp_set_num_threads(threads);
   try {
     const std::vector<int> ids = ParseIds(objects_text);
@@ -220,21 +199,9 @@ int main(int argc, char** argv) {
     const auto db_all = load_or_train(ids.size());
 
     // Frames.
-    SynthOptions so;
+    SynthOptions so = BenchScenePreset(
+        std::vector<int>(ids.begin(), ids.begin() + std::min<size_t>(3, ids.size())), seed);
     so.models_dir = models_dir;
-    so.object_ids.assign(ids.begin(), ids.begin() + std::min<size_t>(3, ids.size()));
-    so.targets_per_scene = static_cast<int>(so.object_ids.size());
-    so.upright = true;
-    so.distractor_parts = 0;
-    so.distractor_boxes = 2;
-    so.distractor_cylinders = 2;
-    so.max_occlusion = 0.2;
-    so.camera_distance_min_mm = 500;
-    so.camera_distance_max_mm = 1100;
-    so.camera_elevation_min_deg = 30;
-    so.camera_elevation_max_deg = 70;
-    so.seed = seed;
-    so.progress = false;
     Synthesizer synth(so);
     std::vector<SynthFrame> synth_frames;
     for (int i = 0; i < frames; ++i) {

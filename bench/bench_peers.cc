@@ -1,6 +1,6 @@
 // Side-by-side benchmark of this project's cascade against cv::linemod (LINEMOD) and
 // cv::ppf_match_3d (Drost PPF) from OpenCV contrib, on identical frames and objects
-// (src/peers/peers.h describes each method).
+// (bench/peers/peers.h describes each method).
 //
 //   bench_peers [--dataset BOP_DIR] [--objects ids] [--out DIR] [--frames N]
 //               [--scaling 1,4,8] [--scaling-frames K] [--methods cascade,cascade-pyramid,...]
@@ -36,6 +36,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_cli.h"
 #include "core/errors.h"
 #include "io/config.h"
 #include "io/io.h"
@@ -89,70 +90,34 @@ int main(int argc, char** argv) {
   int frames = 50, scaling_frames = 10, threads = 2, child_loaded = 0, child_frames = 0;
   uint64_t seed = 1;
   bool coarse = false, isolate = true, quiet = false, synth_only = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "bench_peers: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--dataset")
-      dataset = next();
-    else if (a == "--objects")
-      objects_text = next();
-    else if (a == "--out")
-      out = next();
-    else if (a == "--frames")
-      frames = std::stoi(next());
-    else if (a == "--scaling")
-      scaling_text = next();
-    else if (a == "--scaling-frames")
-      scaling_frames = std::stoi(next());
-    else if (a == "--methods")
-      methods_text = next();
-    else if (a == "--models")
-      models_dir = next();
-    else if (a == "--cache")
-      cache = next();
-    else if (a == "--pyramid-radius")
-      radius_text = next();
-    else if (a == "--pyramid-inplane")
-      inplane_text = next();
-    else if (a == "--coarse")
-      coarse = true;
-    else if (a == "--threads")
-      threads = std::stoi(next());
-    else if (a == "--seed")
-      seed = std::stoull(next());
-    else if (a == "--config")
-      config_path = next();
-    else if (a == "--no-isolate")
-      isolate = false;
-    else if (a == "--quiet")
-      quiet = true;
-    else if (a == "--synth-only")
-      synth_only = true;
-    else if (a == "--child")
-      child_method = next();
-    else if (a == "--child-loaded")
-      child_loaded = std::stoi(next());
-    else if (a == "--child-frames")
-      child_frames = std::stoi(next());
-    else if (a == "--child-result")
-      child_result = next();
-    else {
-      std::fprintf(
-          stderr,
-          "usage: bench_peers [--dataset BOP_DIR] [--objects ids] [--out DIR] "
-          "[--frames N] [--scaling 1,4,8] [--scaling-frames K] [--methods list] "
-          "[--models DIR] [--cache DIR] [--pyramid-radius MIN,MAX,STEP] "
-          "[--pyramid-inplane MIN,MAX,STEP (deg)] [--coarse] "
-          "[--threads T] [--seed S] [--config FILE] [--no-isolate] [--synth-only] [--quiet]\n");
-      return a == "--help" ? 0 : 2;
-    }
-  }
+  CLI::App app{"Peers side by side: cv::linemod, PPF and the cascade on the same frames."};
+  bench::ShowDefaults(&app);
+  app.add_option("--dataset", dataset, "BOP dataset (default: a cached synthetic one)");
+  app.add_option("--objects", objects_text, "object ids (default: every model)");
+  app.add_option("--out", out, "output folder: peers.csv, peers.md, plot");
+  app.add_option("--frames", frames, "frames of the table");
+  app.add_option("--scaling", scaling_text, "numbers of loaded objects for the time per frame");
+  app.add_option("--scaling-frames", scaling_frames, "frames per number of loaded objects");
+  app.add_option("--methods", methods_text, "methods to run (default: all)");
+  app.add_option("--models", models_dir, "BOP models folder");
+  app.add_option("--cache", cache, "folder of the cached dataset, DBs and pyramids");
+  app.add_option("--pyramid-radius", radius_text, "pyramid radius grid MIN,MAX,STEP (mm)");
+  app.add_option("--pyramid-inplane", inplane_text, "pyramid in-plane grid MIN,MAX,STEP (deg)");
+  app.add_flag("--coarse", coarse, "coarse view and pyramid grids (quick runs)");
+  app.add_option("--threads", threads, "OpenMP and OpenCV threads")->check(CLI::PositiveNumber);
+  app.add_option("--seed", seed, "seed of the synthetic dataset");
+  app.add_option("--config", config_path, "options file (training, hashing, detector)");
+  bool no_isolate = false;
+  app.add_flag("--no-isolate", no_isolate, "run every method in this process");
+  app.add_flag("--quiet", quiet, "no progress bars");
+  app.add_flag("--synth-only", synth_only, "write the dataset, print its path and stop");
+  // A child process's job (isolation); not for users.
+  app.add_option("--child", child_method)->group("");
+  app.add_option("--child-loaded", child_loaded)->group("");
+  app.add_option("--child-frames", child_frames)->group("");
+  app.add_option("--child-result", child_result)->group("");
+  if (const int code = bench::ParseFlags(&app, argc, argv); code >= 0) return code;
+  isolate = !no_isolate;
   omp_set_num_threads(threads);
   cv::setNumThreads(threads);
   const bool child = !child_method.empty();
@@ -206,23 +171,12 @@ int main(int argc, char** argv) {
       for (int id : ids) name << "_" << id;
       dataset = cache / name.str();
       if (!child && !fs::exists(dataset / "test_targets_bop19.json")) {
-        SynthOptions so;
+        SynthOptions so = BenchScenePreset(ids, seed, /*boxes=*/2, /*cylinders=*/1, 0.4);
         so.models_dir = models_dir;
-        so.object_ids = ids;
         so.frames_per_scene = std::min(frames, 10);
         so.num_scenes = (frames + so.frames_per_scene - 1) / so.frames_per_scene;
-        so.targets_per_scene = static_cast<int>(ids.size());
-        so.upright = true;
         so.distractor_parts = 2;
-        so.distractor_boxes = 2;
-        so.distractor_cylinders = 1;
-        so.max_occlusion = 0.4;
-        so.camera_distance_min_mm = 500;
-        so.camera_distance_max_mm = 1100;
-        so.camera_elevation_min_deg = 30;
-        so.camera_elevation_max_deg = 70;
         so.texture_contrast = 0.1;  // weak texture, as bench_pyramid
-        so.seed = seed;
         so.progress = !quiet;
         Synthesizer synth(so);
         fs::remove_all(dataset);

@@ -8,14 +8,13 @@
 //
 // Detections: an object (LM-O meshes from DIR, default <shared>/data/lmo/models when present,
 // else a procedural bracket) at 600-1000 mm resting on a tilted plane, Kinect-like depth noise
-// (tests/pso/synthetic_detection.h; simple by default, sensor = src/synth's model), the initial
+// (synth/pose_trials.h; simple by default, sensor = src/synth's model), the initial
 // pose perturbed by a rotation of up to 10 deg and a translation of up to 12 mm per axis, as a
 // template match would leave it. Prints ms per detection (RefinePose only, wall and process CPU;
 // the per-frame preparation is listed apart), the recall at 0.1 d (ADD, ADI for symmetric
 // objects) and the mean ADD/ADI of PSO vs PSO+Ceres. On a shared machine run it with
 // OMP_WAIT_POLICY=passive: spinning OpenMP workers cost several times the CPU under load.
 #include <omp.h>
-
 #include <time.h>
 
 #include <algorithm>
@@ -27,10 +26,11 @@
 #include <string>
 #include <vector>
 
-#include "../tests/pso/synthetic_detection.h"
+#include "bench_cli.h"
 #include "core/progress.h"
 #include "io/io.h"
 #include "pso/pso.h"
+#include "synth/pose_trials.h"
 
 using namespace cascade;
 
@@ -58,11 +58,13 @@ void Print(const Stats& s) {
   const int n = std::max<int>(1, static_cast<int>(s.errors.size()));
   std::vector<double> e = s.errors;
   std::sort(e.begin(), e.end());
-  std::printf("%-22s %8.2f ms/det (cpu %8.2f ms)  recall@0.1d %5.1f %%  mean err %6.2f mm  median %5.2f mm  "
-              "evals/det %7.1f  gens/det %5.1f  insufficient %d  (n = %d)\n",
-              s.name.c_str(), s.total_ms / n, s.cpu_ms / n, 100.0 * s.correct / n, s.error_sum / n,
-              e.empty() ? 0.0 : e[e.size() / 2], static_cast<double>(s.evaluations) / n,
-              static_cast<double>(s.generations) / n, s.insufficient, n);
+  std::printf(
+      "%-22s %8.2f ms/det (cpu %8.2f ms)  recall@0.1d %5.1f %%  mean err %6.2f mm  median %5.2f mm "
+      " "
+      "evals/det %7.1f  gens/det %5.1f  insufficient %d  (n = %d)\n",
+      s.name.c_str(), s.total_ms / n, s.cpu_ms / n, 100.0 * s.correct / n, s.error_sum / n,
+      e.empty() ? 0.0 : e[e.size() / 2], static_cast<double>(s.evaluations) / n,
+      static_cast<double>(s.generations) / n, s.insufficient, n);
 }
 
 }  // namespace
@@ -72,44 +74,32 @@ int main(int argc, char** argv) {
   bool skip_naive = false;
   int threads = 2;
   int naive_every = 1;
-  pso_testing::Noise noise = pso_testing::Noise::kSimple;
+  pose_trials::Noise noise = pose_trials::Noise::kSimple;
   PsoOptions fast = PsoOptions::Fast();
   std::filesystem::path models_dir;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--detections" && i + 1 < argc) {
-      detections = std::atoi(argv[++i]);
-    } else if (a == "--models" && i + 1 < argc) {
-      models_dir = argv[++i];
-    } else if (a == "--skip-naive") {
-      skip_naive = true;
-    } else if (a == "--threads" && i + 1 < argc) {
-      threads = std::atoi(argv[++i]);
-    } else if (a == "--noise" && i + 1 < argc) {
-      const std::string v = argv[++i];
-      noise = v == "sensor"   ? pso_testing::Noise::kSensor
-              : v == "simple" ? pso_testing::Noise::kSimple
-                              : pso_testing::Noise::kNone;
-    } else if (a == "--naive-every" && i + 1 < argc) {
-      naive_every = std::atoi(argv[++i]);
-    } else if (a == "--fast-particles" && i + 1 < argc) {
-      fast.particles = std::atoi(argv[++i]);
-    } else if (a == "--fast-generations" && i + 1 < argc) {
-      fast.generations = std::atoi(argv[++i]);
-    } else if (a == "--fast-stall" && i + 1 < argc) {
-      fast.stall_generations = std::atoi(argv[++i]);
-    } else if (a == "--fast-samples" && i + 1 < argc) {
-      fast.grid_samples.clear();
-      std::stringstream list(argv[++i]);
-      for (std::string item; std::getline(list, item, ',');) fast.grid_samples.push_back(std::stoi(item));
-    } else {
-      std::fprintf(stderr,
-                   "usage: bench_pso [--detections N] [--models DIR] [--skip-naive] "
-                   "[--naive-every K] [--noise sensor|simple|none] [--threads T] [--fast-particles P] "
-                   "[--fast-generations G] [--fast-stall S] [--fast-samples A,B,...]\n");
-      return 2;
-    }
-  }
+  std::string noise_name = "simple";
+  std::vector<int> fast_samples = fast.grid_samples;
+  CLI::App app{"PSO refinement benchmark: the naive and the fast configuration, then Ceres."};
+  bench::ShowDefaults(&app);
+  app.add_option("--detections", detections, "synthetic detections");
+  app.add_option("--models", models_dir, "BOP models folder (default: LM-O when present)");
+  app.add_flag("--skip-naive", skip_naive, "leave out the naive configuration");
+  app.add_option("--naive-every", naive_every, "run the naive configuration on every K-th one")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--noise", noise_name, "depth noise model")
+      ->check(CLI::IsMember({"simple", "sensor", "none"}));
+  app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
+  app.add_option("--fast-particles", fast.particles, "particles of the fast configuration");
+  app.add_option("--fast-generations", fast.generations, "generations of the fast configuration");
+  app.add_option("--fast-stall", fast.stall_generations,
+                 "stall generations of the fast configuration");
+  app.add_option("--fast-samples", fast_samples, "grid samples of the fast configuration")
+      ->delimiter(',');
+  if (const int code = bench::ParseFlags(&app, argc, argv); code >= 0) return code;
+  noise = noise_name == "sensor"   ? pose_trials::Noise::kSensor
+          : noise_name == "simple" ? pose_trials::Noise::kSimple
+                                   : pose_trials::Noise::kNone;
+  fast.grid_samples = fast_samples;
   omp_set_num_threads(threads);
 
   std::vector<ObjectModel> models;
@@ -128,7 +118,7 @@ int main(int argc, char** argv) {
                  models_dir.c_str(), e.what());
     models.clear();
   }
-  if (models.empty()) models.push_back(pso_testing::MakeBracket());
+  if (models.empty()) models.push_back(pose_trials::MakeBracket());
   const char* wait_policy = std::getenv("OMP_WAIT_POLICY");
   std::printf("models: %s (%zu objects), %d detections, %d threads, OMP_WAIT_POLICY=%s\n",
               models_dir.empty() ? "procedural bracket" : models_dir.c_str(), models.size(),
@@ -137,7 +127,7 @@ int main(int argc, char** argv) {
   Renderer renderer;
   std::vector<int> index;
   for (const auto& m : models) index.push_back(renderer.AddModel(m));
-  const int plane = renderer.AddMesh(pso_testing::MakePlane(3000));
+  const int plane = renderer.AddMesh(pose_trials::MakePlane(3000));
 
   PsoOptions naive;  // paper defaults: 100 x 100, stride 1, no early stop
   PsoOptions fast_ceres = fast;
@@ -160,28 +150,29 @@ int main(int argc, char** argv) {
     Print(s_fast);
     if (!skip_naive && naive_every > 1) Print(s_fast_subset);
     Print(s_ceres);
-    std::printf("ceres polish vs PSO alone (same detections): mean ADD/ADI %.2f -> %.2f mm; "
-                "better on %d, worse on %d of %d\n",
-                s_fast.error_sum / done, s_ceres.error_sum / done, ceres_better,
-                pso_better, done);
+    std::printf(
+        "ceres polish vs PSO alone (same detections): mean ADD/ADI %.2f -> %.2f mm; "
+        "better on %d, worse on %d of %d\n",
+        s_fast.error_sum / done, s_ceres.error_sum / done, ceres_better, pso_better, done);
     if (!skip_naive && !s_naive.errors.empty()) {
       const double n = std::max<size_t>(1, s_naive.errors.size());
-      std::printf("speed-up fast vs naive: %.1fx; recall difference (fast - naive, same %d "
-                  "detections): %+.1f points\n",
-                  s_naive.total_ms / std::max(1e-9, s_fast_subset.total_ms),
-                  static_cast<int>(n), 100.0 * (s_fast_subset.correct - s_naive.correct) / n);
+      std::printf(
+          "speed-up fast vs naive: %.1fx; recall difference (fast - naive, same %d "
+          "detections): %+.1f points\n",
+          s_naive.total_ms / std::max(1e-9, s_fast_subset.total_ms), static_cast<int>(n),
+          100.0 * (s_fast_subset.correct - s_naive.correct) / n);
     }
     std::fflush(stdout);
   };
   for (int k = 0; k < detections; ++k) {
     const int m = k % static_cast<int>(models.size());
     const ObjectModel& model = models[m];
-    const pso_testing::Detection det = pso_testing::MakeDetection(
-        renderer, index[m], plane, model, 5000 + k, 12.0, 10.0 * pso_testing::kPi / 180, noise);
+    const pose_trials::Detection det = pose_trials::MakeDetection(
+        renderer, index[m], plane, model, 5000 + k, 12.0, 10.0 * pose_trials::kPi / 180, noise);
     const bool symmetric = model.IsSymmetric();
     auto error = [&](const Rigid3d& pose) {
-      return symmetric ? pso_testing::Adi(model.mesh, pose, det.gt)
-                       : pso_testing::Add(model.mesh, pose, det.gt);
+      return symmetric ? pose_trials::Adi(model.mesh, pose, det.gt)
+                       : pose_trials::Add(model.mesh, pose, det.gt);
     };
     const double threshold = 0.1 * model.diameter;
     auto record = [&](Stats& s, const Rigid3d& pose, const RefineResult* r, double cpu = 0) {

@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_cli.h"
 #include "core/errors.h"
 #include "core/progress.h"
 #include "io/io.h"
@@ -61,34 +62,21 @@ int main(int argc, char** argv) {
   double texture = 0.1;
   bool rebuild = false, normals = false;
   EdgeMode edges = EdgeMode::kCanny;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--models" && i + 1 < argc) {
-      models_dir = argv[++i];
-    } else if (a == "--object" && i + 1 < argc) {
-      object = std::stoi(argv[++i]);
-    } else if (a == "--frames" && i + 1 < argc) {
-      frames = std::stoi(argv[++i]);
-    } else if (a == "--cache" && i + 1 < argc) {
-      cache = argv[++i];
-    } else if (a == "--edges" && i + 1 < argc) {
-      const std::string e = argv[++i];
-      edges = e == "thick" ? EdgeMode::kThick : EdgeMode::kCanny;
-    } else if (a == "--tracked" && i + 1 < argc) {
-      tracked = std::stoi(argv[++i]);
-    } else if (a == "--texture" && i + 1 < argc) {
-      texture = std::stod(argv[++i]);
-    } else if (a == "--normals") {
-      normals = true;
-    } else if (a == "--rebuild") {
-      rebuild = true;
-    } else {
-      std::fprintf(stderr,
-                   "usage: bench_pyramid [--models DIR] [--object ID] [--frames N] [--cache FILE] "
-                   "[--edges canny|thick] [--normals] [--tracked N] [--texture C] [--rebuild]\n");
-      return 2;
-    }
-  }
+  std::string edges_name = "canny";
+  CLI::App app{"The template pyramid against flat LINE2D (Fig. 8)."};
+  bench::ShowDefaults(&app);
+  app.add_option("--models", models_dir, "BOP models folder (default: LM-O when present)");
+  app.add_option("--object", object, "object id in the models folder");
+  app.add_option("--frames", frames, "synthetic frames");
+  app.add_option("--cache", cache, "cached pyramid file");
+  app.add_option("--edges", edges_name, "scene edge mode")
+      ->check(CLI::IsMember({"canny", "thick"}));
+  app.add_flag("--normals", normals, "add depth normals to the features");
+  app.add_option("--tracked", tracked, "candidates tracked per level");
+  app.add_option("--texture", texture, "relative contrast of the plane and background texture");
+  app.add_flag("--rebuild", rebuild, "rebuild the cached pyramid");
+  if (const int code = bench::ParseFlags(&app, argc, argv); code >= 0) return code;
+  edges = edges_name == "thick" ? EdgeMode::kThick : EdgeMode::kCanny;
   if (models_dir.empty()) {
     for (const char* c : {"../shared/data/lmo/models", "../../shared/data/lmo/models"}) {
       if (std::filesystem::exists(std::filesystem::path(c) / "models_info.json")) {
@@ -148,22 +136,10 @@ int main(int argc, char** argv) {
   std::printf("\n");
 
   // Synthetic frames of the object alone on a textured plane.
-  SynthOptions so;
+  SynthOptions so = IsolatedObjectPreset(model.id, texture);
   so.models_dir = models_dir;
-  so.object_ids = {model.id};
-  so.targets_per_scene = 1;
-  so.distractor_parts = so.distractor_boxes = so.distractor_cylinders = 0;
-  so.upright = true;
-  so.camera_distance_min_mm = 500;
-  so.camera_distance_max_mm = 680;
-  so.camera_elevation_min_deg = 20;
-  so.camera_elevation_max_deg = 80;
-  so.camera_roll_max_deg = 0;
-  so.look_at_jitter_mm = 0;
-  so.texture_contrast = texture;
   so.frames_per_scene = 5;
   so.num_scenes = (frames + 4) / 5;
-  so.progress = false;
   Synthesizer synth(so);
   std::vector<RgbdFrame> scenes;
   for (int s = 0; s < so.num_scenes && static_cast<int>(scenes.size()) < frames; ++s) {

@@ -7,15 +7,16 @@
 
 #include <Eigen/Geometry>
 #include <chrono>
-#include <ctime>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <iostream>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "bench_cli.h"
 #include "core/camera.h"
 #include "core/errors.h"
 #include "io/io.h"
@@ -33,8 +34,7 @@ double CpuNow() {
 }
 
 double Now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 struct Row {
@@ -47,8 +47,8 @@ struct Row {
 };
 
 void PrintRow(const Row& r) {
-  std::printf("%-36s %7d %8lld %10.3f %10.3f %10.2f %10.1f\n", r.what.c_str(), r.threads,
-              r.renders, 1e3 * r.seconds / r.renders, 1e3 * r.cpu_seconds / r.renders,
+  std::printf("%-36s %7d %8lld %10.3f %10.3f %10.2f %10.1f\n", r.what.c_str(), r.threads, r.renders,
+              1e3 * r.seconds / r.renders, 1e3 * r.cpu_seconds / r.renders,
               r.rays / r.seconds / 1e6, r.renders / r.seconds);
 }
 
@@ -58,29 +58,12 @@ int main(int argc, char** argv) {
   std::filesystem::path models = "../shared/data/lmo/models";
   int num_poses = 2000;
   int repeats = 3;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::cerr << "bench_render: " << arg << " needs a value\n";
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (arg == "--models") {
-      models = value();
-    } else if (arg == "--poses") {
-      num_poses = std::stoi(value());
-    } else if (arg == "--repeats") {
-      repeats = std::stoi(value());
-    } else if (arg == "--help" || arg == "-h") {
-      std::cout << "usage: bench_render [--models DIR] [--poses N] [--repeats R]\n";
-      return 0;
-    } else {
-      std::cerr << "bench_render: unknown argument " << arg << "\n";
-      return 2;
-    }
-  }
+  CLI::App app{"Throughput of the Embree renderer on the LM-O ape."};
+  cascade::bench::ShowDefaults(&app);
+  app.add_option("--models", models, "LM-O models folder");
+  app.add_option("--poses", num_poses, "ROI renders per pass")->check(CLI::PositiveNumber);
+  app.add_option("--repeats", repeats, "passes (the best one counts)")->check(CLI::PositiveNumber);
+  if (const int code = cascade::bench::ParseFlags(&app, argc, argv); code >= 0) return code;
   const std::filesystem::path mesh_path = models / cascade::ModelFileName(1);
   if (!std::filesystem::exists(mesh_path)) {
     std::cerr << "bench_render: the ape model " << mesh_path.string()
@@ -102,16 +85,14 @@ int main(int argc, char** argv) {
 
   const Camera camera = Camera::KinectV1();
   // Nominal pose: the ape seen from the front-top at 600 mm, its centre on the optical axis.
-  const Eigen::Matrix3d r0 =
-      (Eigen::AngleAxisd(2.3, Eigen::Vector3d::UnitX()) *
-       Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()))
-          .toRotationMatrix();
+  const Eigen::Matrix3d r0 = (Eigen::AngleAxisd(2.3, Eigen::Vector3d::UnitX()) *
+                              Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()))
+                                 .toRotationMatrix();
   const Rigid3d nominal(r0, Eigen::Vector3d(0, 0, 600));
   const Eigen::Vector2d c = camera.Project(nominal.translation);
-  const cascade::RenderRegion roi{
-      cv::Rect(static_cast<int>(std::lround(c.x())) - 54, static_cast<int>(std::lround(c.y())) - 54,
-               108, 108),
-      1};
+  const cascade::RenderRegion roi{cv::Rect(static_cast<int>(std::lround(c.x())) - 54,
+                                           static_cast<int>(std::lround(c.y())) - 54, 108, 108),
+                                  1};
 
   // Poses near the nominal one: up to ~10 degrees and ~10 mm away (deterministic).
   std::mt19937 rng(1);
@@ -121,7 +102,8 @@ int main(int argc, char** argv) {
     const Eigen::Vector3d w(n(rng), n(rng), n(rng));
     const Eigen::Matrix3d dr =
         Eigen::AngleAxisd(0.1 * std::abs(n(rng)), w.normalized()).toRotationMatrix();
-    poses.emplace_back(dr * r0, nominal.translation + 5.0 * Eigen::Vector3d(n(rng), n(rng), n(rng)));
+    poses.emplace_back(dr * r0,
+                       nominal.translation + 5.0 * Eigen::Vector3d(n(rng), n(rng), n(rng)));
   }
 
   cascade::RenderOptions options;  // depth + normals + mask
@@ -175,8 +157,8 @@ int main(int argc, char** argv) {
     omp_set_num_threads(max_threads);
     std::vector<cascade::Rendering> reused;
     renderer.RenderBatchInto(model, poses, camera, roi, options, reused);
-    Row row{"108x108 ROI, RenderBatchInto (reused)", max_threads, num_poses,
-            num_poses * roi_rays, 0};
+    Row row{"108x108 ROI, RenderBatchInto (reused)", max_threads, num_poses, num_poses * roi_rays,
+            0};
     best_of(row, [&] { renderer.RenderBatchInto(model, poses, camera, roi, options, reused); });
     PrintRow(row);
   }
@@ -184,8 +166,8 @@ int main(int argc, char** argv) {
     omp_set_num_threads(max_threads);
     cascade::RenderOptions depth_only;
     depth_only.outputs = cascade::kRenderDepth;
-    Row row{"108x108 ROI, depth only, RenderBatch", max_threads, num_poses,
-            num_poses * roi_rays, 0};
+    Row row{"108x108 ROI, depth only, RenderBatch", max_threads, num_poses, num_poses * roi_rays,
+            0};
     best_of(row, [&] { renderer.RenderBatch(model, poses, camera, roi, depth_only); });
     PrintRow(row);
   }

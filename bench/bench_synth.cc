@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "bench_cli.h"
 #include "core/progress.h"
 #include "synth/synth.h"
 
@@ -21,10 +22,15 @@ double CpuSeconds() {
 
 int main(int argc, char** argv) {
   using namespace cascade;
-  const int frames = argc > 1 ? std::atoi(argv[1]) : 40;
-  const int threads = argc > 2 ? std::atoi(argv[2]) : 2;
-  const fs::path dir =
-      argc > 3 ? fs::path(argv[3]) : fs::temp_directory_path() / "cascade_bench_synth";
+  int frames = 40;
+  int threads = 2;
+  fs::path dir = fs::temp_directory_path() / "cascade_bench_synth";
+  CLI::App app{"Synthesis throughput: Kinect frames with targets, clutter and sensor noise."};
+  bench::ShowDefaults(&app);
+  app.add_option("frames", frames, "frames (two scenes)")->check(CLI::PositiveNumber);
+  app.add_option("threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
+  app.add_option("dir", dir, "output folder of the dataset");
+  if (const int code = bench::ParseFlags(&app, argc, argv); code >= 0) return code;
   omp_set_num_threads(threads);
   SynthOptions o;
   o.num_scenes = 2;

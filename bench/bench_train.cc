@@ -10,10 +10,10 @@
 
 #include <cstdio>
 #include <ctime>
-#include <cstring>
 #include <filesystem>
 #include <string>
 
+#include "bench_cli.h"
 #include "core/progress.h"
 #include "hashing/hashing.h"
 #include "io/io.h"
@@ -25,18 +25,14 @@ int main(int argc, char** argv) {
   fs::path models_dir = "../shared/data/lmo/models";
   std::vector<int> ids = {1};
   bool all_objects = false;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--objects") && i + 1 < argc) {
-      ids.clear();
-      for (char* tok = std::strtok(argv[++i], ","); tok; tok = std::strtok(nullptr, ",")) {
-        ids.push_back(std::atoi(tok));
-      }
-    } else if (!std::strcmp(argv[i], "--db-objects") && i + 1 < argc) {
-      all_objects = std::string(argv[++i]) == "all";
-    } else {
-      models_dir = argv[i];
-    }
-  }
+  std::string db_objects = "1";
+  CLI::App app{"Training benchmark: templates of LM-O models, template DB save and load."};
+  bench::ShowDefaults(&app);
+  app.add_option("models", models_dir, "BOP models folder");
+  app.add_option("--objects", ids, "object ids to train one by one")->delimiter(',');
+  app.add_option("--db-objects", db_objects, "all: train and save the DB of every object too");
+  if (const int code = bench::ParseFlags(&app, argc, argv); code >= 0) return code;
+  all_objects = db_objects == "all";
   if (!fs::exists(models_dir)) {
     std::fprintf(stderr, "bench_train: models folder %s not found\n", models_dir.c_str());
     return 2;
@@ -58,11 +54,12 @@ int main(int argc, char** argv) {
       Timer total;
       const TemplateDb db = TrainTemplateDb({m}, camera, training, hashing, {}, &report);
       const double total_s = total.ElapsedMs() / 1000;
-      std::printf("obj %d (%zu vertices, %zu faces, diameter %.1f mm, Z_t %.1f mm): %zu templates "
-                  "in %.2f s  [render %.2f s, features %.2f s, hashing %.2f s]  (target <= 60 s)\n",
-                  m.id, m.mesh.vertices.size(), m.mesh.triangles.size(), m.diameter,
-                  db.objects[0].z_t, db.templates.size(), total_s, report.render_ms / 1000,
-                  report.features_ms / 1000, report.hashing_ms / 1000);
+      std::printf(
+          "obj %d (%zu vertices, %zu faces, diameter %.1f mm, Z_t %.1f mm): %zu templates "
+          "in %.2f s  [render %.2f s, features %.2f s, hashing %.2f s]  (target <= 60 s)\n",
+          m.id, m.mesh.vertices.size(), m.mesh.triangles.size(), m.diameter, db.objects[0].z_t,
+          db.templates.size(), total_s, report.render_ms / 1000, report.features_ms / 1000,
+          report.hashing_ms / 1000);
       std::printf("  hashing: %s\n", report.hashing.Summary().c_str());
       const fs::path path = fs::temp_directory_path() / "bench_train_1obj.tdb";
       Timer save;
@@ -81,11 +78,11 @@ int main(int argc, char** argv) {
       TrainReport report;
       Timer total;
       const TemplateDb db = TrainTemplateDb(all, camera, training, hashing, {}, &report);
-      std::printf("%zu objects: %zu templates in %.1f s [render %.1f s, features %.1f s, hashing "
-                  "%.1f s]\n  hashing: %s\n",
-                  all.size(), db.templates.size(), total.ElapsedMs() / 1000,
-                  report.render_ms / 1000, report.features_ms / 1000, report.hashing_ms / 1000,
-                  report.hashing.Summary().c_str());
+      std::printf(
+          "%zu objects: %zu templates in %.1f s [render %.1f s, features %.1f s, hashing "
+          "%.1f s]\n  hashing: %s\n",
+          all.size(), db.templates.size(), total.ElapsedMs() / 1000, report.render_ms / 1000,
+          report.features_ms / 1000, report.hashing_ms / 1000, report.hashing.Summary().c_str());
       const fs::path path = fs::temp_directory_path() / "bench_train_all.tdb";
       Timer save;
       SaveTemplateDb(path, db);
@@ -95,11 +92,12 @@ int main(int argc, char** argv) {
           const std::clock_t cpu = std::clock();
           Timer load_db;
           const TemplateDb loaded = LoadTemplateDb(path, masks);
-          std::printf("  DB of %zu objects: %.1f MB, save %.2f s, load %.3f s wall / %.3f s CPU "
-                      "(%s masks, run %d; target <= 2 s)\n",
-                      all.size(), fs::file_size(path) / 1e6, save_s, load_db.ElapsedMs() / 1000,
-                      static_cast<double>(std::clock() - cpu) / CLOCKS_PER_SEC,
-                      masks ? "with" : "without", run + 1);
+          std::printf(
+              "  DB of %zu objects: %.1f MB, save %.2f s, load %.3f s wall / %.3f s CPU "
+              "(%s masks, run %d; target <= 2 s)\n",
+              all.size(), fs::file_size(path) / 1e6, save_s, load_db.ElapsedMs() / 1000,
+              static_cast<double>(std::clock() - cpu) / CLOCKS_PER_SEC, masks ? "with" : "without",
+              run + 1);
         }
       }
       fs::remove(path);

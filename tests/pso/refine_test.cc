@@ -6,23 +6,23 @@
 
 #include "core/errors.h"
 #include "pso/pso.h"
-#include "synthetic_detection.h"
+#include "synth/pose_trials.h"
 
 namespace cascade {
 namespace {
 
-using pso_testing::Add;
-using pso_testing::Detection;
-using pso_testing::kPi;
-using pso_testing::MakeDetection;
+using pose_trials::Add;
+using pose_trials::Detection;
+using pose_trials::kPi;
+using pose_trials::MakeDetection;
 
 class RefineTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    model_ = new ObjectModel(pso_testing::MakeBracket());
+    model_ = new ObjectModel(pose_trials::MakeBracket());
     renderer_ = new Renderer();
     model_index_ = renderer_->AddModel(*model_);
-    plane_index_ = renderer_->AddMesh(pso_testing::MakePlane(3000));
+    plane_index_ = renderer_->AddMesh(pose_trials::MakePlane(3000));
   }
   static void TearDownTestSuite() {
     delete renderer_;
@@ -31,7 +31,7 @@ class RefineTest : public ::testing::Test {
   static Detection Make(uint64_t seed, double max_translation, double max_angle_deg,
                         bool exact = false) {
     return MakeDetection(*renderer_, model_index_, plane_index_, *model_, seed, max_translation,
-                         max_angle_deg * kPi / 180, pso_testing::Noise::kSensor, exact);
+                         max_angle_deg * kPi / 180, pose_trials::Noise::kSensor, exact);
   }
 
   static ObjectModel* model_;
@@ -89,7 +89,7 @@ TEST_F(RefineTest, ObjectiveAtTruthBeatsPerturbedPosesIncreasinglyWithPerturbati
       double sum = 0;
       const int draws = 4;
       for (int k = 0; k < draws; ++k) {
-        const Rigid3d perturbed = pso_testing::Perturb(det.gt, model_->centroid, levels[l],
+        const Rigid3d perturbed = pose_trials::Perturb(det.gt, model_->centroid, levels[l],
                                                        levels[l] * kPi / 180, rng, true);
         sum += objective.Evaluate(perturbed, 1).value();
       }
@@ -175,7 +175,8 @@ TEST_F(RefineTest, TooFewValidDepthPixelsIsInsufficientData) {
   // The same detection with its depth intact is refined.
   Detection intact = Make(12, 5, 3);
   const RefineScene good = PrepareRefineScene(intact.frame, options);
-  const RefineResult ok = RefinePose(good, *renderer_, model_index_, *model_, intact.initial, options);
+  const RefineResult ok =
+      RefinePose(good, *renderer_, model_index_, *model_, intact.initial, options);
   EXPECT_NE(ok.termination, RefineTermination::kInsufficientData);
 }
 
@@ -200,8 +201,8 @@ TEST_F(RefineTest, CeresPolishReducesASmallError) {
     after_sum += after;
     improved += after < before;
   }
-  EXPECT_LT(after_sum, 0.6 * before_sum) << "mean ADD " << before_sum / trials << " -> "
-                                         << after_sum / trials << " mm";
+  EXPECT_LT(after_sum, 0.6 * before_sum)
+      << "mean ADD " << before_sum / trials << " -> " << after_sum / trials << " mm";
   EXPECT_GE(improved, trials - 2);
 }
 
@@ -214,13 +215,14 @@ TEST_F(RefineTest, PsoPlusCeresIsAtLeastAsGoodOnAverage) {
     options.seed = trial;
     options.polish.enabled = true;
     const RefineScene scene = PrepareRefineScene(det.frame, options);
-    const RefineResult r = RefinePose(scene, *renderer_, model_index_, *model_, det.initial, options);
+    const RefineResult r =
+        RefinePose(scene, *renderer_, model_index_, *model_, det.initial, options);
     ASSERT_NE(r.termination, RefineTermination::kInsufficientData);
     pso_sum += Add(model_->mesh, r.pso_cam_from_model, det.gt);
     polished_sum += Add(model_->mesh, r.cam_from_model, det.gt);
   }
-  EXPECT_LE(polished_sum, pso_sum) << "mean ADD PSO " << pso_sum / trials << " mm, PSO+Ceres "
-                                   << polished_sum / trials << " mm";
+  EXPECT_LE(polished_sum, pso_sum)
+      << "mean ADD PSO " << pso_sum / trials << " mm, PSO+Ceres " << polished_sum / trials << " mm";
 }
 
 }  // namespace

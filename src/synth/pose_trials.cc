@@ -1,33 +1,19 @@
-// Synthetic detections for the PSO tests and bench/bench_pso.cc: an object resting on a plane,
-// rendered with the Renderer, with Kinect-like depth noise, and a perturbed initial pose.
-//
-// Noise models: kSensor is src/synth's Kinect v1 sensor model (SimulateSensorDepth with its
-// defaults: axial and lateral noise, edge dropouts, projector shadow, disparity quantisation);
-// kSimple is a plain one kept for comparison: axial Gaussian noise sigma = 1.2 + 1.9 (z - 0.4)^2
-// mm (z in m; Nguyen, Izadi & Lovell 2012), depth rounded to 1 mm, pixels next to a depth
-// discontinuity dropped with probability 0.3 and random dropouts of 0.3 %.
-#pragma once
+#include "synth/pose_trials.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
-#include <random>
 #include <vector>
 
 #include "core/camera.h"
-#include "core/frame.h"
-#include "core/mesh.h"
-#include "core/object_model.h"
-#include "core/rigid3.h"
-#include "render/render.h"
 #include "synth/synth.h"
 
 namespace cascade {
-namespace pso_testing {
-
-constexpr double kPi = 3.14159265358979323846;
+namespace pose_trials {
+namespace {
 
 // Axis-aligned box centred at `center` with flat faces (own vertices per face).
-inline void AppendBox(Mesh* mesh, const Eigen::Vector3f& center, const Eigen::Vector3f& size) {
+void AppendBox(Mesh* mesh, const Eigen::Vector3f& center, const Eigen::Vector3f& size) {
   const Eigen::Vector3f h = 0.5f * size;
   for (int axis = 0; axis < 3; ++axis) {
     for (int sign = -1; sign <= 1; sign += 2) {
@@ -52,55 +38,14 @@ inline void AppendBox(Mesh* mesh, const Eigen::Vector3f& center, const Eigen::Ve
   }
 }
 
-// An asymmetric bracket of about 110 mm: a base plate, an upright and a side block.
-inline ObjectModel MakeBracket() {
-  ObjectModel model;
-  model.id = 1;
-  model.name = "bracket";
-  AppendBox(&model.mesh, {0, 0, 0}, {90, 60, 12});
-  AppendBox(&model.mesh, {-39, 0, 30}, {12, 60, 48});
-  AppendBox(&model.mesh, {20, 22, 16}, {30, 16, 20});
-  // Subdivide nothing: Embree traces triangles exactly; normals per face vertex.
-  model.ComputeGeometry();
-  return model;
-}
-
-inline Mesh MakePlane(double size) {
-  Mesh mesh;
-  AppendBox(&mesh, {0, 0, -1}, {static_cast<float>(size), static_cast<float>(size), 2});
-  mesh.ComputeVertexNormals();
-  return mesh;
-}
-
-inline Eigen::Matrix3d RandomRotation(std::mt19937_64& rng) {
+// A uniformly random rotation (normalised Gaussian quaternion).
+Eigen::Matrix3d RandomRotation(std::mt19937_64& rng) {
   std::normal_distribution<double> n(0, 1);
   return Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized().toRotationMatrix();
 }
 
-inline Eigen::Matrix3d EulerXyz(double a, double b, double c) {
-  return (Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()) *
-          Eigen::AngleAxisd(b, Eigen::Vector3d::UnitY()) *
-          Eigen::AngleAxisd(c, Eigen::Vector3d::UnitZ()))
-      .toRotationMatrix();
-}
-
-// Rotation of `max_angle` (exactly) about a random axis, times a translation of at most
-// `max_translation` per axis (uniform), applied about the model centroid.
-inline Rigid3d Perturb(const Rigid3d& cam_from_model, const Eigen::Vector3d& centroid_model,
-                       double max_translation, double max_angle, std::mt19937_64& rng,
-                       bool exact_angle = false) {
-  std::uniform_real_distribution<double> uni(-1, 1);
-  std::normal_distribution<double> n(0, 1);
-  const Eigen::Vector3d axis = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
-  const double angle = exact_angle ? max_angle : max_angle * std::abs(uni(rng));
-  const Eigen::Matrix3d r = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
-  const Eigen::Vector3d c = cam_from_model * centroid_model;
-  const Eigen::Vector3d dt(uni(rng) * max_translation, uni(rng) * max_translation,
-                           uni(rng) * max_translation);
-  return Rigid3d(r * cam_from_model.rotation, r * (cam_from_model.translation - c) + c + dt);
-}
-
-inline cv::Mat AddKinectNoise(const cv::Mat& depth, uint64_t seed) {
+// The kSimple depth noise (see the header).
+cv::Mat AddKinectNoise(const cv::Mat& depth, uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<float> gauss(0, 1);
   std::uniform_real_distribution<float> uni(0, 1);
@@ -131,20 +76,43 @@ inline cv::Mat AddKinectNoise(const cv::Mat& depth, uint64_t seed) {
   return out;
 }
 
-enum class Noise { kNone, kSimple, kSensor };
+}  // namespace
 
-struct Detection {
-  RgbdFrame frame;
-  Rigid3d gt;
-  Rigid3d initial;
-};
+ObjectModel MakeBracket() {
+  ObjectModel model;
+  model.id = 1;
+  model.name = "bracket";
+  AppendBox(&model.mesh, {0, 0, 0}, {90, 60, 12});
+  AppendBox(&model.mesh, {-39, 0, 30}, {12, 60, 48});
+  AppendBox(&model.mesh, {20, 22, 16}, {30, 16, 20});
+  // Subdivide nothing: Embree traces triangles exactly; normals per face vertex.
+  model.ComputeGeometry();
+  return model;
+}
 
-// Renders `model_index` at a random pose at 600-1000 mm resting on a plane tilted towards the
-// camera (plane_index: a plane mesh in the renderer), then perturbs the pose.
-inline Detection MakeDetection(const Renderer& renderer, int model_index, int plane_index,
-                               const ObjectModel& model, uint64_t seed, double max_translation,
-                               double max_angle, Noise noise = Noise::kSensor,
-                               bool exact_angle = false) {
+Mesh MakePlane(double size) {
+  Mesh mesh;
+  AppendBox(&mesh, {0, 0, -1}, {static_cast<float>(size), static_cast<float>(size), 2});
+  mesh.ComputeVertexNormals();
+  return mesh;
+}
+
+Rigid3d Perturb(const Rigid3d& cam_from_model, const Eigen::Vector3d& centroid_model,
+                double max_translation, double max_angle, std::mt19937_64& rng, bool exact_angle) {
+  std::uniform_real_distribution<double> uni(-1, 1);
+  std::normal_distribution<double> n(0, 1);
+  const Eigen::Vector3d axis = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+  const double angle = exact_angle ? max_angle : max_angle * std::abs(uni(rng));
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+  const Eigen::Vector3d c = cam_from_model * centroid_model;
+  const Eigen::Vector3d dt(uni(rng) * max_translation, uni(rng) * max_translation,
+                           uni(rng) * max_translation);
+  return Rigid3d(r * cam_from_model.rotation, r * (cam_from_model.translation - c) + c + dt);
+}
+
+Detection MakeDetection(const Renderer& renderer, int model_index, int plane_index,
+                        const ObjectModel& model, uint64_t seed, double max_translation,
+                        double max_angle, Noise noise, bool exact_angle) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(0, 1);
   Detection det;
@@ -191,15 +159,13 @@ inline Detection MakeDetection(const Renderer& renderer, int model_index, int pl
   return det;
 }
 
-// ADD (mean distance of corresponding vertices, mm).
-inline double Add(const Mesh& mesh, const Rigid3d& a, const Rigid3d& b) {
+double Add(const Mesh& mesh, const Rigid3d& a, const Rigid3d& b) {
   double sum = 0;
   for (const auto& p : mesh.vertices) sum += (a * p.cast<double>() - b * p.cast<double>()).norm();
   return mesh.vertices.empty() ? 0.0 : sum / mesh.vertices.size();
 }
 
-// ADI (mean distance to the closest transformed vertex, mm), on at most `max_points` vertices.
-inline double Adi(const Mesh& mesh, const Rigid3d& a, const Rigid3d& b, size_t max_points = 1000) {
+double Adi(const Mesh& mesh, const Rigid3d& a, const Rigid3d& b, size_t max_points) {
   const size_t n = mesh.vertices.size();
   const size_t step = std::max<size_t>(1, n / max_points);
   std::vector<Eigen::Vector3d> pb;
@@ -216,5 +182,5 @@ inline double Adi(const Mesh& mesh, const Rigid3d& a, const Rigid3d& b, size_t m
   return count ? sum / count : 0.0;
 }
 
-}  // namespace pso_testing
+}  // namespace pose_trials
 }  // namespace cascade
