@@ -63,10 +63,8 @@ void QuantizeNormals(const cv::Mat& normals, double margin, cv::Mat* bins, cv::M
 
 struct GradientOptions {
   // Pixels whose gradient magnitude is below this get kInvalidBin (Sobel 3x3 magnitude on
-  // 8-bit channels; a step of 1 grey level gives 4). Measured on the synthetic Kinect-like
-  // frames: after the default blur, sensor noise (sigma 3 levels) stays below 20 while object
-  // contours exceed it; without a blur, noise alone passes 10 at most pixels and the spread
-  // orientations then match anything.
+  // 8-bit channels; a step of 1 grey level gives 4): above blurred sensor noise, below object
+  // contours (docs/DECISIONS.md).
   double magnitude_threshold = 20.0;
   // Gaussian smoothing before the Sobel operator (kernel size, odd; 0 or 1 = none), as LINEMOD
   // smooths before its colour gradients.

@@ -9,10 +9,9 @@
 // (the Camera convention). Rendering is thread-safe: any number of threads may call the
 // Render* functions of one Renderer concurrently.
 //
-// Measured on LM-O: BOP's ground-truth masks (px_count_all, bbox_obj) match these renders
-// with cx and cy lowered by 0.5 px, i.e. BOP's OpenGL renderer samples pixel corners; its
-// bbox_obj width is x_max - x_min (no +1). Boxes from these renders are therefore ~1 px right
-// and down of bbox_obj (IoU 0.87-0.96 on scene 2, image 8).
+// BOP's ground-truth masks match these renders with cx and cy lowered by 0.5 px (its renderer
+// samples pixel corners), so boxes from these renders lie about 1 px right and down of BOP's
+// bbox_obj (docs/DECISIONS.md).
 //
 // Any region or stride reproduces the full render's pixels bit for bit (each ray depends on
 // its pixel only); packets of rays whose pixels lie outside the projected model box are not

@@ -1,3 +1,3 @@
 cascade_add_library(templatedb
   SOURCES template_db.cc train.cc
-  DEPS cascade_core cascade_io cascade_render cascade_templates cascade_hashing)
+  DEPS cascade_core cascade_render cascade_templates cascade_hashing OpenMP::OpenMP_CXX)
