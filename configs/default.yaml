@@ -143,6 +143,18 @@ detect:
   candidates: hashing          # hashing (paper) | pyramid | exhaustive (template pyramid, LINE2D)
   pyramid_levels: 3            # pyramid search height (pyramid paper: 3)
 
+final:                         # final/final.h FinalVerifyOptions: final verification at the output pose (after Vidal et al. 2018)
+  enabled: true                # runs for the detections whose mesh is given (--models)
+  depth_k: 0.05                # depth agrees within depth_k x diameter (test IV's k)
+  min_depth_tolerance: 5.0     # mm, at least this tolerance
+  edge_distance: 2             # px beyond the contour where the scene must step back (or be unknown)
+  normal_angle_deg: 30         # normals agree within this angle
+  min_visible_fraction: 0.3    # unoccluded share of the rendered pixels with known depth
+  min_silhouette: 0.2          # least share of the contour beyond which the scene steps back
+  min_score: 0.3               # final score = m/4 x (depth x normals x colour agreement) (detect --min-score)
+  stride: 2                    # px grid of the rendered pixels scored
+  iou_threshold: 0.5           # NMS across objects on the final score
+
 pso:                           # pso/pso.h PsoOptions, the fast configuration (paper Sec. IV)
   particles: 16                # paper: 100
   generations: 24              # paper: 100

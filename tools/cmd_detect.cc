@@ -41,13 +41,14 @@ FrameDetections ToRecords(const std::string& frame_name, const DetectionOutput& 
   r.time_ms = {{"features", s.features_ms}, {"prefilter", s.prefilter_ms},
                {"hashing", s.hashing_ms},   {"verify", s.verify_ms},
                {"nms", s.nms_ms},           {"refine", s.refine_ms},
-               {"total", s.total_ms}};
+               {"final", s.final_ms},       {"total", s.total_ms}};
   r.counts = {{"windows", s.windows},
               {"prefilter", s.after_prefilter},
               {"depth_gate", s.after_depth_gate},
               {"candidates", s.candidates},
               {"verified", s.verified},
-              {"nms", s.after_nms}};
+              {"nms", s.after_nms},
+              {"final", s.after_final}};
   for (const Detection& d : out.detections) {
     DetectionRecord rec;
     rec.obj_id = d.obj_id;
@@ -63,6 +64,17 @@ FrameDetections ToRecords(const std::string& frame_name, const DetectionOutput& 
       refine.generations = d.refine->generations;
       refine.termination = ToString(d.refine->termination);
       rec.refine = refine;
+    }
+    rec.score_parts = {{"verify", d.verify_score}};
+    if (d.final) {
+      const FinalScores& p = *d.final;
+      rec.score_parts.insert(rec.score_parts.end(), {{"agreement", p.agreement},
+                                                     {"depth", p.depth},
+                                                     {"silhouette", p.silhouette},
+                                                     {"normals", p.normals},
+                                                     {"colour", p.color},
+                                                     {"visible", p.visible},
+                                                     {"violations", p.violations}});
     }
     r.detections.push_back(rec);
   }
@@ -86,7 +98,7 @@ void RunDetect(const DetectFlags& f) {
   if (!f.refine.empty()) options.refine = ParseRefineMode(f.refine);
   if (!f.candidates.empty()) options.candidates = ParseCandidateSource(f.candidates);
   if (f.pyramid_levels > 0) options.pyramid_levels = f.pyramid_levels;
-  if (f.min_score >= 0) options.min_score = f.min_score;
+  if (f.min_score >= 0) options.final_verify.min_score = f.min_score;
   if (f.max_detections >= 0) options.max_detections = f.max_detections;
   options.pso.swarm.seed = f.common.seed;
 
@@ -123,8 +135,8 @@ void RunDetect(const DetectFlags& f) {
     std::printf("detect %s: %zu templates of %zu objects (loaded in %.0f ms), %d scales\n",
                 f.rgbd.c_str(), db->templates.size(), db->objects.size(), load_ms, s.scales);
     std::fputs(s.Summary().c_str(), stdout);
-    std::printf("\n  %3s %5s %6s %8s %8s %8s %s\n", "#", "obj", "score", "t_x", "t_y", "t_z",
-                "refine");
+    std::printf("\n  %3s %5s %6s %6s %8s %8s %8s %s\n", "#", "obj", "score", "m/4", "t_x", "t_y",
+                "t_z", "refine");
     for (size_t i = 0; i < out.detections.size(); ++i) {
       const Detection& d = out.detections[i];
       const Eigen::Vector3d& t = d.cam_from_model.translation;
@@ -136,8 +148,9 @@ void RunDetect(const DetectFlags& f) {
                       d.refine->time_ms);
         refine = buf;
       }
-      std::printf("  %3zu %5d %6.3f %8.1f %8.1f %8.1f %s\n", i + 1, d.obj_id, d.score, t.x(), t.y(),
-                  t.z(), refine.c_str());
+      std::printf("  %3zu %5d %6.3f %6.3f %8.1f %8.1f %8.1f %s\n", i + 1, d.obj_id, d.score,
+                  d.verify_score, t.x(), t.y(), t.z(), refine.c_str());
+      if (d.final) std::printf("      %s\n", d.final->Summary().c_str());
     }
     if (out.detections.empty()) std::printf("  (no detections)\n");
   }
@@ -183,7 +196,9 @@ CASCADE_REGISTER_COMMAND(detect, 20) {
                   "comma-separated object ids (default: all in the DB)");
   sub->add_option("--refine", flags->refine, "pose refinement: none (default), pso, or pso+ceres");
   sub->add_option("--min-score", flags->min_score,
-                  "drop detections whose score (m / 4, in [0, 1]) is below this (default 0.8)");
+                  "drop detections whose final score (depth x silhouette x normals agreement at "
+                  "the output pose, in [0, 1]; needs --models) is below this (default: "
+                  "final.min_score of the config, 0.3)");
   sub->add_option("--max-detections", flags->max_detections,
                   "keep at most this many detections, best first (0 = all)");
   sub->add_option("--candidates", flags->candidates,

@@ -606,8 +606,12 @@ std::string ReportHead(const ReportInput& in, const BatchSummary& summary) {
         Fixed(options.eval.vsd_taus.back(), 0) + " mm, delta " + Fixed(options.eval.vsd_delta, 0) +
         " mm; MSSD thresholds x diameter, MSPD thresholds x image width / 640 "
         "px.\n\n";
-  md += std::string("## False detections (score threshold ") +
-        Fixed(in.detector_options.min_score, 2) +
+  md += std::string(in.detector_options.final_verify.enabled
+                        ? "## False detections (final score threshold "
+                        : "## False detections (score threshold ") +
+        Fixed(in.detector_options.final_verify.enabled ? in.detector_options.final_verify.min_score
+                                                       : in.detector_options.min_score,
+              2) +
         ")\n\n| detections | true positives | false positives | precision | FP "
         "per image "
         "|\n|---:|---:|---:|---:|---:|\n| " +

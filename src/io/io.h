@@ -186,6 +186,9 @@ struct DetectionRecord {
   double scale = 1.0;
   Rigid3d cam_from_model;
   std::optional<RefineRecord> refine;
+  // The parts of the score (e.g. the final verification's depth, silhouette, normals,
+  // visible), in order; JSON "score_parts": {name: value}.
+  std::vector<std::pair<std::string, double>> score_parts;
 };
 
 struct FrameDetections {

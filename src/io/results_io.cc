@@ -174,6 +174,11 @@ void WriteDetectionsJson(const fs::path& path, const FrameDetections& d) {
       refine["termination"] = r.refine->termination;
       e["refine"] = refine;
     }
+    if (!r.score_parts.empty()) {
+      OrderedJson parts = OrderedJson::object();
+      for (const auto& [name, value] : r.score_parts) parts[name] = value;
+      e["score_parts"] = parts;
+    }
     list.push_back(e);
   }
   json["detections"] = list;
@@ -238,6 +243,14 @@ FrameDetections ReadDetectionsJson(const fs::path& path) {
       rr.generations = io_internal::GetInt(f, "generations", w);
       rr.termination = io_internal::GetString(f, "termination", w);
       r.refine = rr;
+    }
+    if (io_internal::HasKey(e, "score_parts")) {
+      const Json& parts = e["score_parts"];
+      CASCADE_INPUT_CHECK(parts.is_object(),
+                          where << ": score_parts: expected an object of name: number");
+      for (auto it = parts.begin(); it != parts.end(); ++it)
+        r.score_parts.emplace_back(it.key(),
+                                   io_internal::GetNumber(parts, it.key(), where + ": score_parts"));
     }
     d.detections.push_back(r);
   }

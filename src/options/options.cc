@@ -167,6 +167,18 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   } catch (const InputError& e) {
     throw InputError(config.name() + ": key 'detect.refine': " + e.what());
   }
+  const ConfigSection final_verify = config.Section("final");
+  FinalVerifyOptions& f = o->final_verify;
+  final_verify.Get("enabled", &f.enabled);
+  final_verify.Get("depth_k", &f.depth_k);
+  final_verify.Get("min_depth_tolerance", &f.min_depth_tolerance);
+  final_verify.Get("edge_distance", &f.edge_distance);
+  final_verify.GetDegrees("normal_angle_deg", &f.normal_angle);
+  final_verify.Get("min_visible_fraction", &f.min_visible_fraction);
+  final_verify.Get("min_silhouette", &f.min_silhouette);
+  final_verify.Get("min_score", &f.min_score);
+  final_verify.Get("stride", &f.stride);
+  final_verify.Get("iou_threshold", &f.iou_threshold);
   const ConfigSection pso = config.Section("pso");
   pso.Get("particles", &o->pso.swarm.particles);
   pso.Get("generations", &o->pso.swarm.generations);

@@ -58,6 +58,7 @@ void DetectorOptions::Check() const {
   verify.Check();
   nms.Check();
   pso.Check();
+  final_verify.Check();
   // The DB's entry margins are checked against the probe margins by the Detector.
   vote.Check();
   CASCADE_INPUT_CHECK(pyramid_levels >= 1 && pyramid_levels <= 10,
@@ -121,6 +122,7 @@ StageStats& StageStats::operator+=(const StageStats& o) {
   rejected += o.rejected;
   verified += o.verified;
   after_nms += o.after_nms;
+  after_final += o.after_final;
   scales += o.scales;
   features_ms += o.features_ms;
   prefilter_ms += o.prefilter_ms;
@@ -128,6 +130,7 @@ StageStats& StageStats::operator+=(const StageStats& o) {
   verify_ms += o.verify_ms;
   nms_ms += o.nms_ms;
   refine_ms += o.refine_ms;
+  final_ms += o.final_ms;
   total_ms += o.total_ms;
   return *this;
 }
@@ -172,6 +175,7 @@ std::string StageStats::Summary(double frames) const {
   row("verify", count(verified).c_str(), verify_ms, rejections + ")");
   row("nms", count(after_nms).c_str(), nms_ms, "");
   if (refine_ms > 0) row("refine", count(after_nms).c_str(), refine_ms, "");
+  if (final_ms > 0) row("final", count(after_final).c_str(), final_ms, "(final verification)");
   row("total", "", total_ms, "");
   return out;
 }
@@ -527,7 +531,7 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
     const Template& t = c.verify_template ? *c.verify_template : db_->templates[c.template_id];
     Detection d;
     d.obj_id = c.obj_id;
-    d.score = c.score;
+    d.score = d.verify_score = c.score;
     d.nms_score = c.nms_score;
     d.bbox = c.bbox;
     d.template_id = c.template_id;
@@ -541,21 +545,50 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
   return detections;
 }
 
-void Detector::Refine(const RgbdFrame& frame, std::vector<Detection>* detections,
+void Detector::Refine(const RefineScene& scene, std::vector<Detection>* detections,
                       StageStats* stats) const {
   if (options_.refine == RefineMode::kNone || detections->empty()) return;
   Timer timer;
-  const RefineScene refine_scene = PrepareRefineScene(frame, options_.pso);
   for (Detection& d : *detections) {
     const ObjectModel* model = Model(d.obj_id);
     CASCADE_CHECK(model != nullptr, "no model for object " << d.obj_id);
-    RefineResult r = RefinePose(refine_scene, *renderer_, RenderIndex(d.obj_id), *model,
+    RefineResult r = RefinePose(scene, *renderer_, RenderIndex(d.obj_id), *model,
                                 d.initial_cam_from_model, options_.pso,
                                 options_.refine == RefineMode::kPsoCeres);
     d.cam_from_model = r.cam_from_model;
     d.refine = std::move(r);
   }
   stats->refine_ms = timer.ElapsedMs();
+}
+
+void Detector::FinalVerification(const RgbdFrame& frame, const RefineScene& scene,
+                                 std::vector<Detection>* detections, StageStats* stats) const {
+  Timer timer;
+  const FinalVerifyOptions& o = options_.final_verify;
+  const FinalScene final_scene = PrepareFinalScene(frame, scene);
+  std::vector<Detection> kept;
+  for (Detection& d : *detections) {
+    const ObjectModel* model = Model(d.obj_id);
+    if (model != nullptr) {
+      d.final = FinalVerify(final_scene, *renderer_, RenderIndex(d.obj_id), *model,
+                            d.cam_from_model, o, options_.verify);
+      d.score = d.verify_score * d.final->agreement;
+      if (!d.final->passed || d.score < o.min_score) continue;
+      d.bbox = d.final->box;
+    }
+    kept.push_back(std::move(d));
+  }
+  // NMS across objects on the final score (stable: ties keep the cascade's order).
+  std::stable_sort(kept.begin(), kept.end(),
+                   [](const Detection& a, const Detection& b) { return a.score > b.score; });
+  std::vector<Detection> out;
+  for (Detection& d : kept) {
+    bool suppressed = false;
+    for (const Detection& k : out) suppressed |= BoxIoU(d.bbox, k.bbox) >= o.iou_threshold;
+    if (!suppressed) out.push_back(std::move(d));
+  }
+  *detections = std::move(out);
+  stats->final_ms = timer.ElapsedMs();
 }
 
 DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
@@ -593,7 +626,16 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
   timer.Restart();
   out.detections = SuppressAndPose(std::move(verified), frame, &stats);
   stats.nms_ms = timer.ElapsedMs();
-  Refine(frame, &out.detections, &stats);
+  const bool final_verify = options_.final_verify.enabled && !models_.empty();
+  if (!out.detections.empty() && (options_.refine != RefineMode::kNone || final_verify)) {
+    timer.Restart();
+    const RefineScene refine_scene = PrepareRefineScene(frame, options_.pso);
+    const double prepare_ms = timer.ElapsedMs();
+    Refine(refine_scene, &out.detections, &stats);
+    if (options_.refine != RefineMode::kNone) stats.refine_ms += prepare_ms;
+    if (final_verify) FinalVerification(frame, refine_scene, &out.detections, &stats);
+  }
+  stats.after_final = static_cast<long long>(out.detections.size());
   stats.total_ms = total.ElapsedMs();
   return out;
 }

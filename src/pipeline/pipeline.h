@@ -1,6 +1,6 @@
 // The detector (Hodan et al. 2015, Fig. 2): a frame goes through named stages, each a function
 // with typed input and output: prepare the scene -> scan windows -> pre-filter -> gate and vote
-// -> verify -> NMS and initial pose -> refine. The template pyramid can replace the window scan
+// -> verify -> NMS and initial pose -> refine -> final verification and NMS across objects. The template pyramid can replace the window scan
 // and the vote as candidate generator. Per-stage counts and timings are reported for every frame.
 #pragma once
 
@@ -14,6 +14,7 @@
 #include "core/frame.h"
 #include "core/object_model.h"
 #include "core/rigid3.h"
+#include "final/final.h"
 #include "hashing/vote.h"
 #include "prefilter/prefilter.h"
 #include "pso/pso.h"
@@ -46,8 +47,9 @@ struct DetectorOptions {
   VoteOptions vote;
   VerifyOptions verify;
   NmsOptions nms;
-  // Detections after NMS below this normalised score (m / 4) are dropped (the paper gives no
-  // value; chosen between true and false detections' scores on synthetic frames).
+  // Detections after NMS below this normalised verification score (m / 4) are dropped before
+  // refinement (the paper gives no value; chosen between true and false detections' scores on
+  // synthetic frames).
   double min_score = 0.8;
   int max_detections = 0;    // 0 = all; else the best ones after NMS
   std::vector<int> objects;  // obj_ids to detect (empty = all in the DB)
@@ -58,13 +60,19 @@ struct DetectorOptions {
   int pyramid_levels = 3;  // search height (the paper's set-up: 3)
   RefineMode refine = RefineMode::kNone;
   PsoOptions pso = PsoOptions::Fast();
+  // The final verification at the refined (or, without refinement, the initial) pose; it runs
+  // for the detections whose object's mesh the Detector has.
+  FinalVerifyOptions final_verify;
 
   void Check() const;
 };
 
 struct Detection {
   int obj_id = 0;
-  double score = 0.0;  // m / 4 of the verification, [0, 1]
+  // The final score when the final verification ran (verify_score * final->agreement), else
+  // verify_score.
+  double score = 0.0;
+  double verify_score = 0.0;  // m / 4 of the cascade's verification, [0, 1]
   double nms_score = 0.0;
   cv::Rect bbox;  // frame px
   uint32_t template_id = 0;
@@ -73,6 +81,7 @@ struct Detection {
   Rigid3d initial_cam_from_model;  // from the template (Sec. III-D)
   Rigid3d cam_from_model;          // refined, or the initial pose without refinement
   std::optional<RefineResult> refine;
+  std::optional<FinalScores> final;  // the parts of the final score
 };
 
 struct StageStats {
@@ -84,9 +93,10 @@ struct StageStats {
   RejectionCounts rejected;        // candidates rejected, per test
   long long verified = 0;
   long long after_nms = 0;
+  long long after_final = 0;  // detections output (after the final verification and its NMS)
   int scales = 0;
   double features_ms = 0, prefilter_ms = 0, hashing_ms = 0, verify_ms = 0, nms_ms = 0,
-         refine_ms = 0, total_ms = 0;
+         refine_ms = 0, final_ms = 0, total_ms = 0;
 
   double RejectedFraction() const {
     return windows ? 1.0 - static_cast<double>(after_prefilter) / windows : 0.0;
@@ -177,8 +187,11 @@ class Detector {
   // NMS, the score threshold and the initial pose of each kept candidate.
   std::vector<Detection> SuppressAndPose(std::vector<Candidate> candidates,
                                          const RgbdFrame& frame, StageStats* stats) const;
-  void Refine(const RgbdFrame& frame, std::vector<Detection>* detections,
+  void Refine(const RefineScene& scene, std::vector<Detection>* detections,
               StageStats* stats) const;
+  // Final scores, the final threshold and the NMS across objects on the final score.
+  void FinalVerification(const RgbdFrame& frame, const RefineScene& scene,
+                         std::vector<Detection>* detections, StageStats* stats) const;
 };
 
 }  // namespace cascade

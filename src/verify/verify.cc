@@ -254,22 +254,23 @@ double TestDepth(const CandidateView& c, const std::vector<cv::Point>& probes, d
 // V: colour in HSV. A chromatic point matches a chromatic pixel of close hue; an achromatic one
 // an achromatic pixel, except black against white.
 double TestColor(const CandidateView& c, const std::vector<cv::Point>& probes) {
-  const VerifyOptions& o = c.options;
   return CountNormalMatches(c, [&](int i) {
-    const cv::Vec3b& p = c.t.normal_features[i].hsv;
-    const bool chromatic = p[1] >= o.min_saturation && p[2] >= o.min_value;
-    const bool dark = p[2] < o.min_value, light = p[2] >= o.achromatic_light;
     return AnyProbe(c, probes, i, [&](int u, int v) {
-      const cv::Vec3b& s = c.scene.hsv.at<cv::Vec3b>(v, u);
-      const bool scene_chromatic = s[1] >= o.min_saturation && s[2] >= o.min_value;
-      return chromatic ? (scene_chromatic && HueClose(p[0], s[0], o.hue_tolerance))
-                       : (!scene_chromatic && !(dark && s[2] >= o.achromatic_light) &&
-                          !(light && s[2] < o.min_value));
+      return ColorsMatch(c.t.normal_features[i].hsv, c.scene.hsv.at<cv::Vec3b>(v, u), c.options);
     });
   });
 }
 
 }  // namespace
+
+bool ColorsMatch(const cv::Vec3b& p, const cv::Vec3b& s, const VerifyOptions& o) {
+  const bool chromatic = p[1] >= o.min_saturation && p[2] >= o.min_value;
+  const bool scene_chromatic = s[1] >= o.min_saturation && s[2] >= o.min_value;
+  if (chromatic) return scene_chromatic && HueClose(p[0], s[0], o.hue_tolerance);
+  // Achromatic: dark below min_value, light from achromatic_light; dark and light do not match.
+  const bool dark = p[2] < o.min_value, light = p[2] >= o.achromatic_light;
+  return !scene_chromatic && !(dark && s[2] >= o.achromatic_light) && !(light && s[2] < o.min_value);
+}
 
 const char* ToString(VerifyTest test) {
   switch (test) {

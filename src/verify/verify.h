@@ -105,6 +105,11 @@ struct VerifyResult {
 // I's band check.
 bool MedianWithin(const std::vector<float>& values, float lo, float hi);
 
+// Test V's rule for one point: a chromatic model colour (HSV, 8-bit) matches a chromatic scene
+// colour of close hue; an achromatic one an achromatic scene colour, except dark against light.
+bool ColorsMatch(const cv::Vec3b& model_hsv, const cv::Vec3b& scene_hsv,
+                 const VerifyOptions& options);
+
 // Runs tests I-V for template `t` (of an object of `diameter` mm) at `placement`.
 VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, double diameter,
                              const WindowPlacement& placement, const VerifyOptions& options);

@@ -1,0 +1,1 @@
+cascade_add_test(final_test SOURCES final_test.cc DEPS cascade_final cascade_synth cascade_render)

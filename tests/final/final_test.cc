@@ -1,0 +1,137 @@
+// Unit tests of the final verification: an object rendered into a frame scores high at its own
+// pose and lower when moved; an occluder cuts the visible fraction without counting as an
+// error; the same shape pressed into a flat wall has no silhouette and is rejected.
+#include "final/final.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <memory>
+
+#include "core/errors.h"
+#include "synth/synth.h"
+
+namespace cascade {
+namespace {
+
+constexpr int kBracket = 9;  // l_bracket of DefaultParts()
+
+class FinalVerifyTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    for (ObjectModel& m : DefaultParts())
+      if (m.id == kBracket) model_ = std::make_unique<ObjectModel>(std::move(m));
+    renderer_ = std::make_unique<Renderer>();
+    renderer_->AddModel(*model_);
+    wall_ = renderer_->AddMesh(MakeBoxMesh({2000, 2000, 10}, {0.6f, 0.6f, 0.6f}));
+    occluder_ = renderer_->AddMesh(MakeBoxMesh({400, 400, 10}, {0.6f, 0.6f, 0.6f}));
+  }
+  static void TearDownTestSuite() {
+    renderer_.reset();
+    model_.reset();
+  }
+
+  // The object 600 mm in front of the camera, seen from 30 degrees above.
+  static Rigid3d Pose() {
+    Rigid3d pose;
+    pose.rotation = Eigen::AngleAxisd(-2.1, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    pose.translation = Eigen::Vector3d(0, 0, 600) - pose.rotation * model_->box.Center();
+    return pose;
+  }
+
+  // A frame of the given instances (depth and shaded colour).
+  static RgbdFrame Frame(const std::vector<RenderInstance>& instances) {
+    const Camera camera = Camera::KinectV1();
+    RenderOptions ro;
+    ro.outputs = kRenderDepth | kRenderColor;
+    const Rendering r = renderer_->RenderScene(instances, camera, {}, ro);
+    RgbdFrame frame;
+    frame.camera = camera;
+    frame.depth = r.depth;
+    frame.rgb = r.color;
+    frame.name = "rendered";
+    return frame;
+  }
+
+  static FinalScores Score(const RgbdFrame& frame, const Rigid3d& pose) {
+    const RefineScene refine = PrepareRefineScene(frame, PsoOptions::Fast());
+    const FinalScene scene = PrepareFinalScene(frame, refine);
+    return FinalVerify(scene, *renderer_, 0, *model_, pose, FinalVerifyOptions(), VerifyOptions());
+  }
+
+  // A wall behind the object's centre, `behind` mm farther than it, facing the camera.
+  static RenderInstance Wall(double z) {
+    Rigid3d wall;
+    wall.translation = Eigen::Vector3d(0, 0, z);
+    return {wall_, wall, Eigen::Vector3d::Constant(0.5)};
+  }
+
+  static std::unique_ptr<ObjectModel> model_;
+  static std::unique_ptr<Renderer> renderer_;
+  static int wall_, occluder_;
+};
+std::unique_ptr<ObjectModel> FinalVerifyTest::model_;
+std::unique_ptr<Renderer> FinalVerifyTest::renderer_;
+int FinalVerifyTest::wall_ = 0;
+int FinalVerifyTest::occluder_ = 0;
+
+TEST_F(FinalVerifyTest, OptionsCheckNamesTheKey) {
+  EXPECT_NO_THROW(FinalVerifyOptions().Check());
+  FinalVerifyOptions o;
+  o.min_visible_fraction = 2;
+  try {
+    o.Check();
+    FAIL() << "min_visible_fraction 2 accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("final.min_visible_fraction"), std::string::npos);
+  }
+}
+
+TEST_F(FinalVerifyTest, ObjectAtItsOwnPoseScoresHighAndAMovedOneLower) {
+  const Rigid3d pose = Pose();
+  const RgbdFrame frame = Frame({{0, pose}, Wall(900)});
+  const FinalScores at = Score(frame, pose);
+  EXPECT_TRUE(at.passed) << at.Summary();
+  EXPECT_GT(at.depth, 0.95) << at.Summary();
+  EXPECT_GT(at.normals, 0.8) << at.Summary();
+  EXPECT_GT(at.silhouette, 0.9) << at.Summary();  // the wall is 300 mm behind
+  EXPECT_GT(at.visible, 0.95) << at.Summary();
+  EXPECT_LE(at.violations, 0.02 * at.known) << at.Summary();  // the median filter at edges
+  // The box is the rendered silhouette's, about the projection of the model.
+  EXPECT_GT((at.box & ProjectedBox(model_->mesh, pose, frame.camera)).area(),
+            0.8 * at.box.area());
+  Rigid3d moved = pose;
+  moved.translation.x() += 0.3 * model_->diameter;
+  const FinalScores off = Score(frame, moved);
+  EXPECT_LT(off.agreement, at.agreement - 0.2) << off.Summary();
+  EXPECT_GT(off.violations, 0) << off.Summary();  // the wall seen through the moved object
+}
+
+TEST_F(FinalVerifyTest, OccluderCutsTheVisibleFractionWithoutCountingAsError) {
+  const Rigid3d pose = Pose();
+  Rigid3d front;
+  front.translation = Eigen::Vector3d(-200 - 0.05 * model_->diameter, 0, 450);
+  const RgbdFrame frame = Frame({{0, pose}, Wall(900), {occluder_, front}});
+  const FinalScores s = Score(frame, pose);
+  EXPECT_GT(s.occluded, 0) << s.Summary();
+  EXPECT_LT(s.visible, 0.8) << s.Summary();
+  EXPECT_GT(s.depth, 0.95) << s.Summary();  // of the visible part
+}
+
+TEST_F(FinalVerifyTest, ShapePressedIntoAWallHasNoSilhouetteAndIsRejected) {
+  // The scene is the object in front of a wall that touches its silhouette all round: render
+  // the object onto a wall at its farthest depth and fill the wall's depth up to the object.
+  const Rigid3d pose = Pose();
+  RgbdFrame frame = Frame({{0, pose}});
+  const cv::Mat object = frame.depth > 0;
+  double near = 0, far = 0;
+  cv::minMaxLoc(frame.depth, &near, &far, nullptr, nullptr, object);
+  frame.depth.setTo(static_cast<float>(near), ~object);  // flush with the object's front
+  frame.rgb.setTo(cv::Scalar(150, 150, 150), ~object);
+  const FinalScores s = Score(frame, pose);
+  EXPECT_LT(s.silhouette, FinalVerifyOptions().min_silhouette) << s.Summary();
+  EXPECT_FALSE(s.passed) << s.Summary();
+}
+
+}  // namespace
+}  // namespace cascade
