@@ -118,7 +118,9 @@ struct Row {
   int cat_detections = 0;  // lm_cat0: detections of the cat
   double cat_add = -1;     // lm_cat0: ADD of the matched cat detection (else of the best one)
   double cat_add_initial = -1;
+  RtError cat_rt, cat_rt_initial;  // rotation (rad) and translation (mm) errors
   double cat_score = 0;
+  std::string cat_refine;  // termination, generations and objective of its refinement
   bool cat_found = false;
   StageStats stats;
 };
@@ -337,6 +339,16 @@ int main(int argc, char** argv) {
             r.cat_add_initial =
                 AddError(cat_eval, d.initial_cam_from_model, cat_gt->cam_from_model);
             r.cat_score = d.score;
+            r.cat_rt = RotationTranslationError(cat_eval, d.cam_from_model, cat_gt->cam_from_model);
+            r.cat_rt_initial =
+                RotationTranslationError(cat_eval, d.initial_cam_from_model, cat_gt->cam_from_model);
+            if (d.refine) {
+              char buf[128];
+              std::snprintf(buf, sizeof(buf), "%s after %d generations, objective %.3f -> %.3f",
+                            ToString(d.refine->termination).c_str(), d.refine->generations,
+                            d.refine->initial_objective, d.refine->final_objective);
+              r.cat_refine = buf;
+            }
             r.cat_found = best_add < add_threshold;
           }
           r.true_detections = r.cat_found ? 1 : 0;
@@ -349,13 +361,14 @@ int main(int argc, char** argv) {
         }
         rows.push_back(r);
 
-        // Overlay: the ground truth in white, then each detection, best last (on top).
+        // Overlay: the ground truth in white, 6 px wide so that it shows around a detection's
+        // contour on it, then each detection, best last (on top).
         cv::Mat image = f.frame.rgb.clone();
         for (const GtInstance& g : f.gt) {
           const int index = detector.RenderIndex(g.obj_id);
           if (index >= 0)
             DrawPoseContour(image, detector.renderer(), index, g.cam_from_model, f.frame.camera,
-                            cv::Scalar(255, 255, 255), "gt " + std::to_string(g.obj_id));
+                            cv::Scalar(255, 255, 255), "", 6);
         }
         for (int k = static_cast<int>(out.detections.size()) - 1; k >= 0; --k) {
           const Detection& d = out.detections[k];
@@ -423,11 +436,16 @@ int main(int argc, char** argv) {
       if (cat_row != nullptr) {
         if (cat_row->cat_add >= 0)
           std::printf(
-              "%-5s lm_cat0: cat %s, ADD %.1f mm (initial pose %.1f mm), score %.2f; cat "
-              "detections %d, beyond the matched one %d; detections of all objects %d\n",
+              "%-5s lm_cat0: cat %s, ADD %.2f mm (%.2f deg, %.2f mm; initial pose: ADD %.2f mm, "
+              "%.2f deg, %.2f mm), score %.2f; cat detections %d, beyond the matched one %d; "
+              "detections of all objects %d\n",
               "", cat_row->cat_found ? "found" : "NOT found", cat_row->cat_add,
-              cat_row->cat_add_initial, cat_row->cat_score, cat_row->cat_detections,
+              cat_row->cat_rt.rotation * 180 / M_PI, cat_row->cat_rt.translation,
+              cat_row->cat_add_initial, cat_row->cat_rt_initial.rotation * 180 / M_PI,
+              cat_row->cat_rt_initial.translation, cat_row->cat_score, cat_row->cat_detections,
               cat_row->cat_detections - (cat_row->cat_found ? 1 : 0), cat_row->detections);
+        if (!cat_row->cat_refine.empty())
+          std::printf("%-5s lm_cat0: its refinement: %s\n", "", cat_row->cat_refine.c_str());
         else
           std::printf("%-5s lm_cat0: cat NOT found (no cat detection); detections %d\n", "",
                       cat_row->detections);
