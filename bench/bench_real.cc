@@ -32,6 +32,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -123,6 +124,7 @@ struct Row {
   std::string cat_refine;  // termination, generations and objective of its refinement
   bool cat_found = false;
   StageStats stats;
+  std::map<int, int> per_object;  // detections per obj_id
 };
 
 double PassRate(const StageStats& s) {
@@ -312,6 +314,7 @@ int main(int argc, char** argv) {
         r.icbin_scene = f.icbin_scene;
         r.stats = out.stats;
         r.detections = static_cast<int>(out.detections.size());
+        for (const Detection& d : out.detections) ++r.per_object[d.obj_id];
         const GtInstance* cat_gt = nullptr;
         for (const GtInstance& g : f.gt)
           if (g.obj_id == kCatId) cat_gt = &g;
@@ -414,8 +417,11 @@ int main(int argc, char** argv) {
       double total_ms = 0, icbin_ms = 0;
       int icbin_n = 0;
       const Row* cat_row = nullptr;
+      std::map<int, int> icbin_per_object;
       for (const Row& r : rows) {
         if (r.config != config.name) continue;
+        if (r.icbin)
+          for (const auto& [id, n] : r.per_object) icbin_per_object[id] += n;
         ++frames_n;
         total_ms += r.stats.total_ms;
         if (r.icbin) {
@@ -433,6 +439,11 @@ int main(int argc, char** argv) {
                   n2 ? static_cast<double>(f2) / n2 : 0.0, n2,
                   icbin_n ? static_cast<double>(f1 + f2) / icbin_n : 0.0,
                   frames_n ? total_ms / frames_n : 0.0, icbin_n ? icbin_ms / icbin_n : 0.0);
+      if (!icbin_per_object.empty()) {
+        std::printf("%-5s IC-BIN false detections per object (all frames):", "");
+        for (const auto& [id, n] : icbin_per_object) std::printf(" obj %d: %d", id, n);
+        std::printf("\n");
+      }
       if (cat_row != nullptr) {
         if (cat_row->cat_add >= 0)
           std::printf(
