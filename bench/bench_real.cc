@@ -445,7 +445,7 @@ int main(int argc, char** argv) {
         std::printf("\n");
       }
       if (cat_row != nullptr) {
-        if (cat_row->cat_add >= 0)
+        if (cat_row->cat_add >= 0) {
           std::printf(
               "%-5s lm_cat0: cat %s, ADD %.2f mm (%.2f deg, %.2f mm; initial pose: ADD %.2f mm, "
               "%.2f deg, %.2f mm), score %.2f; cat detections %d, beyond the matched one %d; "
@@ -455,11 +455,12 @@ int main(int argc, char** argv) {
               cat_row->cat_add_initial, cat_row->cat_rt_initial.rotation * 180 / M_PI,
               cat_row->cat_rt_initial.translation, cat_row->cat_score, cat_row->cat_detections,
               cat_row->cat_detections - (cat_row->cat_found ? 1 : 0), cat_row->detections);
-        if (!cat_row->cat_refine.empty())
-          std::printf("%-5s lm_cat0: its refinement: %s\n", "", cat_row->cat_refine.c_str());
-        else
+          if (!cat_row->cat_refine.empty())
+            std::printf("%-5s lm_cat0: its refinement: %s\n", "", cat_row->cat_refine.c_str());
+        } else {
           std::printf("%-5s lm_cat0: cat NOT found (no cat detection); detections %d\n", "",
                       cat_row->detections);
+        }
         if (config.ids.size() == 1)
           std::printf("%-5s second cat detections (cat alone): %d\n", "",
                       cat_row->cat_detections - (cat_row->cat_found ? 1 : 0));
