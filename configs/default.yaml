@@ -9,7 +9,7 @@ training:                      # templates/templates.h TrainingOptions (paper Se
   grid_size: 12                # reference grid points per side for hashing (paper: 12 x 12)
   num_normal_features: 100     # surface-normal feature points (paper: 100)
   num_gradient_features: 100   # colour-gradient feature points (paper: 100)
-  min_feature_spacing: 2.0     # px, smallest spacing between feature points
+  min_feature_spacing: 1.4142135623730951  # px, smallest spacing between features (sqrt 2: no two are 4-neighbours)
   spacing_shrink: 0.8          # spacing shrinks by this factor until enough points are found
   normal_min_edge_distance: 2.0  # px, normal features this far from mask border / depth edges
   contour_band: 2.0            # px, gradient features within this distance of the contour
@@ -151,7 +151,7 @@ final:                         # final/final.h FinalVerifyOptions: final verific
   normal_angle_deg: 30         # normals agree within this angle
   min_visible_fraction: 0.3    # unoccluded share of the rendered pixels with known depth
   min_silhouette: 0.2          # least share of the contour beyond which the scene steps back
-  min_score: 0.3               # final score = m/4 x (depth x normals x colour agreement) (detect --min-score)
+  min_score: 0.4               # final score = m/4 x (depth x normals x colour agreement) (detect --min-score)
   stride: 2                    # px grid of the rendered pixels scored
   iou_threshold: 0.5           # NMS across objects on the final score
 

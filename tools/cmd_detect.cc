@@ -198,7 +198,7 @@ CASCADE_REGISTER_COMMAND(detect, 20) {
   sub->add_option("--min-score", flags->min_score,
                   "drop detections whose final score (depth x silhouette x normals agreement at "
                   "the output pose, in [0, 1]; needs --models) is below this (default: "
-                  "final.min_score of the config, 0.3)");
+                  "final.min_score of the config, 0.4)");
   sub->add_option("--max-detections", flags->max_detections,
                   "keep at most this many detections, best first (0 = all)");
   sub->add_option("--candidates", flags->candidates,

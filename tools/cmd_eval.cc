@@ -172,7 +172,7 @@ CASCADE_REGISTER_COMMAND(eval, 30) {
                   "folder of template pyramids written by `cascade train --pyramid`");
   sub->add_option("--pyramid-levels", flags->pyramid_levels, "pyramid search height (default 3)");
   sub->add_option("--min-score", flags->min_score,
-                  "final score threshold (default final.min_score of the config, 0.3); precision "
+                  "final score threshold (default final.min_score of the config, 0.4); precision "
                   "and false positives are counted at it");
   sub->add_option("--out", flags->out, "output folder")->required();
   sub->add_flag("--resume", flags->resume,

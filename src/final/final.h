@@ -48,7 +48,7 @@ struct FinalVerifyOptions {
   double min_silhouette = 0.2;
   // Detections whose final score (the cascade's m / 4 times the agreement at the output pose)
   // is below this are dropped (detect --min-score).
-  double min_score = 0.3;
+  double min_score = 0.4;
   // Rendered pixels scored on a grid of this stride (px).
   int stride = 2;
   // The second NMS, across objects, on the final score: a kept detection removes those whose

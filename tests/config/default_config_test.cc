@@ -36,6 +36,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   SynthOptions s;
   // Start from values that differ from the defaults, so a key missing from the file shows.
   t.template_size = 1;
+  t.min_feature_spacing = 9;
   t.viewpoints.azimuth_step = 1;
   t.viewpoints.inplane_min = 1;
   t.gradients.blur_size = 99;
@@ -102,6 +103,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
 
   const TrainingOptions t0;
   EXPECT_EQ(t.template_size, t0.template_size);
+  EXPECT_NEAR(t.min_feature_spacing, t0.min_feature_spacing, 1e-9);
   EXPECT_EQ(t.grid_size, t0.grid_size);
   EXPECT_EQ(t.num_normal_features, t0.num_normal_features);
   EXPECT_DOUBLE_EQ(t.depth_edge_fraction, t0.depth_edge_fraction);
