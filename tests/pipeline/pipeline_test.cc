@@ -155,6 +155,43 @@ TEST_F(PipelineTest, SingleObjectInitialPoseWithinQuarterDiameter) {
 // Earlier measurements: 15 of 20 with multi-probe voting, 18 with the multi-entry tables;
 // detect.min_score 0.83 would clean more frames but found fewer objects in the demo (74.0
 // instead of 76.7 %), and test VI at 30 % instead of 10 % keeps the remaining two.
+// With the mesh given, every output detection passed the final verification at its pose: its
+// score is m/4 times the agreement, at least final.min_score, and the found bracket keeps its
+// pose; without the mesh the cascade's score is output as before.
+TEST_F(PipelineTest, FinalVerificationScoresEveryDetectionAtItsPose) {
+  const std::shared_ptr<TemplateDb> db = BracketDb();
+  const ObjectModel& model = Model(kBracket);
+  DetectorOptions options;
+  options.refine = RefineMode::kPso;
+  const Detector verified(db, {model}, options);
+  const Detector plain(db, {}, DetectorOptions());
+  Synthesizer synth(Scenes({kBracket}, 2, 11));
+  int found = 0, frames = 0;
+  for (int scene_id = 0; scene_id < 3; ++scene_id) {
+    const SynthFrame f = synth.RenderFrame(synth.MakeScene(scene_id), 0);
+    const DetectionOutput out = verified.Detect(ToFrame(f));
+    ++frames;
+    EXPECT_EQ(out.stats.after_final, static_cast<long long>(out.detections.size()));
+    for (const Detection& d : out.detections) {
+      ASSERT_TRUE(d.final.has_value());
+      EXPECT_TRUE(d.final->passed) << d.final->Summary();
+      EXPECT_NEAR(d.score, d.verify_score * d.final->agreement, 1e-12);
+      EXPECT_GE(d.score, options.final_verify.min_score);
+    }
+    for (size_t k = 1; k < out.detections.size(); ++k)
+      EXPECT_GE(out.detections[k - 1].score, out.detections[k].score);
+    if (!out.detections.empty() &&
+        AddError(model, out.detections[0].cam_from_model, f.gt[0].cam_from_model) <
+            0.1 * model.diameter)
+      ++found;
+    for (const Detection& d : plain.Detect(ToFrame(f)).detections) {
+      EXPECT_FALSE(d.final.has_value());
+      EXPECT_EQ(d.score, d.verify_score);
+    }
+  }
+  EXPECT_GE(found, frames - 1) << found << " of " << frames;
+}
+
 TEST_F(PipelineTest, EmptySceneHasNoDetections) {
   const Detector detector(FullDb(), {}, DetectorOptions());
   SynthOptions o = Scenes({kBracket}, 4, 21);
