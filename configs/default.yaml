@@ -144,7 +144,7 @@ detect:
   pyramid_levels: 3            # pyramid search height (pyramid paper: 3)
 
 final:                         # final/final.h FinalVerifyOptions: final verification at the output pose (after Vidal et al. 2018)
-  enabled: true                # runs for the detections whose mesh is given (--models)
+  enabled: true                # runs after refinement (--refine pso or pso+ceres)
   depth_k: 0.05                # depth agrees within depth_k x diameter (test IV's k)
   min_depth_tolerance: 5.0     # mm, at least this tolerance
   edge_distance: 2             # px beyond the contour where the scene must step back (or be unknown)

@@ -98,7 +98,12 @@ void RunDetect(const DetectFlags& f) {
   if (!f.refine.empty()) options.refine = ParseRefineMode(f.refine);
   if (!f.candidates.empty()) options.candidates = ParseCandidateSource(f.candidates);
   if (f.pyramid_levels > 0) options.pyramid_levels = f.pyramid_levels;
-  if (f.min_score >= 0) options.final_verify.min_score = f.min_score;
+  // With refinement the threshold is the final score's, without it the cascade's m / 4.
+  if (f.min_score >= 0) {
+    (options.refine != RefineMode::kNone && options.final_verify.enabled
+         ? options.final_verify.min_score
+         : options.min_score) = f.min_score;
+  }
   if (f.max_detections >= 0) options.max_detections = f.max_detections;
   options.pso.swarm.seed = f.common.seed;
 
@@ -196,9 +201,9 @@ CASCADE_REGISTER_COMMAND(detect, 20) {
                   "comma-separated object ids (default: all in the DB)");
   sub->add_option("--refine", flags->refine, "pose refinement: none (default), pso, or pso+ceres");
   sub->add_option("--min-score", flags->min_score,
-                  "drop detections whose final score (depth x silhouette x normals agreement at "
-                  "the output pose, in [0, 1]; needs --models) is below this (default: "
-                  "final.min_score of the config, 0.4)");
+                  "drop detections scoring below this: with --refine the final score (m / 4 "
+                  "times the depth, normal and colour agreement at the refined pose; default "
+                  "final.min_score 0.4), without it m / 4 (default detect.min_score 0.8)");
   sub->add_option("--max-detections", flags->max_detections,
                   "keep at most this many detections, best first (0 = all)");
   sub->add_option("--candidates", flags->candidates,

@@ -80,7 +80,12 @@ void RunEval(const EvalFlags& f) {
   if (!f.refine.empty()) options.refine = ParseRefineMode(f.refine);
   if (!f.candidates.empty()) options.candidates = ParseCandidateSource(f.candidates);
   if (f.pyramid_levels > 0) options.pyramid_levels = f.pyramid_levels;
-  if (f.min_score >= 0) options.final_verify.min_score = f.min_score;
+  // With refinement the threshold is the final score's, without it the cascade's m / 4.
+  if (f.min_score >= 0) {
+    (options.refine != RefineMode::kNone && options.final_verify.enabled
+         ? options.final_verify.min_score
+         : options.min_score) = f.min_score;
+  }
   options.pso.swarm.seed = f.common.seed;
   if (f.no_vsd) batch.eval.compute_vsd = false;
   batch.eval.Check();
@@ -172,8 +177,9 @@ CASCADE_REGISTER_COMMAND(eval, 30) {
                   "folder of template pyramids written by `cascade train --pyramid`");
   sub->add_option("--pyramid-levels", flags->pyramid_levels, "pyramid search height (default 3)");
   sub->add_option("--min-score", flags->min_score,
-                  "final score threshold (default final.min_score of the config, 0.4); precision "
-                  "and false positives are counted at it");
+                  "score threshold: with --refine the final score's (default final.min_score "
+                  "0.4), without it m / 4's (default detect.min_score 0.8); precision and false "
+                  "positives are counted at it");
   sub->add_option("--out", flags->out, "output folder")->required();
   sub->add_flag("--resume", flags->resume,
                 "keep the images already in DIR's outputs and run only the others");

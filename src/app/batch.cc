@@ -606,12 +606,11 @@ std::string ReportHead(const ReportInput& in, const BatchSummary& summary) {
         Fixed(options.eval.vsd_taus.back(), 0) + " mm, delta " + Fixed(options.eval.vsd_delta, 0) +
         " mm; MSSD thresholds x diameter, MSPD thresholds x image width / 640 "
         "px.\n\n";
-  md += std::string(in.detector_options.final_verify.enabled
-                        ? "## False detections (final score threshold "
-                        : "## False detections (score threshold ") +
-        Fixed(in.detector_options.final_verify.enabled ? in.detector_options.final_verify.min_score
-                                                       : in.detector_options.min_score,
-              2) +
+  const DetectorOptions& d = in.detector_options;
+  const bool final_score = d.final_verify.enabled && d.refine != RefineMode::kNone;
+  md += std::string(final_score ? "## False detections (final score threshold "
+                                : "## False detections (score threshold ") +
+        Fixed(final_score ? d.final_verify.min_score : d.min_score, 2) +
         ")\n\n| detections | true positives | false positives | precision | FP "
         "per image "
         "|\n|---:|---:|---:|---:|---:|\n| " +

@@ -626,14 +626,14 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
   timer.Restart();
   out.detections = SuppressAndPose(std::move(verified), frame, &stats);
   stats.nms_ms = timer.ElapsedMs();
-  const bool final_verify = options_.final_verify.enabled && !models_.empty();
-  if (!out.detections.empty() && (options_.refine != RefineMode::kNone || final_verify)) {
+  if (!out.detections.empty() && options_.refine != RefineMode::kNone) {
     timer.Restart();
     const RefineScene refine_scene = PrepareRefineScene(frame, options_.pso);
     const double prepare_ms = timer.ElapsedMs();
     Refine(refine_scene, &out.detections, &stats);
-    if (options_.refine != RefineMode::kNone) stats.refine_ms += prepare_ms;
-    if (final_verify) FinalVerification(frame, refine_scene, &out.detections, &stats);
+    stats.refine_ms += prepare_ms;
+    if (options_.final_verify.enabled)
+      FinalVerification(frame, refine_scene, &out.detections, &stats);
   }
   stats.after_final = static_cast<long long>(out.detections.size());
   stats.total_ms = total.ElapsedMs();

@@ -60,8 +60,8 @@ struct DetectorOptions {
   int pyramid_levels = 3;  // search height (the paper's set-up: 3)
   RefineMode refine = RefineMode::kNone;
   PsoOptions pso = PsoOptions::Fast();
-  // The final verification at the refined (or, without refinement, the initial) pose; it runs
-  // for the detections whose object's mesh the Detector has.
+  // The final verification at the refined pose (it runs after refinement, which needs the
+  // meshes).
   FinalVerifyOptions final_verify;
 
   void Check() const;
