@@ -147,13 +147,13 @@ final:                         # final/final.h FinalVerifyOptions: final verific
   enabled: true                # runs after refinement (--refine pso or pso+ceres)
   depth_k: 0.05                # depth agrees within depth_k x diameter (test IV's k)
   min_depth_tolerance: 5.0     # mm, at least this tolerance
-  edge_distance: 2             # px beyond the contour where the scene must step back (or be unknown)
+  edge_distance: 2             # px beyond the contour where the scene must step back (unknown depth and the image border are left out)
   normal_angle_deg: 30         # normals agree within this angle
   min_visible_fraction: 0.3    # unoccluded share of the rendered pixels with known depth
   min_silhouette: 0.2          # least share of the contour beyond which the scene steps back
   min_score: 0.4               # final score = m/4 x (depth x normals x colour agreement) (detect --min-score)
   stride: 2                    # px grid of the rendered pixels scored
-  iou_threshold: 0.5           # NMS across objects on the final score
+  iou_threshold: 0.5           # NMS on the final score, always across objects
 
 pso:                           # pso/pso.h PsoOptions, the fast configuration (paper Sec. IV)
   particles: 16                # paper: 100

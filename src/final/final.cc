@@ -13,15 +13,17 @@ namespace cascade {
 void FinalVerifyOptions::Check() const {
   CASCADE_INPUT_CHECK(depth_k > 0 && depth_k < 1,
                       "final.depth_k must be in (0, 1) (got " << depth_k << ")");
-  CASCADE_INPUT_CHECK(min_depth_tolerance >= 0, "final.min_depth_tolerance must be >= 0 mm (got "
-                                                    << min_depth_tolerance << ")");
+  CASCADE_INPUT_CHECK(
+      std::isfinite(min_depth_tolerance) && min_depth_tolerance >= 0,
+      "final.min_depth_tolerance must be >= 0 mm (got " << min_depth_tolerance << ")");
   CASCADE_INPUT_CHECK(edge_distance >= 0 && edge_distance <= 20,
                       "final.edge_distance must be in [0, 20] px (got " << edge_distance << ")");
   CASCADE_INPUT_CHECK(normal_angle > 0 && normal_angle <= M_PI / 2,
-                      "final.normal_angle_deg must be in (0, 90] degrees");
-  CASCADE_INPUT_CHECK(min_visible_fraction >= 0 && min_visible_fraction <= 1,
-                      "final.min_visible_fraction must be in [0, 1] (got " << min_visible_fraction
-                                                                          << ")");
+                      "final.normal_angle_deg must be in (0, 90] degrees (got "
+                          << normal_angle * 180 / M_PI << ")");
+  CASCADE_INPUT_CHECK(
+      min_visible_fraction >= 0 && min_visible_fraction <= 1,
+      "final.min_visible_fraction must be in [0, 1] (got " << min_visible_fraction << ")");
   CASCADE_INPUT_CHECK(min_silhouette >= 0 && min_silhouette <= 1,
                       "final.min_silhouette must be in [0, 1] (got " << min_silhouette << ")");
   CASCADE_INPUT_CHECK(min_score >= 0 && min_score <= 1,
@@ -44,7 +46,8 @@ std::string FinalScores::Summary() const {
   std::snprintf(text, sizeof(text),
                 "agreement %.2f (depth %.2f, normals %.2f, colour %.2f; silhouette %.2f, visible "
                 "%.2f, violations %d of %d)",
-                agreement, depth, normals, color, silhouette, visible, violations, known);
+                agreement, depth, normals, color, silhouette, visible, violations,
+                known - occluded);
   return text;
 }
 
@@ -87,15 +90,14 @@ FinalScores FinalVerify(const FinalScene& scene, const Renderer& renderer, int m
   cv::Rect box = ProjectedBox(model.mesh, cam_from_model, r.camera);
   if (box.empty()) return s;
   const int margin = 2 * options.stride;
-  box = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin,
-                 box.height + 2 * margin) &
+  box = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin) &
         cv::Rect(0, 0, r.camera.width, r.camera.height);
   RenderOptions render_options;
   render_options.outputs = kRenderDepth | kRenderNormals | kRenderColor;
   render_options.ambient = 1.0;  // the mesh's own colours, unshaded
   render_options.diffuse = 0.0;
-  const Rendering ren = renderer.Render(model_index, cam_from_model, r.camera,
-                                        {box, options.stride}, render_options);
+  const Rendering ren =
+      renderer.Render(model_index, cam_from_model, r.camera, {box, options.stride}, render_options);
   const cv::Mat model_hsv = BgrToHsv(ren.color);
 
   const double tolerance = std::max(options.min_depth_tolerance, options.depth_k * model.diameter);
@@ -129,12 +131,14 @@ FinalScores FinalVerify(const FinalScene& scene, const Renderer& renderer, int m
         const cv::Vec3f& ns = r.normals.at<cv::Vec3f>(v, u);
         const cv::Vec3f& nr = ren.normals.at<cv::Vec3f>(j, i);
         normals_ok += ns.dot(nr) >= cos_angle;
-        colors_ok += ColorsMatch(model_hsv.at<cv::Vec3b>(j, i), scene.hsv.at<cv::Vec3b>(v, u), color);
+        colors_ok += !color.test_color || ColorsMatch(model_hsv.at<cv::Vec3b>(j, i),
+                                                      scene.hsv.at<cv::Vec3b>(v, u), color);
       }
     }
   }
   if (s.rendered > 0)
-    s.box = cv::Rect(u_min, v_min, u_max - u_min + options.stride, v_max - v_min + options.stride);
+    s.box = cv::Rect(u_min, v_min, u_max - u_min + options.stride, v_max - v_min + options.stride) &
+            cv::Rect(0, 0, r.camera.width, r.camera.height);
   const int visible = s.known - s.occluded;
   s.visible = s.known > 0 ? static_cast<double>(visible) / s.known : 0.0;
   s.depth = visible > 0 ? static_cast<double>(s.agreeing) / visible : 0.0;

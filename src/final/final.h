@@ -47,12 +47,12 @@ struct FinalVerifyOptions {
   // surface).
   double min_silhouette = 0.2;
   // Detections whose final score (the cascade's m / 4 times the agreement at the output pose)
-  // is below this are dropped (detect --min-score).
+  // is below this are dropped (detect --min-score with --refine).
   double min_score = 0.4;
   // Rendered pixels scored on a grid of this stride (px).
   int stride = 2;
-  // The second NMS, across objects, on the final score: a kept detection removes those whose
-  // box overlaps it by this IoU.
+  // The second NMS, always across objects, on the final score: a kept detection removes those
+  // whose box overlaps it by this IoU.
   double iou_threshold = 0.5;
 
   void Check() const;
@@ -69,25 +69,26 @@ FinalScene PrepareFinalScene(const RgbdFrame& frame, const RefineScene& refine);
 
 // The parts of the final score of one hypothesis.
 struct FinalScores {
-  int rendered = 0;        // rendered pixels on the grid
-  int known = 0;           // of those, with a known scene depth
-  int occluded = 0;        // scene clearly in front
-  int violations = 0;      // scene clearly behind
-  int agreeing = 0;        // within the depth tolerance
-  double visible = 0.0;    // (known - occluded) / known
-  double depth = 0.0;      // agreeing / (known - occluded)
-  double silhouette = 0.0; // standing-out / visible contour pixels with known scene beyond
-  double normals = 0.0;    // agreeing pixels with agreeing normals / agreeing
-  double color = 0.0;      // agreeing pixels whose colour matches / agreeing
-  double agreement = 0.0;  // depth * normals * color
-  bool passed = false;     // visible and silhouette at least their minima
-  cv::Rect box;            // bounding box of the rendered silhouette, frame px
+  int rendered = 0;         // rendered pixels on the grid
+  int known = 0;            // of those, with a known scene depth
+  int occluded = 0;         // scene clearly in front
+  int violations = 0;       // scene clearly behind
+  int agreeing = 0;         // within the depth tolerance
+  double visible = 0.0;     // (known - occluded) / known
+  double depth = 0.0;       // agreeing / (known - occluded)
+  double silhouette = 0.0;  // standing-out / visible contour pixels with known scene beyond
+  double normals = 0.0;     // agreeing pixels with agreeing normals / agreeing
+  double color = 0.0;       // agreeing pixels whose colour matches / agreeing
+  double agreement = 0.0;   // depth * normals * color
+  bool passed = false;      // visible and silhouette at least their minima
+  cv::Rect box;             // bounding box of the rendered silhouette, frame px
 
-  std::string Summary() const;  // "score 0.71 (depth 0.93, silhouette 0.82, ...)"
+  std::string Summary() const;  // "agreement 0.71 (depth 0.93, normals 0.80, colour ...)"
 };
 
 // Scores `model` (index `model_index` in `renderer`) at `cam_from_model` against the scene;
-// colours are compared by test V's rule with the thresholds of `color`.
+// colours are compared by test V's rule with the thresholds of `color` (every colour agrees when
+// its test_color is off).
 FinalScores FinalVerify(const FinalScene& scene, const Renderer& renderer, int model_index,
                         const ObjectModel& model, const Rigid3d& cam_from_model,
                         const FinalVerifyOptions& options, const VerifyOptions& color);

@@ -245,12 +245,15 @@ FrameDetections ReadDetectionsJson(const fs::path& path) {
       r.refine = rr;
     }
     if (io_internal::HasKey(e, "score_parts")) {
-      const Json& parts = e["score_parts"];
+      // In the file's order (the ordered document, not the plain one).
+      const OrderedJson& parts = json["detections"][i]["score_parts"];
       CASCADE_INPUT_CHECK(parts.is_object(),
                           where << ": score_parts: expected an object of name: number");
-      for (auto it = parts.begin(); it != parts.end(); ++it)
-        r.score_parts.emplace_back(it.key(),
-                                   io_internal::GetNumber(parts, it.key(), where + ": score_parts"));
+      for (auto it = parts.begin(); it != parts.end(); ++it) {
+        const Json value = Json::parse(it.value().dump());
+        r.score_parts.emplace_back(
+            it.key(), io_internal::AsNumber(value, where + ": score_parts." + it.key()));
+      }
     }
     d.detections.push_back(r);
   }

@@ -1,8 +1,8 @@
 // One place binds a YAML configuration to the options of every stage (in the spirit of COLMAP's
 // option manager). configs/default.yaml lists every key with its default, unit and paper section:
 // its sections are `training`, `hashing`, `pyramid`, `scales`, `prefilter`, `verify`, `nms`,
-// `detect`, `pso` (with `polish`), `synth`, `noise` and `eval`; keys are the Options fields,
-// angles with a _deg suffix in degrees.
+// `detect`, `final`, `pso` (with `polish`), `synth`, `noise` and `eval`; keys are the Options
+// fields, angles with a _deg suffix in degrees.
 #pragma once
 
 #include <filesystem>
@@ -23,7 +23,7 @@ struct CascadeOptions {
   TrainingOptions training;  // training
   HashingOptions hashing;    // hashing: the trained keys (stored in the template DB)
   PyramidOptions pyramid;    // pyramid (stored in each pyramid file)
-  // scales, prefilter, hashing (the detection-time keys: vote), verify, nms, detect, pso
+  // scales, prefilter, hashing (the detection-time keys: vote), verify, nms, detect, final, pso
   DetectorOptions detector;
   SynthOptions synth;  // synth, noise
   EvalOptions eval;    // eval

@@ -69,7 +69,6 @@ void DetectorOptions::Check() const {
                       "detect.max_detections must be >= 0 (got " << max_detections << ")");
 }
 
-
 Detector::Detector(std::shared_ptr<const TemplateDb> db, std::vector<ObjectModel> models,
                    DetectorOptions options)
     : db_(std::move(db)), models_(std::move(models)), options_(std::move(options)) {
@@ -332,14 +331,13 @@ Detector::ScanPlan Detector::PlanScan(const RgbdFrame& frame) const {
   return plan;
 }
 
-Detector::PreparedScene Detector::PrepareScene(const RgbdFrame& frame,
-                                               const ScanPlan& plan) const {
+Detector::PreparedScene Detector::PrepareScene(const RgbdFrame& frame, const ScanPlan& plan) const {
   const TemplateDb& db = *db_;
   std::vector<int> spreads;
   for (const ScanLevel& level : plan.levels) spreads.push_back(level.spread);
   PreparedScene scene;
-  scene.features = ComputeSceneFeatures(frame, db.training.normals, db.training.gradients,
-                                        spreads, options_.vote.normal_probe_margin);
+  scene.features = ComputeSceneFeatures(frame, db.training.normals, db.training.gradients, spreads,
+                                        options_.vote.normal_probe_margin);
   // Per scale, only the edge pixels at a distance where some loaded object of that scale can be
   // (its Z_e band widened by the object's diameter) count.
   const double sqrt_f = std::sqrt(options_.scales.factor);
@@ -492,8 +490,7 @@ std::vector<Candidate> Detector::VerifyVotes(const SceneFeatures& scene,
     for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
       const Window& win = windows[w];
       const ScanLevel& level = plan.levels[win.level];
-      const WindowPlacement placement{win.x0, win.y0, level.scale, plan.focal_ratio,
-                                      level.spread};
+      const WindowPlacement placement{win.x0, win.y0, level.scale, plan.focal_ratio, level.spread};
       for (const VoteCandidate& vc : votes[w]) {
         const Template& t = db.templates[vc.template_id];
         const ObjectEntry& object = db.objects[template_object_[vc.template_id]];
@@ -516,8 +513,7 @@ std::vector<Candidate> Detector::VerifyVotes(const SceneFeatures& scene,
 }
 
 std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidates,
-                                                 const RgbdFrame& frame,
-                                                 StageStats* stats) const {
+                                                 const RgbdFrame& frame, StageStats* stats) const {
   // Deterministic: candidates are in window order, ties broken by template id.
   std::vector<Candidate> kept = NonMaximaSuppression(std::move(candidates), options_.nms);
   kept.erase(std::remove_if(kept.begin(), kept.end(),
@@ -552,9 +548,9 @@ void Detector::Refine(const RefineScene& scene, std::vector<Detection>* detectio
   for (Detection& d : *detections) {
     const ObjectModel* model = Model(d.obj_id);
     CASCADE_CHECK(model != nullptr, "no model for object " << d.obj_id);
-    RefineResult r = RefinePose(scene, *renderer_, RenderIndex(d.obj_id), *model,
-                                d.initial_cam_from_model, options_.pso,
-                                options_.refine == RefineMode::kPsoCeres);
+    RefineResult r =
+        RefinePose(scene, *renderer_, RenderIndex(d.obj_id), *model, d.initial_cam_from_model,
+                   options_.pso, options_.refine == RefineMode::kPsoCeres);
     d.cam_from_model = r.cam_from_model;
     d.refine = std::move(r);
   }
@@ -569,13 +565,12 @@ void Detector::FinalVerification(const RgbdFrame& frame, const RefineScene& scen
   std::vector<Detection> kept;
   for (Detection& d : *detections) {
     const ObjectModel* model = Model(d.obj_id);
-    if (model != nullptr) {
-      d.final = FinalVerify(final_scene, *renderer_, RenderIndex(d.obj_id), *model,
-                            d.cam_from_model, o, options_.verify);
-      d.score = d.verify_score * d.final->agreement;
-      if (!d.final->passed || d.score < o.min_score) continue;
-      d.bbox = d.final->box;
-    }
+    CASCADE_CHECK(model != nullptr, "no model for object " << d.obj_id);
+    d.final = FinalVerify(final_scene, *renderer_, RenderIndex(d.obj_id), *model, d.cam_from_model,
+                          o, options_.verify);
+    d.score = d.verify_score * d.final->agreement;
+    if (!d.final->passed || d.score < o.min_score) continue;
+    d.bbox = d.final->box;
     kept.push_back(std::move(d));
   }
   // NMS across objects on the final score (stable: ties keep the cascade's order).

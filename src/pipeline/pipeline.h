@@ -1,7 +1,8 @@
 // The detector (Hodan et al. 2015, Fig. 2): a frame goes through named stages, each a function
 // with typed input and output: prepare the scene -> scan windows -> pre-filter -> gate and vote
-// -> verify -> NMS and initial pose -> refine -> final verification and NMS across objects. The template pyramid can replace the window scan
-// and the vote as candidate generator. Per-stage counts and timings are reported for every frame.
+// -> verify -> NMS and initial pose -> refine -> final verification and NMS across objects. The
+// template pyramid can replace the window scan and the vote as candidate generator. Per-stage
+// counts and timings are reported for every frame.
 #pragma once
 
 #include <map>
@@ -24,7 +25,6 @@
 #include "verify/verify.h"
 
 namespace cascade {
-
 
 // Where the candidates of verification come from: the hashing vote over sliding windows (the
 // paper), the hierarchical template pyramid of pyramid/pyramid.h, or flat LINE2D over all of
@@ -60,8 +60,8 @@ struct DetectorOptions {
   int pyramid_levels = 3;  // search height (the paper's set-up: 3)
   RefineMode refine = RefineMode::kNone;
   PsoOptions pso = PsoOptions::Fast();
-  // The final verification at the refined pose (it runs after refinement, which needs the
-  // meshes).
+  // The final verification at the refined pose; it runs only with refinement (refine pso or
+  // pso+ceres), without it the output score is m / 4.
   FinalVerifyOptions final_verify;
 
   void Check() const;
@@ -86,7 +86,7 @@ struct Detection {
 
 struct StageStats {
   std::string source = "hashing";  // the candidate generator (ToString(CandidateSource))
-  long long windows = 0;  // hashing: windows scanned; pyramid: templates matched
+  long long windows = 0;           // hashing: windows scanned; pyramid: templates matched
   long long after_prefilter = 0;
   long long after_depth_gate = 0;  // windows that vote for at least one object
   long long candidates = 0;        // (window, template) pairs voted
@@ -165,7 +165,7 @@ class Detector {
   };
   struct PreparedScene {
     SceneFeatures features;
-    PrefilterFrame prefilter;  // empty for the pyramid
+    PrefilterFrame prefilter;  // its depth also serves test VI on the pyramid path
   };
   // The votes of one window: at most max_candidates templates.
   using WindowVotes = std::vector<VoteCandidate>;
@@ -185,8 +185,8 @@ class Detector {
                                            StageStats* stats) const;
   std::shared_ptr<const Template> PyramidVerifyTemplate(int object, int template_id) const;
   // NMS, the score threshold and the initial pose of each kept candidate.
-  std::vector<Detection> SuppressAndPose(std::vector<Candidate> candidates,
-                                         const RgbdFrame& frame, StageStats* stats) const;
+  std::vector<Detection> SuppressAndPose(std::vector<Candidate> candidates, const RgbdFrame& frame,
+                                         StageStats* stats) const;
   void Refine(const RefineScene& scene, std::vector<Detection>* detections,
               StageStats* stats) const;
   // Final scores, the final threshold and the NMS across objects on the final score.

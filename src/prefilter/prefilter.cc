@@ -9,9 +9,9 @@
 namespace cascade {
 
 void PrefilterOptions::Check() const {
-  CASCADE_INPUT_CHECK(min_edge_fraction >= 0 && min_edge_fraction <= 1,
-                      "prefilter.min_edge_fraction must be in [0, 1] (got " << min_edge_fraction
-                                                                           << ")");
+  CASCADE_INPUT_CHECK(
+      min_edge_fraction >= 0 && min_edge_fraction <= 1,
+      "prefilter.min_edge_fraction must be in [0, 1] (got " << min_edge_fraction << ")");
   CASCADE_INPUT_CHECK(reference_depth >= 0,
                       "prefilter.reference_depth must be >= 0 mm (got " << reference_depth << ")");
 }

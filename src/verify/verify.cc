@@ -143,7 +143,7 @@ struct CandidateView {
   const PlacementLut& lut;
   int spread = 0;
   int n_normals = 0, n_gradients = 0;
-  int needed_normals = 0;          // ceil(theta_c * n_normals)
+  int needed_normals = 0;                      // ceil(theta_c * n_normals)
   std::vector<MappedPoint>* mapped = nullptr;  // frame positions of the normal features
 };
 
@@ -190,7 +190,8 @@ bool MeasureDistances(const CandidateView& c, std::vector<float>* distances) {
   for (int i = 0; i < c.n_normals; ++i) {
     if (!mapped[i].inside) continue;
     const float d = c.scene.depth.at<float>(mapped[i].v, mapped[i].u);
-    if (d > 0) distances->push_back(d - (c.t.normal_features[i].depth - static_cast<float>(c.t.z_t)));
+    if (d > 0)
+      distances->push_back(d - (c.t.normal_features[i].depth - static_cast<float>(c.t.z_t)));
   }
   return static_cast<int>(distances->size()) >= std::max(3, c.needed_normals / 2);
 }
@@ -269,7 +270,8 @@ bool ColorsMatch(const cv::Vec3b& p, const cv::Vec3b& s, const VerifyOptions& o)
   if (chromatic) return scene_chromatic && HueClose(p[0], s[0], o.hue_tolerance);
   // Achromatic: dark below min_value, light from achromatic_light; dark and light do not match.
   const bool dark = p[2] < o.min_value, light = p[2] >= o.achromatic_light;
-  return !scene_chromatic && !(dark && s[2] >= o.achromatic_light) && !(light && s[2] < o.min_value);
+  return !scene_chromatic && !(dark && s[2] >= o.achromatic_light) &&
+         !(light && s[2] < o.min_value);
 }
 
 const char* ToString(VerifyTest test) {
@@ -382,8 +384,8 @@ Candidate MakeCandidate(const Template& t, int obj_id, uint32_t template_id,
   c.template_id = template_id;
   c.placement = placement;
   const cv::Point2d tl = placement.Map(t.mask_box.x - 0.5, t.mask_box.y - 0.5);
-  const cv::Point2d br = placement.Map(t.mask_box.x + t.mask_box.width - 0.5,
-                                       t.mask_box.y + t.mask_box.height - 0.5);
+  const cv::Point2d br =
+      placement.Map(t.mask_box.x + t.mask_box.width - 0.5, t.mask_box.y + t.mask_box.height - 0.5);
   c.bbox = cv::Rect(cv::Point(static_cast<int>(std::lround(tl.x + 0.5)),
                               static_cast<int>(std::lround(tl.y + 0.5))),
                     cv::Point(static_cast<int>(std::lround(br.x + 0.5)),

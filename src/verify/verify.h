@@ -66,7 +66,7 @@ struct VerifyOptions {
 
 // The tests, numbered as in the paper (VI, silhouette, is not in the paper).
 enum class VerifyTest : int {
-  kNone = 0,  // passed
+  kNone = 0,       // passed
   kSize = 1,       // I: object size against the measured distance
   kNormals = 2,    // II: surface normals
   kGradients = 3,  // III: colour gradients
@@ -77,7 +77,7 @@ enum class VerifyTest : int {
 constexpr int kNumVerifyTests = 6;
 // The tests in the order they run.
 constexpr VerifyTest kVerifyTestOrder[kNumVerifyTests] = {
-    VerifyTest::kGradients, VerifyTest::kSize,  VerifyTest::kNormals,
+    VerifyTest::kGradients,  VerifyTest::kSize,  VerifyTest::kNormals,
     VerifyTest::kSilhouette, VerifyTest::kDepth, VerifyTest::kColor};
 // "I" .. "VI".
 const char* ToString(VerifyTest test);
@@ -110,7 +110,7 @@ bool MedianWithin(const std::vector<float>& values, float lo, float hi);
 bool ColorsMatch(const cv::Vec3b& model_hsv, const cv::Vec3b& scene_hsv,
                  const VerifyOptions& options);
 
-// Runs tests I-V for template `t` (of an object of `diameter` mm) at `placement`.
+// Runs tests I-VI for template `t` (of an object of `diameter` mm) at `placement`.
 VerifyResult VerifyCandidate(const SceneFeatures& scene, const Template& t, double diameter,
                              const WindowPlacement& placement, const VerifyOptions& options);
 

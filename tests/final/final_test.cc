@@ -59,7 +59,7 @@ class FinalVerifyTest : public ::testing::Test {
     return FinalVerify(scene, *renderer_, 0, *model_, pose, FinalVerifyOptions(), VerifyOptions());
   }
 
-  // A wall behind the object's centre, `behind` mm farther than it, facing the camera.
+  // A wall facing the camera at depth z (mm).
   static RenderInstance Wall(double z) {
     Rigid3d wall;
     wall.translation = Eigen::Vector3d(0, 0, z);
@@ -98,8 +98,7 @@ TEST_F(FinalVerifyTest, ObjectAtItsOwnPoseScoresHighAndAMovedOneLower) {
   EXPECT_GT(at.visible, 0.95) << at.Summary();
   EXPECT_LE(at.violations, 0.02 * at.known) << at.Summary();  // the median filter at edges
   // The box is the rendered silhouette's, about the projection of the model.
-  EXPECT_GT((at.box & ProjectedBox(model_->mesh, pose, frame.camera)).area(),
-            0.8 * at.box.area());
+  EXPECT_GT((at.box & ProjectedBox(model_->mesh, pose, frame.camera)).area(), 0.8 * at.box.area());
   Rigid3d moved = pose;
   moved.translation.x() += 0.3 * model_->diameter;
   const FinalScores off = Score(frame, moved);
@@ -119,8 +118,8 @@ TEST_F(FinalVerifyTest, OccluderCutsTheVisibleFractionWithoutCountingAsError) {
 }
 
 TEST_F(FinalVerifyTest, ShapePressedIntoAWallHasNoSilhouetteAndIsRejected) {
-  // The scene is the object in front of a wall that touches its silhouette all round: render
-  // the object onto a wall at its farthest depth and fill the wall's depth up to the object.
+  // The scene is the object pressed into a wall that is flush with its front all round: render
+  // the object alone and fill every other pixel with the object's nearest depth.
   const Rigid3d pose = Pose();
   RgbdFrame frame = Frame({{0, pose}});
   const cv::Mat object = frame.depth > 0;

@@ -133,6 +133,14 @@ TEST(BadInputTest, MissingOrIllTypedKey) {
   WriteFile(dir / "d.json", R"({"frame": "f", "time_ms": {}, "counts": {},
                                 "detections": [{"obj_id": 1, "score": 0.5}]})");
   EXPECT_INPUT_ERROR(ReadDetectionsJson(dir / "d.json"), "d.json", "detection 0", "'bbox' missing");
+  const std::string detection = R"("obj_id": 1, "score": 0.5, "bbox": [1, 2, 3, 4],
+      "template_id": 0, "scale": 1, "R": [1, 0, 0, 0, 1, 0, 0, 0, 1], "t": [0, 0, 500])";
+  WriteFile(dir / "d.json", R"({"frame": "f", "time_ms": {}, "counts": {}, "detections": [{)" +
+                                detection + R"(, "score_parts": [0.5]}]})");
+  EXPECT_INPUT_ERROR(ReadDetectionsJson(dir / "d.json"), "d.json", "detection 0", "score_parts");
+  WriteFile(dir / "d.json", R"({"frame": "f", "time_ms": {}, "counts": {}, "detections": [{)" +
+                                detection + R"(, "score_parts": {"depth": "high"}}]})");
+  EXPECT_INPUT_ERROR(ReadDetectionsJson(dir / "d.json"), "d.json", "score_parts.depth");
   // scene_gt.json without a translation.
   const fs::path scene = dir / "ds" / "test" / "000001";
   fs::create_directories(scene);

@@ -85,9 +85,12 @@ TEST(DetectionsJsonTest, RoundTrip) {
   r.generations = 100;
   r.termination = "max_generations";
   a.refine = r;
+  // Not in alphabetical order: the parts keep theirs.
+  a.score_parts = {{"verify", 0.9}, {"depth", 0.95}, {"colour", 0.5}, {"violations", 3}};
   DetectionRecord b = a;
   b.obj_id = 1;
   b.refine.reset();
+  b.score_parts.clear();
   b.template_id = -1;
   d.detections = {a, b};
 
@@ -109,6 +112,7 @@ TEST(DetectionsJsonTest, RoundTrip) {
     EXPECT_EQ(x.cam_from_model.rotation, y.cam_from_model.rotation);
     EXPECT_EQ(x.cam_from_model.translation, y.cam_from_model.translation);
     EXPECT_EQ(x.refine.has_value(), y.refine.has_value());
+    EXPECT_EQ(x.score_parts, y.score_parts);  // values and order
   }
   ASSERT_TRUE(back.detections[0].refine);
   EXPECT_EQ(back.detections[0].refine->initial_score, 0.5);

@@ -155,9 +155,9 @@ TEST_F(PipelineTest, SingleObjectInitialPoseWithinQuarterDiameter) {
 // Earlier measurements: 15 of 20 with multi-probe voting, 18 with the multi-entry tables;
 // detect.min_score 0.83 would clean more frames but found fewer objects in the demo (74.0
 // instead of 76.7 %), and test VI at 30 % instead of 10 % keeps the remaining two.
-// With the mesh given, every output detection passed the final verification at its pose: its
-// score is m/4 times the agreement, at least final.min_score, and the found bracket keeps its
-// pose; without the mesh the cascade's score is output as before.
+// With refinement, every output detection passed the final verification at its pose: its score
+// is m/4 times the agreement, at least final.min_score, and the found bracket keeps its pose;
+// without refinement the cascade's score is output as before.
 TEST_F(PipelineTest, FinalVerificationScoresEveryDetectionAtItsPose) {
   const std::shared_ptr<TemplateDb> db = BracketDb();
   const ObjectModel& model = Model(kBracket);

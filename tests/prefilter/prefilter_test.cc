@@ -1,10 +1,11 @@
+#include "prefilter/prefilter.h"
+
 #include <gtest/gtest.h>
 
 #include <random>
 
 #include "core/errors.h"
 #include "core/image_ops.h"
-#include "prefilter/prefilter.h"
 
 namespace cascade {
 namespace {
@@ -26,8 +27,8 @@ TEST(Prefilter, EdgeCounterMatchesBruteForce) {
     for (int x = 0; x < edges.cols; ++x) edges.at<uint8_t>(y, x) = (rng() % 5 == 0) ? 255 : 0;
   const EdgeCounter counter(edges);
   EXPECT_EQ(counter.Total(), cv::countNonZero(edges));
-  for (const cv::Rect r : {cv::Rect(0, 0, 80, 60), cv::Rect(10, 5, 20, 30), cv::Rect(70, 50, 30, 30),
-                           cv::Rect(-5, -5, 10, 10)}) {
+  for (const cv::Rect r : {cv::Rect(0, 0, 80, 60), cv::Rect(10, 5, 20, 30),
+                           cv::Rect(70, 50, 30, 30), cv::Rect(-5, -5, 10, 10)}) {
     const cv::Rect clipped = r & cv::Rect(0, 0, 80, 60);
     EXPECT_EQ(counter.Count(r), cv::countNonZero(edges(clipped))) << r;
   }
@@ -57,8 +58,8 @@ TEST(Prefilter, DepthScaledThresholdIgnoresFarSlopes) {
 TEST(Prefilter, DepthFillsIsolatedDropoutsWithTheFartherNeighbour) {
   cv::Mat depth(40, 40, CV_32F, cv::Scalar(800));
   depth(cv::Rect(20, 0, 20, 40)).setTo(1200);
-  depth.at<float>(10, 10) = 0;  // a dropout on the near side
-  depth.at<float>(10, 20) = 0;  // on the step: takes the far side
+  depth.at<float>(10, 10) = 0;               // a dropout on the near side
+  depth.at<float>(10, 20) = 0;               // on the step: takes the far side
   depth(cv::Rect(25, 25, 12, 12)).setTo(0);  // a hole larger than 5 x 5 stays unknown inside
   const cv::Mat d = PrefilterDepth(depth);
   EXPECT_FLOAT_EQ(d.at<float>(10, 10), 800);
