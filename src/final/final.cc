@@ -34,13 +34,6 @@ void FinalVerifyOptions::Check() const {
                       "final.iou_threshold must be in (0, 1] (got " << iou_threshold << ")");
 }
 
-FinalScene PrepareFinalScene(const RgbdFrame& frame, const RefineScene& refine) {
-  FinalScene scene;
-  scene.refine = &refine;
-  scene.hsv = BgrToHsv(frame.rgb);
-  return scene;
-}
-
 std::string FinalScores::Summary() const {
   char text[200];
   std::snprintf(text, sizeof(text),

@@ -62,10 +62,8 @@ struct FinalVerifyOptions {
 // and normals).
 struct FinalScene {
   const RefineScene* refine = nullptr;
-  cv::Mat hsv;  // CV_8UC3, the frame's colour (test V's space)
+  cv::Mat hsv;  // CV_8UC3, the frame's colour (test V's space: SceneFeatures::hsv)
 };
-
-FinalScene PrepareFinalScene(const RgbdFrame& frame, const RefineScene& refine);
 
 // The parts of the final score of one hypothesis.
 struct FinalScores {

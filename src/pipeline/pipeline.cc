@@ -557,11 +557,11 @@ void Detector::Refine(const RefineScene& scene, std::vector<Detection>* detectio
   stats->refine_ms = timer.ElapsedMs();
 }
 
-void Detector::FinalVerification(const RgbdFrame& frame, const RefineScene& scene,
+void Detector::FinalVerification(const cv::Mat& hsv, const RefineScene& scene,
                                  std::vector<Detection>* detections, StageStats* stats) const {
   Timer timer;
   const FinalVerifyOptions& o = options_.final_verify;
-  const FinalScene final_scene = PrepareFinalScene(frame, scene);
+  const FinalScene final_scene{&scene, hsv};
   std::vector<Detection> kept;
   for (Detection& d : *detections) {
     const ObjectModel* model = Model(d.obj_id);
@@ -628,7 +628,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     Refine(refine_scene, &out.detections, &stats);
     stats.refine_ms += prepare_ms;
     if (options_.final_verify.enabled)
-      FinalVerification(frame, refine_scene, &out.detections, &stats);
+      FinalVerification(scene.features.hsv, refine_scene, &out.detections, &stats);
   }
   stats.after_final = static_cast<long long>(out.detections.size());
   stats.total_ms = total.ElapsedMs();

@@ -190,7 +190,8 @@ class Detector {
   void Refine(const RefineScene& scene, std::vector<Detection>* detections,
               StageStats* stats) const;
   // Final scores, the final threshold and the NMS across objects on the final score.
-  void FinalVerification(const RgbdFrame& frame, const RefineScene& scene,
+  // `hsv`: the frame's colour, as the scene features hold it.
+  void FinalVerification(const cv::Mat& hsv, const RefineScene& scene,
                          std::vector<Detection>* detections, StageStats* stats) const;
 };
 

@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "core/errors.h"
+#include "core/image_ops.h"
 #include "synth/synth.h"
 
 namespace cascade {
@@ -55,7 +56,7 @@ class FinalVerifyTest : public ::testing::Test {
 
   static FinalScores Score(const RgbdFrame& frame, const Rigid3d& pose) {
     const RefineScene refine = PrepareRefineScene(frame, PsoOptions::Fast());
-    const FinalScene scene = PrepareFinalScene(frame, refine);
+    const FinalScene scene{&refine, BgrToHsv(frame.rgb)};
     return FinalVerify(scene, *renderer_, 0, *model_, pose, FinalVerifyOptions(), VerifyOptions());
   }
 
