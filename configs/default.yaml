@@ -16,16 +16,20 @@ training:                      # templates/templates.h TrainingOptions (paper Se
   strong_gradient: 40.0        # Sobel magnitude preferred for gradient features
   depth_edge_fraction: 0.3     # theta_e = this x smallest diameter (paper Sec. III-A: 30 %)
   batch_size: 256              # templates rendered per batch (memory bound)
-  viewpoints:                  # paper Sec. V-A: 2,916 templates per object
-    sampler: grid              # grid | icosphere
-    azimuth_step_deg: 10
-    elevation_min_deg: 0       # -80 for the full sphere
-    elevation_max_deg: 80
-    elevation_step_deg: 10
-    inplane_min_deg: -40
-    inplane_max_deg: 40
+  viewpoints:                  # any pose: 476 directions x 36 in-plane = 17,136 per object
+    views: sphere              # preset, applied first: sphere | hemisphere (LINEMOD: elevation
+                               # 0-80 deg, in-plane -40..40 deg, grid 10 deg: 2,916 per object)
+    sampler: sphere            # sphere (evenly spread) | grid (azimuth x elevation) | icosphere
+    view_step_deg: 10          # sphere: between neighbouring directions
+    azimuth_step_deg: 10       # grid
+    elevation_min_deg: -90
+    elevation_max_deg: 90
+    elevation_step_deg: 10     # grid
+    inplane_min_deg: -180
+    inplane_max_deg: 180       # a whole circle holds 180 once
     inplane_step_deg: 10
     icosphere_subdivisions: 3  # icosphere sampler only
+    use_symmetries: true       # views equal under the declared symmetries are trained once
   normals:                     # least-squares normals from depth, shared with detection
     radius: 2                  # half window: 2 = 5 x 5 px
     max_depth_difference: 20.0 # mm, discontinuity guard
@@ -47,6 +51,8 @@ hashing:                       # hashing/tables.h HashingOptions, vote.h VoteOpt
                                # relative depth is this close to a depth-bin boundary is entered
                                # in both bins (0 = the paper's one bin per table)
   entry_normal_margin_deg: 12  # multi-entry likewise for grid normals near a normal-bin boundary
+  min_tables_per_template: 12  # reachability (training): tables are replaced by triplets on the
+  max_coverage_tables: 40      # least-entered templates until each is in this many (at most 40)
   normal_probe_margin_deg: 0   # multi-probe (detection): scene normals this close to a boundary
                                # probe both bins; 0 when the DB's entry_normal_margin_deg is not
   depth_probe_margin: 0        # mm, multi-probe for relative depths; 0 when entry_depth_margin
@@ -142,6 +148,11 @@ detect:
   refine: none                 # none | pso | pso+ceres
   candidates: hashing          # hashing (paper) | pyramid | exhaustive (template pyramid, LINE2D)
   pyramid_levels: 3            # pyramid search height (pyramid paper: 3)
+
+hypotheses:                    # pipeline/pipeline.h HypothesisOptions (with refinement and final verification)
+  per_place: 3                 # the NMS winner and up to 2 suppressed candidates of its place refined
+  min_rotation_deg: 30         # each at least this far in rotation from the others
+  stop_score: 0.75             # no further hypothesis once one's final score reaches this
 
 final:                         # final/final.h FinalVerifyOptions: final verification at the output pose (after Vidal et al. 2018)
   enabled: true                # runs after refinement (--refine pso or pso+ceres)

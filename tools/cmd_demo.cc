@@ -145,18 +145,20 @@ void RunDemo(const DemoFlags& f) {
   timer.Restart();
   std::vector<ObjectModel> models = LoadObjectModels(dataset / "models", ids);
   for (ObjectModel& m : models) m.name = names[m.id];
-  const size_t views = SampleViewpoints(training.viewpoints).size();
+  size_t views = 0;
+  for (const ObjectModel& m : models)
+    views += SampleObjectViewpoints(training.viewpoints, m).size();
   std::shared_ptr<const TemplateDb> db;
   {
-    ProgressBar bar("train", models.size() * views, !f.common.quiet);
+    ProgressBar bar("train", views, !f.common.quiet);
     db = std::make_shared<const TemplateDb>(TrainTemplateDb(
         models, synth_options.camera, training, hashing, [&](size_t n) { bar.Advance(n); }));
     bar.Finish();
   }
   const fs::path db_path = out / "templates.db";
   SaveTemplateDb(db_path, *db);
-  Say("demo: trained %zu templates (%zu views x %zu objects) in %.1f s -> %s\n",
-      db->templates.size(), views, models.size(), timer.ElapsedMs() / 1000, db_path.c_str());
+  Say("demo: trained %zu templates of %zu objects in %.1f s -> %s\n", db->templates.size(),
+      models.size(), timer.ElapsedMs() / 1000, db_path.c_str());
 
   // 3. Evaluation of detection + PSO refinement on every frame (the runner of `cascade eval`).
   timer.Restart();

@@ -63,6 +63,8 @@ FrameDetections ToRecords(const std::string& frame_name, const DetectionOutput& 
       refine.final_score = d.refine->final_objective;
       refine.generations = d.refine->generations;
       refine.termination = ToString(d.refine->termination);
+      refine.hypothesis = d.hypothesis;
+      refine.hypotheses_refined = d.hypotheses_refined;
       rec.refine = refine;
     }
     rec.score_parts = {{"verify", d.verify_score}};

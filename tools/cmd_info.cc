@@ -29,28 +29,28 @@ void RunInfo(const InfoFlags& f) {
   if (!f.rgbd.empty()) {
     const RgbdFrame frame = ReadFrameFolder(f.rgbd);
     int valid = frame.HasDepth() ? cv::countNonZero(frame.depth > 0) : 0;
-    std::printf("frame %s: %dx%d, fx %.2f fy %.2f cx %.2f cy %.2f, depth_scale %g, %s\n",
-                f.rgbd.c_str(), frame.camera.width, frame.camera.height, frame.camera.fx(),
-                frame.camera.fy(), frame.camera.cx(), frame.camera.cy(), frame.camera.depth_scale,
-                frame.HasDepth() ? (std::to_string(valid) + " valid depth pixels").c_str()
-                                 : "no depth");
+    std::printf(
+        "frame %s: %dx%d, fx %.2f fy %.2f cx %.2f cy %.2f, depth_scale %g, %s\n", f.rgbd.c_str(),
+        frame.camera.width, frame.camera.height, frame.camera.fx(), frame.camera.fy(),
+        frame.camera.cx(), frame.camera.cy(), frame.camera.depth_scale,
+        frame.HasDepth() ? (std::to_string(valid) + " valid depth pixels").c_str() : "no depth");
   }
   if (!f.models.empty()) {
     for (const ObjectModel& m : LoadObjectModels(f.models)) {
-      std::printf("obj %2d: %7zu vertices %7zu faces, diameter %.2f mm, %zu symmetries%s\n",
-                  m.id, m.mesh.vertices.size(), m.mesh.triangles.size(), m.diameter,
-                  m.symmetries.size(), m.IsSymmetric() ? " (symmetric)" : "");
+      std::printf("obj %2d: %7zu vertices %7zu faces, diameter %.2f mm, %zu symmetries%s\n", m.id,
+                  m.mesh.vertices.size(), m.mesh.triangles.size(), m.diameter, m.symmetries.size(),
+                  m.IsSymmetric() ? " (symmetric)" : "");
     }
   }
   if (!f.templates.empty()) {
     const TemplateDb db = LoadTemplateDb(f.templates, /*with_masks=*/false);
-    std::printf("templates %s: %zu templates of %zu objects, %dx%d px, grid %d, %zu tables "
-                "(multi-entry margins %.1f mm, %.1f deg), theta_e %.2f mm, camera fx %.2f fy %.2f\n",
-                f.templates.c_str(), db.templates.size(), db.objects.size(),
-                db.training.template_size, db.training.template_size, db.training.grid_size,
-                db.tables.size(), db.hashing.entry_depth_margin,
-                db.hashing.entry_normal_margin * 180 / M_PI, db.theta_e, db.camera.fx(),
-                db.camera.fy());
+    std::printf(
+        "templates %s: %zu templates of %zu objects, %dx%d px, grid %d, %zu tables "
+        "(multi-entry margins %.1f mm, %.1f deg), theta_e %.2f mm, camera fx %.2f fy %.2f\n",
+        f.templates.c_str(), db.templates.size(), db.objects.size(), db.training.template_size,
+        db.training.template_size, db.training.grid_size, db.tables.size(),
+        db.hashing.entry_depth_margin, db.hashing.entry_normal_margin * 180 / M_PI, db.theta_e,
+        db.camera.fx(), db.camera.fy());
     // Tables each template is entered in (all three points of the table's triplet on it), and
     // the bins it is in over them (more than the tables with multi-entry).
     const std::vector<uint16_t>& tables_in = db.tables.tables_per_template();
@@ -66,13 +66,23 @@ void RunInfo(const InfoFlags& f) {
         tables_min = std::min<int>(tables_min, tables_in[i]);
         max_edges = std::max(max_edges, db.templates[i].depth_edge_count);
       }
-      std::printf("obj %2d: %5u templates, diameter %.2f mm, Z_t %.1f mm, bounding radius %.2f mm, "
-                  "depth edges %d..%d px, in %.1f tables (least %d), %.2f bins per table%s\n",
-                  e.obj_id, e.num_templates, e.diameter, e.z_t, e.bounding_radius,
-                  e.min_depth_edge_count, max_edges,
-                  e.num_templates ? tables_sum / e.num_templates : 0.0, tables_min,
-                  tables_sum > 0 ? entries_sum / tables_sum : 0.0,
-                  e.symmetric ? " (symmetric)" : "");
+      std::printf(
+          "obj %2d: %5u templates, diameter %.2f mm, Z_t %.1f mm, bounding radius %.2f mm, "
+          "depth edges %d..%d px, in %.1f tables (least %d), %.2f bins per table%s\n",
+          e.obj_id, e.num_templates, e.diameter, e.z_t, e.bounding_radius, e.min_depth_edge_count,
+          max_edges, e.num_templates ? tables_sum / e.num_templates : 0.0, tables_min,
+          tables_sum > 0 ? entries_sum / tables_sum : 0.0, e.symmetric ? " (symmetric)" : "");
+      // Coverage: how far a random rotation lies from its nearest template, modulo the
+      // object's symmetries.
+      std::vector<Eigen::Matrix3d> rotations;
+      for (uint32_t i = e.first_template; i < e.first_template + e.num_templates; ++i) {
+        rotations.push_back(db.templates[i].cam_from_model.rotation);
+      }
+      const ViewCoverage c = MeasureViewCoverage(rotations, SymmetryRotations(e));
+      std::printf(
+          "        coverage: random rotation to nearest template median %.1f deg, "
+          "95th percentile %.1f deg, max %.1f deg (%d samples)\n",
+          c.median * 180 / M_PI, c.p95 * 180 / M_PI, c.max * 180 / M_PI, c.samples);
     }
   }
   if (!f.dataset.empty()) {
@@ -84,9 +94,10 @@ void RunInfo(const InfoFlags& f) {
       images += scene.cameras.size();
       for (const auto& [im_id, gt] : scene.gt) instances += gt.size();
     }
-    std::printf("dataset %s (%s): %zu scenes, %zu images, %zu ground-truth instances, %zu targets\n",
-                f.dataset.c_str(), f.split.c_str(), scenes.size(), images, instances,
-                dataset.ReadTargets().size());
+    std::printf(
+        "dataset %s (%s): %zu scenes, %zu images, %zu ground-truth instances, %zu targets\n",
+        f.dataset.c_str(), f.split.c_str(), scenes.size(), images, instances,
+        dataset.ReadTargets().size());
   }
 }
 

@@ -24,6 +24,7 @@ struct TrainFlags {
   std::string out;
   std::string camera;
   std::string sampler;
+  std::string views;
   std::string pyramid;
   double step_deg = 0;  // 0 = keep the options' steps
   CommonFlags common;
@@ -41,11 +42,16 @@ void RunTrain(const TrainFlags& f) {
     LoadOptionsFile(f.common.config, &training, &hashing, nullptr, nullptr, nullptr,
                     &pyramid_options);
   if (f.seed_given) hashing.seed = f.common.seed;
+  if (!f.views.empty()) {
+    const bool use_symmetries = training.viewpoints.use_symmetries;
+    training.viewpoints = ParseViewPreset(f.views, "--views");
+    training.viewpoints.use_symmetries = use_symmetries;
+  }
   if (!f.sampler.empty()) training.viewpoints.sampler = ParseViewSampler(f.sampler, "--sampler");
   if (f.step_deg > 0) {
     const double step = f.step_deg * M_PI / 180;
-    training.viewpoints.azimuth_step = training.viewpoints.elevation_step =
-        training.viewpoints.inplane_step = step;
+    training.viewpoints.view_step = training.viewpoints.azimuth_step =
+        training.viewpoints.elevation_step = training.viewpoints.inplane_step = step;
   }
   training.Check();
   hashing.Check();
@@ -63,17 +69,21 @@ void RunTrain(const TrainFlags& f) {
   const std::vector<ObjectModel> models =
       LoadObjectModels(f.models, ParseIdList(f.objects, "--objects"));
   CASCADE_INPUT_CHECK(!models.empty(), f.models << ": no objects to train");
-  const size_t per_object = SampleViewpoints(training.viewpoints).size();
+  size_t total_views = 0;
+  for (const ObjectModel& m : models) {
+    total_views += SampleObjectViewpoints(training.viewpoints, m).size();
+  }
   if (!f.common.quiet) {
     std::printf(
-        "train: %zu objects x %zu viewpoints, camera fx %.1f fy %.1f (%s), models "
-        "loaded in %.1f s\n",
-        models.size(), per_object, camera.fx(), camera.fy(),
+        "train: %zu objects, %zu viewpoints (%s, %zu per object before symmetries), camera fx "
+        "%.1f fy %.1f (%s), models loaded in %.1f s\n",
+        models.size(), total_views, f.views.empty() ? "config" : f.views.c_str(),
+        SampleViewpoints(training.viewpoints).size(), camera.fx(), camera.fy(),
         camera_file.empty() ? "Kinect v1" : camera_file.string().c_str(),
         load_timer.ElapsedMs() / 1000);
     std::fflush(stdout);
   }
-  ProgressBar bar("train", models.size() * per_object, !f.common.quiet);
+  ProgressBar bar("train", total_views, !f.common.quiet);
   TrainReport report;
   Timer timer;
   const TemplateDb db = TrainTemplateDb(
@@ -137,10 +147,20 @@ CASCADE_REGISTER_COMMAND(train, 10) {
                   "also write each object's template pyramid (pose grid alpha 0-87 deg, beta "
                   "0-355 deg, r 500-680 mm: 15,120 templates) into this folder, for "
                   "`detect --candidates pyramid|exhaustive`");
-  sub->add_option("--sampler", flags->sampler, "viewpoint sampler: grid (default) or icosphere");
+  sub->add_option("--views", flags->views,
+                  "sphere (default): the whole view sphere x the full circle of in-plane "
+                  "rotation (17,136 views per object at 10 deg, fewer for symmetric objects); "
+                  "hemisphere: the LINEMOD setting, elevation 0-80 deg x in-plane -40..40 deg "
+                  "(2,916 per object). Replaces the config's training.viewpoints")
+      ->check(CLI::IsMember({"sphere", "hemisphere"}));
+  sub->add_option("--sampler", flags->sampler,
+                  "viewing directions: sphere (evenly spread, the default), grid (azimuth x "
+                  "elevation, the hemisphere's) or icosphere");
   sub->add_option("--step-deg", flags->step_deg,
-                  "one angular step (deg) for azimuth, elevation and in-plane rotation "
-                  "(default 10: 2,916 templates per object)");
+                  "one angular step (deg), default 10. sphere: between neighbouring "
+                  "directions and between in-plane rotations (8 deg: 26.8 K views per "
+                  "object, 12 deg: 9.9 K); grid: the azimuth, elevation and in-plane steps; "
+                  "icosphere: the in-plane step only (the subdivision sets the directions)");
   AddCommonFlags(sub, &flags->common);
   sub->get_option("--config")
       ->description(

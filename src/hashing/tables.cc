@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numeric>
 #include <random>
 #include <set>
@@ -103,6 +104,12 @@ void HashingOptions::Check() const {
   CASCADE_INPUT_CHECK(entry_normal_margin >= 0 && entry_normal_margin < M_PI / 8,
                       "hashing.entry_normal_margin_deg must be in [0, 22.5) degrees (got "
                           << entry_normal_margin * 180 / M_PI << ")");
+  CASCADE_INPUT_CHECK(min_tables_per_template >= 0 && min_tables_per_template <= num_tables,
+                      "hashing.min_tables_per_template must be in [0, hashing.num_tables] (got "
+                          << min_tables_per_template << ")");
+  CASCADE_INPUT_CHECK(max_coverage_tables >= 0 && max_coverage_tables <= num_tables,
+                      "hashing.max_coverage_tables must be in [0, hashing.num_tables] (got "
+                          << max_coverage_tables << ")");
 }
 
 HashTables::HashTables(int grid_size, int depth_bins, std::vector<HashTable> tables,
@@ -444,16 +451,124 @@ HashTables FillHashTables(const std::vector<TableSpec>& specs,
 }
 
 std::string HashingStats::Summary() const {
-  char buf[512];
+  char buf[1024];
   std::snprintf(buf, sizeof(buf),
                 "%d tables over %u templates: %.1f %% of templates entered per table, "
                 "in %.2f bins each, %.0f non-empty bins per table, bin length mean %.2f max %u; "
-                "table entropy %.2f bits, grouped joint entropy %.1f bits "
+                "table entropy %.2f bits, grouped joint entropy %.1f bits; "
+                "%d tables replaced for reachability, every template in >= %u tables "
+                "(%u below the target, %u with < 3 grid points) "
                 "(selection %.0f ms, fill %.0f ms)",
                 num_tables, num_templates, 100.0 * mean_valid_fraction, mean_bins_per_entry,
                 mean_nonempty_bins, mean_bin_length, max_bin_length, mean_table_entropy,
-                grouped_joint_entropy, selection_ms, fill_ms);
+                grouped_joint_entropy, coverage_tables, min_tables_per_template, below_min_tables,
+                unreachable, selection_ms, fill_ms);
   return buf;
+}
+
+namespace {
+
+// Valid grid points of each template as a bit set (words per template: ceil(points / 64)).
+struct ValidSets {
+  int words = 0;
+  std::vector<uint64_t> bits;
+  std::vector<int> counts;  // valid points per template
+
+  ValidSets(const std::vector<Template>& templates, int grid_points)
+      : words((grid_points + 63) / 64),
+        bits(templates.size() * words, 0),
+        counts(templates.size(), 0) {
+    for (size_t t = 0; t < templates.size(); ++t) {
+      for (int p = 0; p < grid_points; ++p) {
+        if (!templates[t].grid[p].valid) continue;
+        bits[t * words + p / 64] |= uint64_t{1} << (p % 64);
+        ++counts[t];
+      }
+    }
+  }
+  bool Has(size_t t, int p) const { return (bits[t * words + p / 64] >> (p % 64)) & 1; }
+  bool Covers(size_t t, const std::array<int, 3>& q) const {
+    return Has(t, q[0]) && Has(t, q[1]) && Has(t, q[2]);
+  }
+};
+
+}  // namespace
+
+int EnsureTemplateCoverage(const std::vector<Template>& templates, int grid_points,
+                           const HashingOptions& options,
+                           std::vector<std::array<int, 3>>* triplets) {
+  const int target = options.min_tables_per_template;
+  if (target <= 0 || options.max_coverage_tables <= 0 || triplets->empty()) return 0;
+  const ValidSets valid(templates, grid_points);
+  const size_t n = templates.size();
+  const size_t h = triplets->size();
+  std::vector<int> count(n, 0);
+  std::vector<char> is_coverage(h, 0);
+  auto recount = [&] {
+#pragma omp parallel for schedule(static)
+    for (long t = 0; t < static_cast<long>(n); ++t) {
+      int c = 0;
+      for (const auto& q : *triplets) c += valid.Covers(t, q);
+      count[t] = c;
+    }
+  };
+  // What a template below the target would still gain from one more table.
+  auto need = [&](size_t t) { return valid.counts[t] >= 3 ? std::max(0, target - count[t]) : 0; };
+  std::mt19937_64 rng(options.seed + 104729u);
+  int replaced = 0;
+  recount();
+  while (replaced < options.max_coverage_tables) {
+    long worst = -1;
+    for (size_t t = 0; t < n; ++t) {
+      if (need(t) > 0 && (worst < 0 || count[t] < count[worst])) worst = static_cast<long>(t);
+    }
+    if (worst < 0) break;
+    // Candidates: random triplets on the least-entered template's valid points.
+    std::vector<int> points;
+    for (int p = 0; p < grid_points; ++p)
+      if (valid.Has(worst, p)) points.push_back(p);
+    std::uniform_int_distribution<size_t> pick(0, points.size() - 1);
+    std::vector<std::array<int, 3>> candidates;
+    for (int k = 0; k < 256; ++k) {
+      std::array<int, 3> q{points[pick(rng)], points[pick(rng)], points[pick(rng)]};
+      if (q[0] == q[1] || q[0] == q[2] || q[1] == q[2]) continue;
+      candidates.push_back(q);
+    }
+    if (candidates.empty()) break;
+    std::vector<double> gain(candidates.size(), 0.0);
+#pragma omp parallel for schedule(dynamic, 8)
+    for (long c = 0; c < static_cast<long>(candidates.size()); ++c) {
+      double g = 0;
+      for (size_t t = 0; t < n; ++t)
+        if (need(t) > 0 && valid.Covers(t, candidates[c])) g += need(t);
+      gain[c] = g;
+    }
+    const size_t best = std::max_element(gain.begin(), gain.end()) - gain.begin();
+    // The table to give up: the one whose loss leaves the least new shortfall, the latest
+    // selected among equals (the greedy selection's last tables add the least entropy).
+    std::vector<double> cost(h, 0.0);
+#pragma omp parallel for schedule(dynamic, 4)
+    for (long j = 0; j < static_cast<long>(h); ++j) {
+      if (is_coverage[j]) {
+        cost[j] = std::numeric_limits<double>::max();
+        continue;
+      }
+      double c = 0;
+      for (size_t t = 0; t < n; ++t)
+        if (valid.counts[t] >= 3 && count[t] <= target && valid.Covers(t, (*triplets)[j])) ++c;
+      cost[j] = c;
+    }
+    size_t give_up = h;
+    for (size_t j = h; j-- > 0;) {
+      if (!is_coverage[j] && (give_up == h || cost[j] < cost[give_up])) give_up = j;
+    }
+    if (give_up == h || gain[best] <= cost[give_up]) break;
+    (*triplets)[give_up] = candidates[best];
+    is_coverage[give_up] = 1;
+    ++replaced;
+    recount();
+  }
+  return replaced;
 }
 
 HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size,
@@ -480,6 +595,8 @@ HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size
       SelectTables(candidates, options.depth_bins, subset, options);
   std::vector<std::array<int, 3>> chosen_triplets;
   for (const TableSpec& s : chosen) chosen_triplets.push_back(s.points);
+  const int coverage_tables =
+      EnsureTemplateCoverage(templates, grid_points, options, &chosen_triplets);
   // Final boundaries from all training templates.
   const std::vector<TableSpec> final_specs =
       LearnTableSpecs(chosen_triplets, all, options.depth_bins);
@@ -494,6 +611,18 @@ HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size
     stats->fill_ms = fill_timer.ElapsedMs();
     stats->num_tables = static_cast<int>(tables.size());
     stats->num_templates = tables.num_templates();
+    stats->coverage_tables = coverage_tables;
+    const ValidSets valid(templates, grid_points);
+    stats->min_tables_per_template = std::numeric_limits<uint32_t>::max();
+    for (size_t t = 0; t < templates.size(); ++t) {
+      const uint32_t in = tables.tables_per_template()[t];
+      stats->min_tables_per_template = std::min(stats->min_tables_per_template, in);
+      if (valid.counts[t] < 3) {
+        ++stats->unreachable;
+      } else if (static_cast<int>(in) < options.min_tables_per_template) {
+        ++stats->below_min_tables;
+      }
+    }
     double entries = 0, nonempty = 0;
     for (const HashTable& t : tables.tables()) {
       entries += t.ids.size();

@@ -51,6 +51,13 @@ struct HashingOptions {
   // scene value does), in less vote time than multi-probe. 0 and 0 = the paper.
   double entry_depth_margin = 3.0;                 // mm
   double entry_normal_margin = 12.0 * M_PI / 180;  // rad, below 22.5 degrees (half a bin)
+  // Reachability (not in the paper): a template is entered in a table only when the table's
+  // three points lie on it, so random triplets miss thin or small views. After the entropy
+  // selection, tables are replaced, one at a time, by a triplet drawn from the grid points of
+  // the least-entered template, while templates remain in fewer than min_tables_per_template
+  // tables and a replacement gains more than it costs; at most max_coverage_tables of them.
+  int min_tables_per_template = 12;
+  int max_coverage_tables = 40;
 
   void Check() const;
 };
@@ -182,14 +189,25 @@ struct HashingStats {
   double mean_bins_per_entry = 0.0;  // bins a template entered in a table is in (multi-entry)
   double mean_bin_length = 0.0;      // over non-empty bins, all tables
   uint32_t max_bin_length = 0;
-  double mean_nonempty_bins = 0.0;     // per table
-  double mean_table_entropy = 0.0;     // bits, selection subsample
-  double grouped_joint_entropy = 0.0;  // bits, selection subsample
+  double mean_nonempty_bins = 0.0;       // per table
+  double mean_table_entropy = 0.0;       // bits, selection subsample
+  double grouped_joint_entropy = 0.0;    // bits, selection subsample
+  int coverage_tables = 0;               // tables replaced for reachability
+  uint32_t min_tables_per_template = 0;  // least tables a template is entered in
+  uint32_t below_min_tables = 0;         // templates in fewer than min_tables_per_template
+  uint32_t unreachable = 0;              // templates with fewer than 3 valid grid points
   double selection_ms = 0.0;
   double fill_ms = 0.0;
 
   std::string Summary() const;
 };
+
+// The reachability step (HashingOptions::min_tables_per_template): replaces entries of
+// `triplets` (selection order, the last ones first) by triplets on the least-entered
+// templates. Returns the number replaced; `triplets` is updated in place.
+int EnsureTemplateCoverage(const std::vector<Template>& templates, int grid_points,
+                           const HashingOptions& options,
+                           std::vector<std::array<int, 3>>* triplets);
 
 // Generates candidates, selects and fills the tables; template ids index `templates`.
 HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size,

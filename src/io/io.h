@@ -43,10 +43,10 @@ void WritePly(const fs::path& path, const Mesh& mesh);
 // One entry of models_info.json.
 struct ModelInfo {
   int id = 0;
-  double diameter = 0.0;                              // mm
-  Eigen::Vector3d min = Eigen::Vector3d::Zero();      // min_x, min_y, min_z
-  Eigen::Vector3d size = Eigen::Vector3d::Zero();     // size_x, size_y, size_z
-  std::vector<Rigid3d> symmetries_discrete;           // 4x4 row-major, flattened, t in mm
+  double diameter = 0.0;                           // mm
+  Eigen::Vector3d min = Eigen::Vector3d::Zero();   // min_x, min_y, min_z
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();  // size_x, size_y, size_z
+  std::vector<Rigid3d> symmetries_discrete;        // 4x4 row-major, flattened, t in mm
   std::vector<ContinuousSymmetry> symmetries_continuous;
 };
 
@@ -72,7 +72,7 @@ struct GtInstance {
 
 // One entry of scene_gt_info.json.
 struct GtInfo {
-  cv::Rect bbox_obj;    // x, y, w, h; -1s when unknown
+  cv::Rect bbox_obj;  // x, y, w, h; -1s when unknown
   cv::Rect bbox_visib;
   int px_count_all = 0;
   int px_count_valid = 0;
@@ -82,9 +82,9 @@ struct GtInfo {
 
 struct SceneData {
   int scene_id = 0;
-  std::map<int, Camera> cameras;                   // im_id -> camera (scene_camera.json)
-  std::map<int, std::vector<GtInstance>> gt;       // im_id -> instances (scene_gt.json)
-  std::map<int, std::vector<GtInfo>> gt_info;      // im_id -> per instance (optional file)
+  std::map<int, Camera> cameras;               // im_id -> camera (scene_camera.json)
+  std::map<int, std::vector<GtInstance>> gt;   // im_id -> instances (scene_gt.json)
+  std::map<int, std::vector<GtInfo>> gt_info;  // im_id -> per instance (optional file)
 };
 
 // One entry of test_targets_bop19.json.
@@ -176,6 +176,10 @@ struct RefineRecord {
   double final_score = 0.0;
   int generations = 0;
   std::string termination;
+  // Several hypotheses per place: which one gave the detection (0 = the NMS winner) and how
+  // many were refined (absent in older files: 0 and 1).
+  int hypothesis = 0;
+  int hypotheses_refined = 1;
 };
 
 struct DetectionRecord {
@@ -193,7 +197,7 @@ struct DetectionRecord {
 
 struct FrameDetections {
   std::string frame;
-  std::vector<std::pair<std::string, double>> time_ms;  // stage -> ms, in stage order
+  std::vector<std::pair<std::string, double>> time_ms;    // stage -> ms, in stage order
   std::vector<std::pair<std::string, long long>> counts;  // stage -> count, in stage order
   std::vector<DetectionRecord> detections;
 };

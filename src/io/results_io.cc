@@ -172,6 +172,8 @@ void WriteDetectionsJson(const fs::path& path, const FrameDetections& d) {
       refine["final_score"] = r.refine->final_score;
       refine["generations"] = r.refine->generations;
       refine["termination"] = r.refine->termination;
+      refine["hypothesis"] = r.refine->hypothesis;
+      refine["hypotheses_refined"] = r.refine->hypotheses_refined;
       e["refine"] = refine;
     }
     if (!r.score_parts.empty()) {
@@ -242,6 +244,10 @@ FrameDetections ReadDetectionsJson(const fs::path& path) {
       rr.final_score = io_internal::GetNumber(f, "final_score", w);
       rr.generations = io_internal::GetInt(f, "generations", w);
       rr.termination = io_internal::GetString(f, "termination", w);
+      if (io_internal::HasKey(f, "hypothesis"))
+        rr.hypothesis = io_internal::GetInt(f, "hypothesis", w);
+      if (io_internal::HasKey(f, "hypotheses_refined"))
+        rr.hypotheses_refined = io_internal::GetInt(f, "hypotheses_refined", w);
       r.refine = rr;
     }
     if (io_internal::HasKey(e, "score_parts")) {

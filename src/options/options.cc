@@ -34,8 +34,17 @@ void BindTraining(const Config& config, TrainingOptions* o) {
   const ConfigSection v = s.Section("viewpoints");
   std::string sampler;
   v.Get("sampler", &sampler);
+  std::string preset;
+  v.Get("views", &preset);
+  if (!preset.empty()) {
+    const bool use_symmetries = o->viewpoints.use_symmetries;
+    o->viewpoints = ParseViewPreset(preset, config.name() + ": " + v.Path("views"));
+    o->viewpoints.use_symmetries = use_symmetries;
+  }
   if (!sampler.empty())
     o->viewpoints.sampler = ParseViewSampler(sampler, config.name() + ": " + v.Path("sampler"));
+  v.GetDegrees("view_step_deg", &o->viewpoints.view_step);
+  v.Get("use_symmetries", &o->viewpoints.use_symmetries);
   v.GetDegrees("azimuth_step_deg", &o->viewpoints.azimuth_step);
   v.GetDegrees("elevation_min_deg", &o->viewpoints.elevation_min);
   v.GetDegrees("elevation_max_deg", &o->viewpoints.elevation_max);
@@ -60,6 +69,8 @@ void BindHashing(const Config& config, HashingOptions* o) {
   hs.Get("seed", &o->seed);
   hs.Get("entry_depth_margin", &o->entry_depth_margin);
   hs.GetDegrees("entry_normal_margin_deg", &o->entry_normal_margin);
+  hs.Get("min_tables_per_template", &o->min_tables_per_template);
+  hs.Get("max_coverage_tables", &o->max_coverage_tables);
 }
 
 // `pyramid` (pyramid/pyramid.h PyramidOptions, stored in each pyramid file).
@@ -167,6 +178,10 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   } catch (const InputError& e) {
     throw InputError(config.name() + ": key 'detect.refine': " + e.what());
   }
+  const ConfigSection hypotheses = config.Section("hypotheses");
+  hypotheses.Get("per_place", &o->hypotheses.per_place);
+  hypotheses.GetDegrees("min_rotation_deg", &o->hypotheses.min_rotation);
+  hypotheses.Get("stop_score", &o->hypotheses.stop_score);
   const ConfigSection final_verify = config.Section("final");
   FinalVerifyOptions& f = o->final_verify;
   final_verify.Get("enabled", &f.enabled);

@@ -52,8 +52,18 @@ RefineMode ParseRefineMode(const std::string& text) {
   throw InputError("refine must be none, pso or pso+ceres (got '" + text + "')");
 }
 
+void HypothesisOptions::Check() const {
+  CASCADE_INPUT_CHECK(per_place >= 1 && per_place <= 20,
+                      "hypotheses.per_place must be in [1, 20] (got " << per_place << ")");
+  CASCADE_INPUT_CHECK(min_rotation >= 0 && min_rotation <= M_PI,
+                      "hypotheses.min_rotation_deg must be in [0, 180]");
+  CASCADE_INPUT_CHECK(stop_score >= 0 && stop_score <= 1,
+                      "hypotheses.stop_score must be in [0, 1] (got " << stop_score << ")");
+}
+
 void DetectorOptions::Check() const {
   scales.Check();
+  hypotheses.Check();
   prefilter.Check();
   verify.Check();
   nms.Check();
@@ -121,6 +131,7 @@ StageStats& StageStats::operator+=(const StageStats& o) {
   rejected += o.rejected;
   verified += o.verified;
   after_nms += o.after_nms;
+  hypotheses_refined += o.hypotheses_refined;
   after_final += o.after_final;
   scales += o.scales;
   features_ms += o.features_ms;
@@ -173,7 +184,9 @@ std::string StageStats::Summary(double frames) const {
     rejections += note((std::string(" ") + ToString(test) + " %.0f").c_str(), rejected[test] / n);
   row("verify", count(verified).c_str(), verify_ms, rejections + ")");
   row("nms", count(after_nms).c_str(), nms_ms, "");
-  if (refine_ms > 0) row("refine", count(after_nms).c_str(), refine_ms, "");
+  if (refine_ms > 0)
+    row("refine", count(after_nms).c_str(), refine_ms,
+        "(" + count(hypotheses_refined) + " hypotheses refined)");
   if (final_ms > 0) row("final", count(after_final).c_str(), final_ms, "(final verification)");
   row("total", "", total_ms, "");
   return out;
@@ -515,6 +528,10 @@ std::vector<Candidate> Detector::VerifyVotes(const SceneFeatures& scene,
 std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidates,
                                                  const RgbdFrame& frame, StageStats* stats) const {
   // Deterministic: candidates are in window order, ties broken by template id.
+  const bool alternatives = options_.hypotheses.per_place > 1 &&
+                            options_.refine != RefineMode::kNone && options_.final_verify.enabled;
+  std::vector<Candidate> all;
+  if (alternatives) all = candidates;
   std::vector<Candidate> kept = NonMaximaSuppression(std::move(candidates), options_.nms);
   kept.erase(std::remove_if(kept.begin(), kept.end(),
                             [&](const Candidate& c) { return c.score < options_.min_score; }),
@@ -522,9 +539,17 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
   if (options_.max_detections > 0 && static_cast<int>(kept.size()) > options_.max_detections)
     kept.resize(options_.max_detections);
   stats->after_nms = static_cast<long long>(kept.size());
+  auto pose_of = [&](const Candidate& c) {
+    const Template& t = c.verify_template ? *c.verify_template : db_->templates[c.template_id];
+    return InitialPose(t, db_->FindObject(c.obj_id)->center, c.placement, c.measured_distance,
+                       frame.camera);
+  };
+  // Alternatives: the candidates at a winner's place, best NMS score first.
+  std::stable_sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) {
+    return a.nms_score > b.nms_score;
+  });
   std::vector<Detection> detections;
   for (const Candidate& c : kept) {
-    const Template& t = c.verify_template ? *c.verify_template : db_->templates[c.template_id];
     Detection d;
     d.obj_id = c.obj_id;
     d.score = d.verify_score = c.score;
@@ -533,27 +558,73 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
     d.template_id = c.template_id;
     d.scale = c.placement.scale;
     d.window = c.placement;
-    d.initial_cam_from_model = InitialPose(t, db_->FindObject(c.obj_id)->center, c.placement,
-                                           c.measured_distance, frame.camera);
+    d.initial_cam_from_model = pose_of(c);
     d.cam_from_model = d.initial_cam_from_model;
+    std::vector<Eigen::Matrix3d> taken{d.initial_cam_from_model.rotation};
+    for (const Candidate& a : all) {
+      if (static_cast<int>(taken.size()) >= options_.hypotheses.per_place) break;
+      if (a.obj_id != c.obj_id || a.score < options_.min_score ||
+          BoxIoU(a.bbox, c.bbox) < options_.nms.iou_threshold)
+        continue;
+      const Rigid3d pose = pose_of(a);
+      bool distinct = true;
+      for (const Eigen::Matrix3d& r : taken)
+        distinct &= RotationAngleBetween(r, pose.rotation) >= options_.hypotheses.min_rotation;
+      if (!distinct) continue;
+      taken.push_back(pose.rotation);
+      d.alternatives.push_back({a.template_id, a.score, a.placement, pose});
+    }
     detections.push_back(d);
   }
   return detections;
 }
 
-void Detector::Refine(const RefineScene& scene, std::vector<Detection>* detections,
-                      StageStats* stats) const {
+void Detector::Refine(const cv::Mat& hsv, const RefineScene& scene,
+                      std::vector<Detection>* detections, StageStats* stats) const {
   if (options_.refine == RefineMode::kNone || detections->empty()) return;
   Timer timer;
+  const bool polish = options_.refine == RefineMode::kPsoCeres;
+  const FinalScene final_scene{&scene, hsv};
   for (Detection& d : *detections) {
     const ObjectModel* model = Model(d.obj_id);
     CASCADE_CHECK(model != nullptr, "no model for object " << d.obj_id);
-    RefineResult r =
-        RefinePose(scene, *renderer_, RenderIndex(d.obj_id), *model, d.initial_cam_from_model,
-                   options_.pso, options_.refine == RefineMode::kPsoCeres);
+    const int index = RenderIndex(d.obj_id);
+    RefineResult r = RefinePose(scene, *renderer_, index, *model, d.initial_cam_from_model,
+                                options_.pso, polish);
     d.cam_from_model = r.cam_from_model;
     d.refine = std::move(r);
+    d.hypotheses_refined = 1;
+    if (d.alternatives.empty() || !options_.final_verify.enabled) continue;
+    // The NMS winner first; an alternative replaces it when its final score is higher.
+    auto final_score = [&](const Rigid3d& pose, double verify_score, FinalScores* scores) {
+      *scores = FinalVerify(final_scene, *renderer_, index, *model, pose, options_.final_verify,
+                            options_.verify);
+      return scores->passed ? verify_score * scores->agreement : 0.0;
+    };
+    FinalScores best_scores;
+    double best = final_score(d.cam_from_model, d.verify_score, &best_scores);
+    d.final = best_scores;
+    for (size_t k = 0; k < d.alternatives.size() && best < options_.hypotheses.stop_score; ++k) {
+      const Hypothesis& h = d.alternatives[k];
+      RefineResult alt = RefinePose(scene, *renderer_, index, *model, h.initial_cam_from_model,
+                                    options_.pso, polish);
+      ++d.hypotheses_refined;
+      FinalScores scores;
+      const double score = final_score(alt.cam_from_model, h.verify_score, &scores);
+      if (score <= best) continue;
+      best = score;
+      d.hypothesis = static_cast<int>(k) + 1;
+      d.template_id = h.template_id;
+      d.verify_score = h.verify_score;
+      d.window = h.window;
+      d.scale = h.window.scale;
+      d.initial_cam_from_model = h.initial_cam_from_model;
+      d.cam_from_model = alt.cam_from_model;
+      d.refine = std::move(alt);
+      d.final = scores;
+    }
   }
+  for (const Detection& d : *detections) stats->hypotheses_refined += d.hypotheses_refined;
   stats->refine_ms = timer.ElapsedMs();
 }
 
@@ -566,8 +637,10 @@ void Detector::FinalVerification(const cv::Mat& hsv, const RefineScene& scene,
   for (Detection& d : *detections) {
     const ObjectModel* model = Model(d.obj_id);
     CASCADE_CHECK(model != nullptr, "no model for object " << d.obj_id);
-    d.final = FinalVerify(final_scene, *renderer_, RenderIndex(d.obj_id), *model, d.cam_from_model,
-                          o, options_.verify);
+    // Refine already scored the hypotheses it compared.
+    if (!d.final)
+      d.final = FinalVerify(final_scene, *renderer_, RenderIndex(d.obj_id), *model,
+                            d.cam_from_model, o, options_.verify);
     d.score = d.verify_score * d.final->agreement;
     if (!d.final->passed || d.score < o.min_score) continue;
     d.bbox = d.final->box;
@@ -625,7 +698,7 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     timer.Restart();
     const RefineScene refine_scene = PrepareRefineScene(frame, options_.pso);
     const double prepare_ms = timer.ElapsedMs();
-    Refine(refine_scene, &out.detections, &stats);
+    Refine(scene.features.hsv, refine_scene, &out.detections, &stats);
     stats.refine_ms += prepare_ms;
     if (options_.final_verify.enabled)
       FinalVerification(scene.features.hsv, refine_scene, &out.detections, &stats);

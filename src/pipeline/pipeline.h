@@ -38,6 +38,20 @@ enum class RefineMode { kNone, kPso, kPsoCeres };
 std::string ToString(RefineMode mode);
 RefineMode ParseRefineMode(const std::string& text);
 
+// Several hypotheses per place (with refinement and the final verification): where a wrong
+// rotation wins the NMS, PSO from that one template cannot fix it. Besides the NMS winner, up to
+// per_place - 1 of the candidates it suppressed (same object, its box) are refined, each turned
+// at least min_rotation from the winner and from each other (different views, not neighbours),
+// best first; the one of the best final score is kept. Refinement stops at the first hypothesis
+// whose final score reaches stop_score.
+struct HypothesisOptions {
+  int per_place = 3;                      // 1 = the NMS winner only (the paper)
+  double min_rotation = 30 * M_PI / 180;  // rad
+  double stop_score = 0.75;               // final score (m / 4 x agreement) that ends the search
+
+  void Check() const;
+};
+
 struct DetectorOptions {
   ScaleOptions scales;
   PrefilterOptions prefilter;
@@ -63,8 +77,17 @@ struct DetectorOptions {
   // The final verification at the refined pose; it runs only with refinement (refine pso or
   // pso+ceres), without it the output score is m / 4.
   FinalVerifyOptions final_verify;
+  HypothesisOptions hypotheses;
 
   void Check() const;
+};
+
+// A further hypothesis at a detection's place: a suppressed candidate of another view.
+struct Hypothesis {
+  uint32_t template_id = 0;
+  double verify_score = 0.0;
+  WindowPlacement window;
+  Rigid3d initial_cam_from_model;
 };
 
 struct Detection {
@@ -82,6 +105,11 @@ struct Detection {
   Rigid3d cam_from_model;          // refined, or the initial pose without refinement
   std::optional<RefineResult> refine;
   std::optional<FinalScores> final;  // the parts of the final score
+  // The other hypotheses at its place, best first (HypothesisOptions); after refinement, which
+  // of them (0 = the NMS winner, k = alternatives[k - 1]) gave the detection, and how many ran.
+  std::vector<Hypothesis> alternatives;
+  int hypothesis = 0;
+  int hypotheses_refined = 0;
 };
 
 struct StageStats {
@@ -93,7 +121,8 @@ struct StageStats {
   RejectionCounts rejected;        // candidates rejected, per test
   long long verified = 0;
   long long after_nms = 0;
-  long long after_final = 0;  // detections output (after the final verification and its NMS)
+  long long hypotheses_refined = 0;  // refinements run (several per place: HypothesisOptions)
+  long long after_final = 0;         // detections output (after the final verification and its NMS)
   int scales = 0;
   double features_ms = 0, prefilter_ms = 0, hashing_ms = 0, verify_ms = 0, nms_ms = 0,
          refine_ms = 0, final_ms = 0, total_ms = 0;
@@ -187,7 +216,9 @@ class Detector {
   // NMS, the score threshold and the initial pose of each kept candidate.
   std::vector<Detection> SuppressAndPose(std::vector<Candidate> candidates, const RgbdFrame& frame,
                                          StageStats* stats) const;
-  void Refine(const RefineScene& scene, std::vector<Detection>* detections,
+  // Refines each detection; with the final verification on, also its alternatives (best final
+  // score kept, `hsv` as for FinalVerification), else the NMS winner only.
+  void Refine(const cv::Mat& hsv, const RefineScene& scene, std::vector<Detection>* detections,
               StageStats* stats) const;
   // Final scores, the final threshold and the NMS across objects on the final score.
   // `hsv`: the frame's colour, as the scene features hold it.

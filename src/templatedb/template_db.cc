@@ -26,6 +26,8 @@ void WriteOptions(Writer& w, const TrainingOptions& o) {
     w.Pod<double>(x);
   }
   w.Pod<int32_t>(v.icosphere_subdivisions);
+  w.Pod<double>(v.view_step);
+  w.Pod<uint8_t>(v.use_symmetries ? 1 : 0);
   for (int x : {o.template_size, o.grid_size, o.num_normal_features, o.num_gradient_features}) {
     w.Pod<int32_t>(x);
   }
@@ -51,6 +53,8 @@ TrainingOptions ReadTrainingOptions(Reader& r) {
     *x = r.Pod<double>();
   }
   v.icosphere_subdivisions = r.Pod<int32_t>();
+  v.view_step = r.Pod<double>();
+  v.use_symmetries = r.Pod<uint8_t>() != 0;
   for (int* x :
        {&o.template_size, &o.grid_size, &o.num_normal_features, &o.num_gradient_features}) {
     *x = r.Pod<int32_t>();
@@ -77,6 +81,8 @@ void WriteOptions(Writer& w, const HashingOptions& o) {
   w.Pod<uint32_t>(o.seed);
   w.Pod<double>(o.entry_depth_margin);
   w.Pod<double>(o.entry_normal_margin);
+  w.Pod<int32_t>(o.min_tables_per_template);
+  w.Pod<int32_t>(o.max_coverage_tables);
 }
 
 HashingOptions ReadHashingOptions(Reader& r) {
@@ -88,6 +94,8 @@ HashingOptions ReadHashingOptions(Reader& r) {
   o.seed = r.Pod<uint32_t>();
   o.entry_depth_margin = r.Pod<double>();
   o.entry_normal_margin = r.Pod<double>();
+  o.min_tables_per_template = r.Pod<int32_t>();
+  o.max_coverage_tables = r.Pod<int32_t>();
   return o;
 }
 
@@ -302,6 +310,10 @@ void SaveTemplateDb(const fs::path& path, const TemplateDb& db) {
     w.Pod<double>(o.bounding_radius);
     w.Vector3(o.center);
     w.Pod<uint8_t>(o.symmetric ? 1 : 0);
+    w.Pod<uint32_t>(static_cast<uint32_t>(o.symmetries_discrete.size()));
+    for (const Eigen::Matrix3d& m : o.symmetries_discrete) w.Matrix3(m);
+    w.Pod<uint32_t>(static_cast<uint32_t>(o.symmetry_axes.size()));
+    for (const Eigen::Vector3d& a : o.symmetry_axes) w.Vector3(a);
     w.Pod<uint32_t>(o.first_template);
     w.Pod<uint32_t>(o.num_templates);
     w.Pod<int32_t>(o.min_depth_edge_count);
@@ -342,6 +354,12 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
     o.bounding_radius = r.Pod<double>();
     o.center = r.Vector3();
     o.symmetric = r.Pod<uint8_t>() != 0;
+    const uint32_t num_discrete = r.Pod<uint32_t>();
+    if (num_discrete > 10000) r.Fail("symmetry count out of range");
+    for (uint32_t k = 0; k < num_discrete; ++k) o.symmetries_discrete.push_back(r.Matrix3());
+    const uint32_t num_axes = r.Pod<uint32_t>();
+    if (num_axes > 3) r.Fail("continuous symmetry count out of range");
+    for (uint32_t k = 0; k < num_axes; ++k) o.symmetry_axes.push_back(r.Vector3());
     o.first_template = r.Pod<uint32_t>();
     o.num_templates = r.Pod<uint32_t>();
     o.min_depth_edge_count = r.Pod<int32_t>();

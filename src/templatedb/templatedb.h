@@ -24,8 +24,9 @@
 
 namespace cascade {
 
-// Version 3: the voting fields (min_votes, max_candidates) are no longer stored.
-constexpr uint32_t kTemplateDbVersion = 3;
+// Version 4: the viewpoint options' view_step and use_symmetries, the hashing options'
+// reachability settings, the objects' symmetries.
+constexpr uint32_t kTemplateDbVersion = 4;
 
 struct ObjectEntry {
   int obj_id = 0;
@@ -35,10 +36,17 @@ struct ObjectEntry {
   double bounding_radius = 0.0;                      // mm, around the bounding-box centre
   Eigen::Vector3d center = Eigen::Vector3d::Zero();  // bounding-box centre, model frame, mm
   bool symmetric = false;
+  std::vector<Eigen::Matrix3d> symmetries_discrete;  // rotations as declared (no identity)
+  std::vector<Eigen::Vector3d> symmetry_axes;        // continuous symmetries' axes, model frame
   uint32_t first_template = 0;  // templates [first, first + count) in TemplateDb::templates
   uint32_t num_templates = 0;
   int min_depth_edge_count = 0;
 };
+
+// The object's symmetry rotations, the identity first: the discrete ones, each combined with
+// the continuous ones in steps of `continuous_step` (rad).
+std::vector<Eigen::Matrix3d> SymmetryRotations(const ObjectEntry& object,
+                                               double continuous_step = M_PI / 180);
 
 struct TemplateDb {
   TrainingOptions training;

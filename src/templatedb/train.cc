@@ -1,5 +1,7 @@
 // Training of the template DB: the templates of every object, then the hash tables over all.
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "core/errors.h"
@@ -39,6 +41,10 @@ TemplateDb TrainTemplateDb(const std::vector<ObjectModel>& models, const Camera&
     e.bounding_radius = BoundingRadius(m);
     e.center = m.box.Center();
     e.symmetric = m.IsSymmetric();
+    for (const Rigid3d& s : m.symmetries_discrete) e.symmetries_discrete.push_back(s.rotation);
+    for (const ContinuousSymmetry& c : m.symmetries_continuous) {
+      e.symmetry_axes.push_back(c.axis.normalized());
+    }
     e.first_template = static_cast<uint32_t>(db.templates.size());
     e.num_templates = static_cast<uint32_t>(templates.size());
     e.min_depth_edge_count = std::numeric_limits<int>::max();
@@ -59,6 +65,21 @@ TemplateDb TrainTemplateDb(const std::vector<ObjectModel>& models, const Camera&
     report->hashing = stats;
   }
   return db;
+}
+
+std::vector<Eigen::Matrix3d> SymmetryRotations(const ObjectEntry& object, double continuous_step) {
+  std::vector<Eigen::Matrix3d> discrete{Eigen::Matrix3d::Identity()};
+  for (const Eigen::Matrix3d& m : object.symmetries_discrete) discrete.push_back(m);
+  if (object.symmetry_axes.empty()) return discrete;
+  const int n = std::max(1, static_cast<int>(std::ceil(2 * M_PI / continuous_step)));
+  std::vector<Eigen::Matrix3d> all;
+  for (const Eigen::Matrix3d& d : discrete) {
+    for (int k = 0; k < n; ++k) {
+      all.push_back(
+          d * Eigen::AngleAxisd(2 * M_PI * k / n, object.symmetry_axes.front()).toRotationMatrix());
+    }
+  }
+  return all;
 }
 
 }  // namespace cascade

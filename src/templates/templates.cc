@@ -308,7 +308,7 @@ std::vector<Template> TrainObjectTemplates(const ObjectModel& model, const Rende
                                            TrainingTimes* times) {
   options.Check();
   CASCADE_INPUT_CHECK(theta_e > 0, "training: the depth-edge threshold must be > 0 mm");
-  const std::vector<Viewpoint> views = SampleViewpoints(options.viewpoints);
+  const std::vector<Viewpoint> views = SampleObjectViewpoints(options.viewpoints, model);
   const double z_t = TrainingDistance(model, camera, options.template_size, views);
   cv::Point offset;
   const Camera crop = TemplateCamera(camera, options.template_size, &offset);

@@ -38,28 +38,40 @@ enum class ViewSampler : int {
   // Vertices of a subdivided icosahedron (Hinterstoisser et al.), restricted to the
   // elevation range.
   kIcosphere = 1,
+  // Evenly spread directions (a spherical Fibonacci lattice, equal area per direction) whose
+  // neighbours lie `view_step` apart, restricted to the elevation range.
+  kSphere = 2,
 };
 
 // Viewing directions are given in the model frame: the camera sits at elevation `el` above
 // the model's x-y plane and azimuth `az` from its +x axis (towards +y), on the ray
 // (cos el cos az, cos el sin az, sin el) from the object centre, looking at the centre with
 // the model's +z axis pointing up in the image; the in-plane rotation then rotates the
-// camera about its optical axis.
+// camera about its optical axis. An in-plane range of the whole circle (max - min = 360 deg)
+// holds max once: -180, -170, ..., 170 deg.
 //
-// Default grid: azimuth 0, 10, ..., 350 deg (36), elevation 0, 10, ..., 80 deg (9; the pole
-// at 90 deg, where azimuth is degenerate, is left out), in-plane -40, -30, ..., 40 deg (9):
-// 36 x 9 x 9 = 2,916 templates per object. The full sphere is elevation_min = -80 deg.
+// Default (Sphere()): the whole view sphere at 10 deg between neighbouring directions (476
+// directions) times the full circle of in-plane rotation in 10 deg steps (36): 17,136
+// templates per object before the symmetries cut them. Hemisphere() is the paper's LINEMOD
+// setting: azimuth 0, 10, ..., 350 deg (36), elevation 0, 10, ..., 80 deg (9; the pole at 90
+// deg, where azimuth is degenerate, is left out), in-plane -40, -30, ..., 40 deg (9): 2,916.
 struct ViewpointOptions {
-  ViewSampler sampler = ViewSampler::kGrid;
-  double azimuth_step = 10.0 * M_PI / 180;    // rad; azimuths 0, step, ... < 2 pi
-  double elevation_min = 0.0;                 // rad, inclusive
-  double elevation_max = 80.0 * M_PI / 180;   // rad, inclusive
-  double elevation_step = 10.0 * M_PI / 180;  // rad
-  double inplane_min = -40.0 * M_PI / 180;    // rad, inclusive
-  double inplane_max = 40.0 * M_PI / 180;     // rad, inclusive
+  ViewSampler sampler = ViewSampler::kSphere;
+  double view_step = 10.0 * M_PI / 180;       // rad, kSphere: between neighbouring directions
+  double azimuth_step = 10.0 * M_PI / 180;    // rad, kGrid; azimuths 0, step, ... < 2 pi
+  double elevation_min = -M_PI / 2;           // rad, inclusive
+  double elevation_max = M_PI / 2;            // rad, inclusive
+  double elevation_step = 10.0 * M_PI / 180;  // rad, kGrid
+  double inplane_min = -M_PI;                 // rad, inclusive
+  double inplane_max = M_PI;                  // rad, inclusive (once on the whole circle)
   double inplane_step = 10.0 * M_PI / 180;    // rad
   int icosphere_subdivisions = 3;             // kIcosphere: 0 = the 12 icosahedron vertices
+  // Views equivalent under the object's declared symmetries are trained once (see
+  // SampleObjectViewpoints).
+  bool use_symmetries = true;
 
+  static ViewpointOptions Sphere();
+  static ViewpointOptions Hemisphere();
   void Check() const;
 };
 
@@ -72,13 +84,41 @@ struct Viewpoint {
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
 };
 
-// All viewpoints (viewing directions x in-plane rotations), in-plane rotation fastest.
+// All viewpoints (viewing directions x in-plane rotations), in-plane rotation fastest,
+// without regard to symmetries.
 std::vector<Viewpoint> SampleViewpoints(const ViewpointOptions& options = {});
-// "grid" or "icosphere"; throws InputError naming `where` otherwise.
+// The viewpoints an object is trained from: SampleViewpoints, cut by the object's declared
+// symmetries when options.use_symmetries is set.
+// - A continuous symmetry (kSphere): the directions lie on one meridian of a sphere whose
+//   pole is the symmetry axis (azimuth and elevation then refer to that frame), elevation in
+//   steps of about view_step, one in-plane rotation at the poles; only the upper half when a
+//   discrete symmetry turns the axis over.
+// - Discrete symmetries: a view R is kept when it is, to within half a step, the member of
+//   its orbit {R S} nearest the identity (a Dirichlet domain with a margin, so that no pose
+//   near the domain's border is left uncovered): 1/n of the views for an n-element group.
+std::vector<Viewpoint> SampleObjectViewpoints(const ViewpointOptions& options,
+                                              const ObjectModel& model);
+// "sphere", "grid" or "icosphere"; throws InputError naming `where` otherwise.
 ViewSampler ParseViewSampler(const std::string& name, const std::string& where);
+// "sphere" (ViewpointOptions::Sphere()) or "hemisphere" (Hemisphere()); InputError otherwise.
+ViewpointOptions ParseViewPreset(const std::string& name, const std::string& where);
 // Number of viewing directions and of in-plane rotations SampleViewpoints produces.
 int NumViewDirections(const ViewpointOptions& options);
 int NumInplaneRotations(const ViewpointOptions& options);
+
+// How densely a set of template rotations covers SO(3), modulo an object's symmetries: the
+// angle from random rotations (uniform, seeded) to the nearest template rotation R, the
+// smallest over the symmetries S (model_from_model rotations, the identity included) of
+// angle(Q S, R).
+struct ViewCoverage {
+  double median = 0.0;  // rad
+  double p95 = 0.0;     // rad
+  double max = 0.0;     // rad
+  int samples = 0;
+};
+ViewCoverage MeasureViewCoverage(const std::vector<Eigen::Matrix3d>& template_rotations,
+                                 const std::vector<Eigen::Matrix3d>& symmetries, int samples = 2000,
+                                 unsigned seed = 1);
 
 // cam_from_model rotation of a camera at (azimuth, elevation) looking at the model centre,
 // model +z up in the image, rotated by `inplane` about the optical axis.
@@ -124,14 +164,14 @@ struct FeaturePoint {
 };
 
 struct NormalFeature : FeaturePoint {
-  float depth = 0.0f;          // rendered depth at the point, mm (object at Z_t)
-  cv::Vec3b hsv{0, 0, 0};      // HSV of the rendered colour (BgrToHsv convention)
+  float depth = 0.0f;      // rendered depth at the point, mm (object at Z_t)
+  cv::Vec3b hsv{0, 0, 0};  // HSV of the rendered colour (BgrToHsv convention)
 };
 
 struct GridSample {
-  float depth = 0.0f;          // mm, 0 when invalid
+  float depth = 0.0f;  // mm, 0 when invalid
   uint8_t normal_bin = kInvalidBin;
-  bool valid = false;          // inside the mask with a valid normal
+  bool valid = false;  // inside the mask with a valid normal
   // Scene windows only (never stored): the neighbouring bin when the normal lies close to a
   // bin boundary, probed as well by multi-probe voting; kInvalidBin otherwise.
   uint8_t alt_normal_bin = kInvalidBin;
@@ -142,7 +182,7 @@ struct GridSample {
 
 struct Template {
   int obj_id = 0;
-  int view_index = 0;  // index into SampleViewpoints(options.viewpoints)
+  int view_index = 0;  // index into SampleObjectViewpoints(options.viewpoints, model)
   Viewpoint view;
   // Pose of the template: object centre at (0, 0, Z_t) in the camera frame.
   Rigid3d cam_from_model;
@@ -151,11 +191,11 @@ struct Template {
   cv::Point2f center;
   // Offset of the template's top-left corner in the full camera image (px).
   cv::Point offset;
-  cv::Mat mask;          // CV_8U template_size^2, 255 on the object
-  cv::Size size;         // of the template image (px); known also when the mask is not loaded
-  int area = 0;          // mask pixels
-  cv::Rect mask_box;     // bounding box of the mask in the template
-  int depth_edge_count = 0;  // DepthEdges pixels at theta_e
+  cv::Mat mask;               // CV_8U template_size^2, 255 on the object
+  cv::Size size;              // of the template image (px); known also when the mask is not loaded
+  int area = 0;               // mask pixels
+  cv::Rect mask_box;          // bounding box of the mask in the template
+  int depth_edge_count = 0;   // DepthEdges pixels at theta_e
   float median_depth = 0.0f;  // median rendered depth over the mask, mm
   std::vector<NormalFeature> normal_features;
   std::vector<FeaturePoint> gradient_features;
@@ -178,9 +218,9 @@ struct TemplateImage {
 // (x, y, z) = R (v - centre)), so that it fills the template as fully as the views allow
 // (about f * diameter / template_size; the ape of LM-O gets 647 mm with the Kinect
 // intrinsics and the default views: f * diameter / 108 = 540 mm would cut off the views in
-// which it reaches ~60 mm from its bounding-box centre). With no views, the bound for any rotation: the sphere around the centre that
-// holds every vertex (radius r) has image radius f r / sqrt(Z^2 - r^2) = template_size / 2 - 1
-// with f = max(fx, fy).
+// which it reaches ~60 mm from its bounding-box centre). With no views, the bound for any rotation:
+// the sphere around the centre that holds every vertex (radius r) has image radius f r / sqrt(Z^2 -
+// r^2) = template_size / 2 - 1 with f = max(fx, fy).
 double TrainingDistance(const ObjectModel& model, const Camera& camera, int template_size,
                         const std::vector<Viewpoint>& views = {});
 // Radius of the sphere around the bounding-box centre that holds all vertices (mm).

@@ -1,6 +1,8 @@
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <random>
 #include <utility>
 
 #include "core/errors.h"
@@ -18,19 +20,88 @@ int StepCount(double min, double max, double step) {
 
 int AzimuthCount(double step) { return static_cast<int>(std::ceil(2 * M_PI / step - 1e-6)); }
 
-// Unit vertices of an icosahedron subdivided `levels` times.
-std::vector<Eigen::Vector3d> Icosphere(int levels) {
+bool FullCircle(double min, double max) { return max - min >= 2 * M_PI - 1e-6; }
+
+// Directions of a spherical Fibonacci lattice whose neighbours lie about `step` apart: in a
+// hexagonal packing each direction covers (sqrt 3 / 2) step^2 of the sphere's 4 pi.
+std::vector<Eigen::Vector3d> FibonacciSphere(double step) {
+  const int n =
+      std::max(2, static_cast<int>(std::lround(4 * M_PI / (0.5 * std::sqrt(3.0) * step * step))));
+  const double golden = M_PI * (3.0 - std::sqrt(5.0));
+  std::vector<Eigen::Vector3d> points(n);
+  for (int i = 0; i < n; ++i) {
+    const double z = 1.0 - (2.0 * i + 1.0) / n;
+    const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
+    points[i] = Eigen::Vector3d(r * std::cos(golden * i), r * std::sin(golden * i), z);
+  }
+  return points;
+}
+
+std::vector<double> InplaneAngles(const ViewpointOptions& o) {
+  std::vector<double> angles;
+  const int n = FullCircle(o.inplane_min, o.inplane_max)
+                    ? AzimuthCount(o.inplane_step)
+                    : StepCount(o.inplane_min, o.inplane_max, o.inplane_step);
+  for (int i = 0; i < n; ++i) angles.push_back(o.inplane_min + i * o.inplane_step);
+  return angles;
+}
+
+// (azimuth, elevation) of unit directions within the elevation range, sorted by elevation
+// then azimuth.
+std::vector<std::pair<double, double>> DirectionsInRange(const std::vector<Eigen::Vector3d>& ps,
+                                                         const ViewpointOptions& o) {
+  std::vector<std::pair<double, double>> directions;
+  for (const auto& p : ps) {
+    const double el = std::asin(std::clamp(p.z(), -1.0, 1.0));
+    if (el < o.elevation_min - 1e-6 || el > o.elevation_max + 1e-6) continue;
+    double az = std::atan2(p.y(), p.x());
+    if (az < 0) az += 2 * M_PI;
+    directions.emplace_back(az, el);
+  }
+  std::sort(directions.begin(), directions.end(), [](const auto& a, const auto& b) {
+    return a.second != b.second ? a.second < b.second : a.first < b.first;
+  });
+  return directions;
+}
+
+std::vector<std::pair<double, double>> ViewDirections(const ViewpointOptions& o) {
+  if (o.sampler == ViewSampler::kGrid) {
+    std::vector<std::pair<double, double>> directions;
+    const int n_el = StepCount(o.elevation_min, o.elevation_max, o.elevation_step);
+    const int n_az = AzimuthCount(o.azimuth_step);
+    for (int e = 0; e < n_el; ++e) {
+      for (int a = 0; a < n_az; ++a) {
+        directions.emplace_back(a * o.azimuth_step, o.elevation_min + e * o.elevation_step);
+      }
+    }
+    return directions;
+  }
+  if (o.sampler == ViewSampler::kSphere) return DirectionsInRange(FibonacciSphere(o.view_step), o);
   std::vector<Eigen::Vector3d> vertices;
   std::vector<Eigen::Vector3i> triangles;
-  SubdividedIcosahedron(levels, &vertices, &triangles);
-  return vertices;
+  SubdividedIcosahedron(o.icosphere_subdivisions, &vertices, &triangles);
+  return DirectionsInRange(vertices, o);
+}
+
+// Rotation angle of a rotation matrix (rad).
+double AngleOf(const Eigen::Matrix3d& r) {
+  return std::acos(std::clamp((r.trace() - 1.0) / 2.0, -1.0, 1.0));
+}
+
+// model_from_aligned: a rotation taking +z to `axis` (unit).
+Eigen::Matrix3d AxisFrame(const Eigen::Vector3d& axis) {
+  return Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis.normalized())
+      .toRotationMatrix();
 }
 
 }  // namespace
 
 void ViewpointOptions::Check() const {
-  CASCADE_INPUT_CHECK(sampler == ViewSampler::kGrid || sampler == ViewSampler::kIcosphere,
-                      "viewpoints.sampler must be grid or icosphere");
+  CASCADE_INPUT_CHECK(sampler == ViewSampler::kGrid || sampler == ViewSampler::kIcosphere ||
+                          sampler == ViewSampler::kSphere,
+                      "viewpoints.sampler must be sphere, grid or icosphere");
+  CASCADE_INPUT_CHECK(view_step >= 0.5 * M_PI / 180 && view_step <= M_PI,
+                      "viewpoints.view_step must be in [0.5, 180] deg");
   CASCADE_INPUT_CHECK(azimuth_step > 0 && azimuth_step <= 2 * M_PI,
                       "viewpoints.azimuth_step must be in (0, 360] deg");
   CASCADE_INPUT_CHECK(elevation_step > 0, "viewpoints.elevation_step must be > 0");
@@ -64,55 +135,38 @@ Eigen::Matrix3d LookAtRotation(double azimuth, double elevation, double inplane)
   return roll * view;
 }
 
+ViewpointOptions ViewpointOptions::Sphere() { return ViewpointOptions(); }
+
+ViewpointOptions ViewpointOptions::Hemisphere() {
+  ViewpointOptions o;
+  o.sampler = ViewSampler::kGrid;
+  o.elevation_min = 0.0;
+  o.elevation_max = 80.0 * M_PI / 180;
+  o.inplane_min = -40.0 * M_PI / 180;
+  o.inplane_max = 40.0 * M_PI / 180;
+  return o;
+}
+
 int NumInplaneRotations(const ViewpointOptions& o) {
-  return StepCount(o.inplane_min, o.inplane_max, o.inplane_step);
+  return static_cast<int>(InplaneAngles(o).size());
 }
 
 int NumViewDirections(const ViewpointOptions& o) {
-  if (o.sampler == ViewSampler::kGrid) {
-    return AzimuthCount(o.azimuth_step) * StepCount(o.elevation_min, o.elevation_max,
-                                                    o.elevation_step);
-  }
-  int n = 0;
-  for (const auto& p : Icosphere(o.icosphere_subdivisions)) {
-    const double el = std::asin(std::clamp(p.z(), -1.0, 1.0));
-    if (el >= o.elevation_min - 1e-6 && el <= o.elevation_max + 1e-6) ++n;
-  }
-  return n;
+  return static_cast<int>(ViewDirections(o).size());
 }
 
 std::vector<Viewpoint> SampleViewpoints(const ViewpointOptions& o) {
   o.Check();
-  std::vector<std::pair<double, double>> directions;  // (azimuth, elevation)
-  if (o.sampler == ViewSampler::kGrid) {
-    const int n_el = StepCount(o.elevation_min, o.elevation_max, o.elevation_step);
-    const int n_az = AzimuthCount(o.azimuth_step);
-    for (int e = 0; e < n_el; ++e) {
-      for (int a = 0; a < n_az; ++a) {
-        directions.emplace_back(a * o.azimuth_step, o.elevation_min + e * o.elevation_step);
-      }
-    }
-  } else {
-    for (const auto& p : Icosphere(o.icosphere_subdivisions)) {
-      const double el = std::asin(std::clamp(p.z(), -1.0, 1.0));
-      if (el < o.elevation_min - 1e-6 || el > o.elevation_max + 1e-6) continue;
-      double az = std::atan2(p.y(), p.x());
-      if (az < 0) az += 2 * M_PI;
-      directions.emplace_back(az, el);
-    }
-    std::sort(directions.begin(), directions.end(), [](const auto& a, const auto& b) {
-      return a.second != b.second ? a.second < b.second : a.first < b.first;
-    });
-  }
-  const int n_in = NumInplaneRotations(o);
+  const std::vector<std::pair<double, double>> directions = ViewDirections(o);
+  const std::vector<double> inplane = InplaneAngles(o);
   std::vector<Viewpoint> views;
-  views.reserve(directions.size() * n_in);
+  views.reserve(directions.size() * inplane.size());
   for (const auto& [az, el] : directions) {
-    for (int i = 0; i < n_in; ++i) {
+    for (const double r : inplane) {
       Viewpoint v;
       v.azimuth = az;
       v.elevation = el;
-      v.inplane = o.inplane_min + i * o.inplane_step;
+      v.inplane = r;
       v.rotation = LookAtRotation(az, el, v.inplane);
       views.push_back(v);
     }
@@ -120,10 +174,119 @@ std::vector<Viewpoint> SampleViewpoints(const ViewpointOptions& o) {
   return views;
 }
 
+namespace {
+
+// The meridian views of a continuous symmetry about `axis`: azimuth 0 of a sphere whose pole
+// is the axis, elevations in [lowest, elevation_max] in about view_step steps, all in-plane
+// rotations but one at a pole (there the in-plane rotation is a turn about the axis).
+std::vector<Viewpoint> MeridianViews(const ViewpointOptions& o, const Eigen::Vector3d& axis,
+                                     bool axis_flips) {
+  const Eigen::Matrix3d aligned_from_model = AxisFrame(axis).transpose();
+  const double lo = axis_flips ? std::max(0.0, o.elevation_min) : o.elevation_min;
+  const double hi = o.elevation_max;
+  const double step = o.sampler == ViewSampler::kGrid ? o.elevation_step : o.view_step;
+  const int n = hi > lo ? static_cast<int>(std::ceil((hi - lo) / step - 1e-6)) + 1 : 1;
+  const std::vector<double> inplane = InplaneAngles(o);
+  std::vector<Viewpoint> views;
+  for (int e = 0; e < n; ++e) {
+    const double el = n == 1 ? lo : lo + e * (hi - lo) / (n - 1);
+    const bool pole = std::abs(std::abs(el) - M_PI / 2) < 1e-6;
+    for (size_t i = 0; i < (pole ? 1 : inplane.size()); ++i) {
+      Viewpoint v;
+      v.elevation = el;
+      v.inplane = pole ? 0.0 : inplane[i];
+      v.rotation = LookAtRotation(0.0, el, v.inplane) * aligned_from_model;
+      views.push_back(v);
+    }
+  }
+  return views;
+}
+
+}  // namespace
+
+std::vector<Viewpoint> SampleObjectViewpoints(const ViewpointOptions& o, const ObjectModel& model) {
+  if (!o.use_symmetries || !model.IsSymmetric()) return SampleViewpoints(o);
+  if (!model.symmetries_continuous.empty()) {
+    const Eigen::Vector3d axis = model.symmetries_continuous.front().axis.normalized();
+    bool flips = false;
+    for (const Rigid3d& s : model.symmetries_discrete) flips |= (s.rotation * axis).dot(axis) < 0;
+    return MeridianViews(o, axis, flips);
+  }
+  // Discrete group: identity + declared (already closed under composition by
+  // ExpandSymmetries when the model's geometry was computed).
+  std::vector<Eigen::Matrix3d> group;
+  for (const Rigid3d& s : model.symmetries) {
+    if (AngleOf(s.rotation) > 1e-6) group.push_back(s.rotation);
+  }
+  if (group.empty()) {
+    for (const Rigid3d& s : model.symmetries_discrete) group.push_back(s.rotation);
+  }
+  const double margin = 0.5 * (o.sampler == ViewSampler::kSphere
+                                   ? std::max(o.view_step, o.inplane_step)
+                                   : std::max({o.azimuth_step, o.elevation_step, o.inplane_step}));
+  std::vector<Viewpoint> kept;
+  for (const Viewpoint& v : SampleViewpoints(o)) {
+    const double own = AngleOf(v.rotation);
+    bool keep = true;
+    for (const Eigen::Matrix3d& s : group) {
+      if (AngleOf(v.rotation * s) + margin < own) {
+        keep = false;
+        break;
+      }
+    }
+    if (keep) kept.push_back(v);
+  }
+  return kept;
+}
+
+ViewCoverage MeasureViewCoverage(const std::vector<Eigen::Matrix3d>& template_rotations,
+                                 const std::vector<Eigen::Matrix3d>& symmetries, int samples,
+                                 unsigned seed) {
+  ViewCoverage c;
+  if (template_rotations.empty() || samples <= 0) return c;
+  std::vector<Eigen::Vector4d> templates;
+  templates.reserve(template_rotations.size());
+  for (const Eigen::Matrix3d& r : template_rotations) {
+    templates.push_back(Eigen::Quaterniond(r).normalized().coeffs());
+  }
+  std::vector<Eigen::Matrix3d> group = symmetries;
+  if (group.empty()) group.push_back(Eigen::Matrix3d::Identity());
+  std::vector<Eigen::Matrix3d> queries(samples);
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (Eigen::Matrix3d& q : queries) {
+    Eigen::Quaterniond u(normal(rng), normal(rng), normal(rng), normal(rng));
+    q = u.normalized().toRotationMatrix();
+  }
+  std::vector<double> angles(samples);
+#pragma omp parallel for schedule(dynamic, 16)
+  for (int i = 0; i < samples; ++i) {
+    double best = 0.0;  // largest |<q, t>|
+    for (const Eigen::Matrix3d& s : group) {
+      const Eigen::Vector4d q = Eigen::Quaterniond(queries[i] * s).normalized().coeffs();
+      for (const Eigen::Vector4d& t : templates) best = std::max(best, std::abs(q.dot(t)));
+    }
+    angles[i] = 2.0 * std::acos(std::min(1.0, best));
+  }
+  std::sort(angles.begin(), angles.end());
+  c.samples = samples;
+  c.median = angles[samples / 2];
+  c.p95 = angles[std::min(samples - 1, static_cast<int>(0.95 * samples))];
+  c.max = angles.back();
+  return c;
+}
+
 ViewSampler ParseViewSampler(const std::string& name, const std::string& where) {
+  if (name == "sphere") return ViewSampler::kSphere;
   if (name == "grid") return ViewSampler::kGrid;
   if (name == "icosphere") return ViewSampler::kIcosphere;
-  throw InputError(where + ": expected 'grid' or 'icosphere', got '" + name + "'");
+  throw InputError(where + ": expected 'sphere', 'grid' or 'icosphere', got '" + name + "'");
+}
+
+ViewpointOptions ParseViewPreset(const std::string& name, const std::string& where) {
+  if (name == "sphere") return ViewpointOptions::Sphere();
+  if (name == "hemisphere") return ViewpointOptions::Hemisphere();
+  throw InputError(where + ": expected 'sphere' or 'hemisphere', got '" + name + "'");
 }
 
 }  // namespace cascade

@@ -63,6 +63,7 @@ TinySet MakeTinySet(const fs::path& dir, int scenes, int frames,
   synth.WriteDataset(set.dataset);
   set.models = LoadObjectModels(set.dataset / "models");
   TrainingOptions training;
+  training.viewpoints = ViewpointOptions::Hemisphere();
   const double step = 20.0 * M_PI / 180;
   training.viewpoints.azimuth_step = training.viewpoints.elevation_step =
       training.viewpoints.inplane_step = step;

@@ -71,6 +71,7 @@ TEST(CliDemo, TinyRunWritesEveryOutputAndPrintsTheTable) {
   const fs::path dir = TempDir("tiny");
   std::ofstream(dir / "tiny.yaml") << "training:\n"
                                       "  viewpoints:\n"
+                                      "    views: hemisphere\n"
                                       "    azimuth_step_deg: 30\n"
                                       "    elevation_step_deg: 20\n"
                                       "    inplane_step_deg: 40\n"

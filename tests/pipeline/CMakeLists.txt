@@ -2,3 +2,6 @@ cascade_add_test(pipeline_test SOURCES pipeline_test.cc
   DEPS cascade_pipeline cascade_synth cascade_templatedb cascade_templates)
 cascade_add_test(pyramid_candidates_test SOURCES pyramid_candidates_test.cc
   DEPS cascade_pipeline cascade_synth cascade_templatedb cascade_pyramid cascade_render)
+cascade_add_test(any_pose_test SOURCES any_pose_test.cc
+  DEPS cascade_pipeline cascade_synth cascade_templatedb cascade_templates cascade_render
+    cascade_eval)

@@ -56,9 +56,11 @@ class PipelineTest : public ::testing::Test {
     std::vector<ObjectModel> chosen;
     for (const ObjectModel& m : *models_)
       if (std::find(ids.begin(), ids.end(), m.id) != ids.end()) chosen.push_back(m);
-    // The paper's viewpoints: 2,916 templates per object.
+    // The paper's viewpoints (the scenes are upright): 2,916 templates per object.
+    TrainingOptions training;
+    training.viewpoints = ViewpointOptions::Hemisphere();
     return std::make_shared<TemplateDb>(
-        TrainTemplateDb(chosen, Camera::KinectV1(), TrainingOptions(), HashingOptions()));
+        TrainTemplateDb(chosen, Camera::KinectV1(), training, HashingOptions()));
   }
   static std::shared_ptr<TemplateDb> FullDb() {
     if (!db_) db_ = Train({kTPipe, kConnector, kBracket});

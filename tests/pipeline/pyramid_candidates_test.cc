@@ -24,6 +24,7 @@ class PyramidCandidates : public ::testing::Test {
       if (m.id == kBracket) model_ = std::make_unique<ObjectModel>(std::move(m));
     // A coarse hashing DB: the detector needs one for the objects, camera and options.
     TrainingOptions training;
+    training.viewpoints = ViewpointOptions::Hemisphere();
     training.viewpoints.azimuth_step = training.viewpoints.elevation_step =
         training.viewpoints.inplane_step = 40 * kDeg;
     db_ = std::make_shared<TemplateDb>(

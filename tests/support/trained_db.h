@@ -15,6 +15,7 @@ namespace cascade::testing {
 inline TrainingOptions CoarseTraining() {
   constexpr double kDeg = M_PI / 180;
   TrainingOptions o;
+  o.viewpoints = ViewpointOptions::Hemisphere();
   o.viewpoints.azimuth_step = 20 * kDeg;
   o.viewpoints.elevation_step = 20 * kDeg;
   o.viewpoints.inplane_step = 20 * kDeg;

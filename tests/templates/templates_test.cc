@@ -16,8 +16,8 @@ namespace {
 
 constexpr double kDeg = M_PI / 180;
 
-TEST(Viewpoints, DefaultGridHas2916) {
-  const ViewpointOptions options;
+TEST(Viewpoints, HemisphereGridHas2916) {
+  const ViewpointOptions options = ViewpointOptions::Hemisphere();
   EXPECT_EQ(NumViewDirections(options), 36 * 9);
   EXPECT_EQ(NumInplaneRotations(options), 9);
   const std::vector<Viewpoint> views = SampleViewpoints(options);
@@ -33,18 +33,115 @@ TEST(Viewpoints, DefaultGridHas2916) {
   EXPECT_NEAR(views[8].inplane, 40 * kDeg, 1e-12);
 }
 
+// The default covers every pose: 476 evenly spread directions over the whole sphere (both
+// poles' caps included) times 36 in-plane rotations, -180 once and 180 not at all.
+TEST(Viewpoints, DefaultSphereCoversEveryPose) {
+  const ViewpointOptions options;
+  EXPECT_EQ(options.sampler, ViewSampler::kSphere);
+  EXPECT_EQ(NumViewDirections(options), 476);
+  EXPECT_EQ(NumInplaneRotations(options), 36);
+  const std::vector<Viewpoint> views = SampleViewpoints(options);
+  ASSERT_EQ(views.size(), 476u * 36);
+  double max_el = -1, min_el = 1, max_in = -10, min_in = 10;
+  int below = 0;
+  for (const Viewpoint& v : views) {
+    max_el = std::max(max_el, v.elevation);
+    min_el = std::min(min_el, v.elevation);
+    max_in = std::max(max_in, v.inplane);
+    min_in = std::min(min_in, v.inplane);
+    below += v.elevation < 0;
+    EXPECT_NEAR(v.rotation.determinant(), 1.0, 1e-9);
+  }
+  EXPECT_GT(max_el, 85 * kDeg);
+  EXPECT_LT(min_el, -85 * kDeg);
+  EXPECT_NEAR(below, static_cast<int>(views.size()) / 2, 36);
+  EXPECT_NEAR(min_in, -180 * kDeg, 1e-12);
+  EXPECT_NEAR(max_in, 170 * kDeg, 1e-9);
+  // Every rotation lies near a template: median about half the 10 deg step.
+  std::vector<Eigen::Matrix3d> rotations;
+  for (const Viewpoint& v : views) rotations.push_back(v.rotation);
+  const ViewCoverage c = MeasureViewCoverage(rotations, {}, 500, 3);
+  EXPECT_LT(c.median, 5.5 * kDeg);
+  EXPECT_LT(c.max, 8.5 * kDeg);
+  EXPECT_EQ(ParseViewSampler("sphere", "x"), ViewSampler::kSphere);
+  EXPECT_EQ(ParseViewPreset("hemisphere", "x").sampler, ViewSampler::kGrid);
+  EXPECT_THROW(ParseViewPreset("upper", "--views"), InputError);
+}
+
+ObjectModel SymmetricBox(std::vector<Rigid3d> discrete, std::vector<ContinuousSymmetry> cont) {
+  ObjectModel m = testing::MakeTestObject();
+  m.symmetries_discrete = std::move(discrete);
+  m.symmetries_continuous = std::move(cont);
+  m.symmetries = ExpandSymmetries(m.symmetries_discrete, m.symmetries_continuous);
+  return m;
+}
+
+Rigid3d RotZ(double a) {
+  return Rigid3d(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+                 Eigen::Vector3d::Zero());
+}
+
+// Symmetries cut the views: a 2-fold and a 4-fold axis keep about 1/2 and 1/4 of them (plus
+// the half-step margin at the domain's border), and the coverage modulo the symmetries stays
+// that of the full set.
+TEST(Viewpoints, DiscreteSymmetriesKeepAFractionAndTheCoverage) {
+  const ViewpointOptions options;
+  const size_t all = SampleViewpoints(options).size();
+  for (int n : {2, 4}) {
+    std::vector<Rigid3d> group;
+    for (int k = 1; k < n; ++k) group.push_back(RotZ(2 * M_PI * k / n));
+    const ObjectModel m = SymmetricBox(group, {});
+    const std::vector<Viewpoint> views = SampleObjectViewpoints(options, m);
+    EXPECT_GT(views.size(), all / n) << n;
+    EXPECT_LT(views.size(), 1.4 * all / n) << n;
+    std::vector<Eigen::Matrix3d> rotations, symmetries{Eigen::Matrix3d::Identity()};
+    for (const Viewpoint& v : views) rotations.push_back(v.rotation);
+    for (const Rigid3d& s : group) symmetries.push_back(s.rotation);
+    const ViewCoverage c = MeasureViewCoverage(rotations, symmetries, 500, 5);
+    EXPECT_LT(c.median, 5.5 * kDeg) << n;
+    EXPECT_LT(c.max, 8.5 * kDeg) << n;
+  }
+  ViewpointOptions off;
+  off.use_symmetries = false;
+  EXPECT_EQ(SampleObjectViewpoints(off, SymmetricBox({RotZ(M_PI)}, {})).size(), all);
+}
+
+// A continuous symmetry about a tilted axis: one meridian of a sphere aligned to the axis
+// (19 elevations, one in-plane rotation at each pole), the upper half when a discrete
+// symmetry turns the axis over; every rotation still lies near a template modulo the symmetry.
+TEST(Viewpoints, ContinuousSymmetryNeedsOneMeridian) {
+  const ViewpointOptions options;
+  const Eigen::Vector3d axis = Eigen::Vector3d(1, 0, 1).normalized();
+  const ObjectModel m = SymmetricBox({}, {{axis, Eigen::Vector3d::Zero()}});
+  const std::vector<Viewpoint> views = SampleObjectViewpoints(options, m);
+  EXPECT_EQ(views.size(), 17u * 36 + 2);
+  std::vector<Eigen::Matrix3d> rotations, symmetries;
+  for (const Viewpoint& v : views) rotations.push_back(v.rotation);
+  for (int k = 0; k < 360; ++k)
+    symmetries.push_back(Eigen::AngleAxisd(k * kDeg, axis).toRotationMatrix());
+  const ViewCoverage c = MeasureViewCoverage(rotations, symmetries, 300, 7);
+  EXPECT_LT(c.median, 5.5 * kDeg);
+  EXPECT_LT(c.max, 8.5 * kDeg);
+  // The view at elevation 90 deg looks along -axis.
+  EXPECT_NEAR((views.back().rotation.transpose() * Eigen::Vector3d::UnitZ()).dot(-axis), 1.0, 1e-9);
+  const Rigid3d flip(Eigen::AngleAxisd(M_PI, Eigen::Vector3d(1, 0, -1).normalized()).matrix(),
+                     Eigen::Vector3d::Zero());
+  const ObjectModel fuse = SymmetricBox({flip}, {{axis, Eigen::Vector3d::Zero()}});
+  EXPECT_EQ(SampleObjectViewpoints(options, fuse).size(), 9u * 36 + 1);
+}
+
 TEST(Viewpoints, OtherSettings) {
-  ViewpointOptions o;
+  ViewpointOptions o = ViewpointOptions::Hemisphere();
   o.azimuth_step = 30 * kDeg;
   o.elevation_step = 30 * kDeg;
   o.inplane_step = 30 * kDeg;
   EXPECT_EQ(SampleViewpoints(o).size(), 12u * 3 * 3);  // el 0,30,60; in-plane -40,-10,20
-  o.elevation_min = -80 * kDeg;  // full sphere
-  EXPECT_EQ(NumViewDirections(o), 12 * 6);  // el -80,-50,-20,10,40,70
-  ViewpointOptions full;
+  o.elevation_min = -80 * kDeg;                        // full sphere
+  EXPECT_EQ(NumViewDirections(o), 12 * 6);             // el -80,-50,-20,10,40,70
+  ViewpointOptions full = ViewpointOptions::Hemisphere();
   full.elevation_min = -80 * kDeg;
   EXPECT_EQ(SampleViewpoints(full).size(), 36u * 17 * 9);
-  ViewpointOptions no_inplane;
+  ViewpointOptions no_inplane = ViewpointOptions::Hemisphere();
   no_inplane.inplane_min = no_inplane.inplane_max = 0;
   EXPECT_EQ(SampleViewpoints(no_inplane).size(), 324u);
   ViewpointOptions ico;
@@ -65,6 +162,9 @@ TEST(Viewpoints, OtherSettings) {
   EXPECT_THROW(bad.Check(), InputError);
   bad = ViewpointOptions();
   bad.elevation_max = 100 * kDeg;
+  EXPECT_THROW(bad.Check(), InputError);
+  bad = ViewpointOptions();
+  bad.view_step = 0;
   EXPECT_THROW(bad.Check(), InputError);
 }
 
@@ -122,6 +222,7 @@ class TrainedTemplates : public ::testing::Test {
     model_ = new ObjectModel(testing::MakeTestObject());
     renderer_ = new Renderer();
     const int index = renderer_->AddModel(*model_);
+    options_.viewpoints = ViewpointOptions::Hemisphere();
     options_.viewpoints.azimuth_step = 30 * kDeg;
     options_.viewpoints.elevation_step = 30 * kDeg;
     options_.viewpoints.inplane_step = 30 * kDeg;
@@ -219,8 +320,8 @@ TEST_F(TrainedTemplates, FeaturePointsInMaskOnContourAndSpread) {
       double best = 1e9;
       for (size_t i = 0; i < features.size(); ++i) {
         for (size_t j = i + 1; j < features.size(); ++j) {
-          best = std::min(best, std::hypot(features[i].x - features[j].x,
-                                           features[i].y - features[j].y));
+          best = std::min(best,
+                          std::hypot(features[i].x - features[j].x, features[i].y - features[j].y));
         }
       }
       return best;
@@ -315,12 +416,14 @@ namespace cascade {
 namespace {
 
 TEST(TemplatesLmo, ApeTemplatesFitAndHaveAllFeatures) {
-  const std::filesystem::path models = std::filesystem::path(CASCADE_SHARED_DATA_DIR) / "lmo/models";
+  const std::filesystem::path models =
+      std::filesystem::path(CASCADE_SHARED_DATA_DIR) / "lmo/models";
   if (!std::filesystem::exists(models)) GTEST_SKIP() << "LM-O models not found at " << models;
   const std::vector<ObjectModel> ape = LoadObjectModels(models, {1});
   Renderer renderer;
   const int index = renderer.AddModel(ape[0]);
   TrainingOptions options;
+  options.viewpoints = ViewpointOptions::Hemisphere();
   options.viewpoints.azimuth_step = 45 * kDeg;
   options.viewpoints.elevation_step = 40 * kDeg;
   options.viewpoints.inplane_min = options.viewpoints.inplane_max = 0;

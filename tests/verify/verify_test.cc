@@ -141,6 +141,7 @@ class VerifyScene : public ::testing::Test {
     renderer_ = std::make_unique<Renderer>();
     renderer_->AddModel(*model_);
     TrainingOptions o;
+    o.viewpoints = ViewpointOptions::Hemisphere();
     o.viewpoints.azimuth_step = 90.0 * M_PI / 180;
     o.viewpoints.elevation_min = 30.0 * M_PI / 180;
     o.viewpoints.elevation_max = 60.0 * M_PI / 180;
