@@ -113,8 +113,8 @@ cv::Scalar DetectionColor(int i) {
 struct Row {
   std::string config, frame;
   bool icbin = false;
-  int icbin_scene = 0;     // 1 or 2 on IC-BIN frames
-  bool cat_only = false;   // only the cat's detections are scored (lm_cat0, 8 objects)
+  int icbin_scene = 0;    // 1 or 2 on IC-BIN frames
+  bool cat_only = false;  // only the cat's detections are scored (lm_cat0, 8 objects)
   int detections = 0, true_detections = 0, false_detections = 0;
   int cat_detections = 0;  // lm_cat0: detections of the cat
   double cat_add = -1;     // lm_cat0: ADD of the matched cat detection (else of the best one)
@@ -162,8 +162,7 @@ std::string CsvRow(const Row& r) {
                 r.false_detections, r.cat_only ? "cat" : "all", s.features_ms, s.prefilter_ms,
                 s.hashing_ms, s.verify_ms, s.nms_ms, s.refine_ms, s.total_ms, s.windows,
                 s.after_prefilter, s.after_depth_gate, s.candidates, s.verified, s.after_nms,
-                PassRate(s), CandidatesPerWindow(s),
-                add);
+                PassRate(s), CandidatesPerWindow(s), add);
   return buf;
 }
 
@@ -175,10 +174,12 @@ int main(int argc, char** argv) {
   uint64_t seed = 1;
   bool quiet = false;
   std::string refine_text = "pso";
-  CLI::App app{"Real-data benchmark: the detector on real RGB-D frames, 8 LM-O objects and the cat."};
+  CLI::App app{
+      "Real-data benchmark: the detector on real RGB-D frames, 8 LM-O objects and the cat."};
   bench::ShowDefaults(&app);
-  app.add_option("--data", data_dir,
-                 "folder of frame folders (default: ../shared/data/real or ../../shared/data/real)");
+  app.add_option(
+      "--data", data_dir,
+      "folder of frame folders (default: ../shared/data/real or ../../shared/data/real)");
   app.add_option("--models", models_dir,
                  "LM-O models folder (default: ../shared/data/lmo/models or "
                  "../../shared/data/lmo/models)");
@@ -221,12 +222,13 @@ int main(int argc, char** argv) {
     camera.Check(fs::exists(camera_file) ? camera_file.string() : "Kinect v1 camera");
 
     const std::vector<ObjectModel> models = LoadObjectModels(models_dir, kLmoIds);
-    CASCADE_INPUT_CHECK(models.size() == kLmoIds.size(),
-                        models_dir.string() << ": expected the 8 LM-O objects");
+    CASCADE_INPUT_CHECK(models.size() == kLmoIds.size(), models_dir.string()
+                                                             << ": expected the 8 LM-O objects");
 
     fs::create_directories(cache);
     auto load_or_train = [&](const std::vector<int>& ids) {
-      std::string name = "real";
+      std::string name =
+          training.viewpoints.sampler == ViewSampler::kSphere ? "real_sphere" : "real_views";
       for (int id : ids) name += "_" + std::to_string(id);
       const fs::path path = cache / (name + ".tdb");
       if (fs::exists(path)) {
@@ -343,8 +345,8 @@ int main(int argc, char** argv) {
                 AddError(cat_eval, d.initial_cam_from_model, cat_gt->cam_from_model);
             r.cat_score = d.score;
             r.cat_rt = RotationTranslationError(cat_eval, d.cam_from_model, cat_gt->cam_from_model);
-            r.cat_rt_initial =
-                RotationTranslationError(cat_eval, d.initial_cam_from_model, cat_gt->cam_from_model);
+            r.cat_rt_initial = RotationTranslationError(cat_eval, d.initial_cam_from_model,
+                                                        cat_gt->cam_from_model);
             if (d.refine) {
               char buf[128];
               std::snprintf(buf, sizeof(buf), "%s after %d generations, objective %.3f -> %.3f",
@@ -390,16 +392,18 @@ int main(int argc, char** argv) {
     }
 
     // The table.
-    std::printf("bench_real: %zu frames from %s, %d threads, refine %s, seed %llu\n",
-                frames.size(), data_dir.c_str(), threads, ToString(options.refine).c_str(),
+    std::printf("bench_real: %zu frames from %s, %d threads, refine %s, seed %llu\n", frames.size(),
+                data_dir.c_str(), threads, ToString(options.refine).c_str(),
                 static_cast<unsigned long long>(seed));
     for (size_t c = 0; c < configs.size(); ++c)
       std::printf("  %-5s %zu templates of object(s)%s\n", configs[c].name.c_str(),
-                  templates_per_config[c], [&] {
+                  templates_per_config[c],
+                  [&] {
                     std::string s;
                     for (int id : configs[c].ids) s += " " + std::to_string(id);
                     return s;
-                  }().c_str());
+                  }()
+                      .c_str());
     std::printf("  templates trained for fx %.2f fy %.2f; frames scaled by their focal ratio\n\n",
                 camera.fx(), camera.fy());
     PrintHeader();
@@ -433,12 +437,13 @@ int main(int argc, char** argv) {
           cat_row = &r;
         }
       }
-      std::printf("%-5s IC-BIN false detections/frame: scene 1 %.2f (%d frames), scene 2 %.2f (%d "
-                  "frames), all %.2f; time %.0f ms/frame (IC-BIN %.0f)\n",
-                  config.name.c_str(), n1 ? static_cast<double>(f1) / n1 : 0.0, n1,
-                  n2 ? static_cast<double>(f2) / n2 : 0.0, n2,
-                  icbin_n ? static_cast<double>(f1 + f2) / icbin_n : 0.0,
-                  frames_n ? total_ms / frames_n : 0.0, icbin_n ? icbin_ms / icbin_n : 0.0);
+      std::printf(
+          "%-5s IC-BIN false detections/frame: scene 1 %.2f (%d frames), scene 2 %.2f (%d "
+          "frames), all %.2f; time %.0f ms/frame (IC-BIN %.0f)\n",
+          config.name.c_str(), n1 ? static_cast<double>(f1) / n1 : 0.0, n1,
+          n2 ? static_cast<double>(f2) / n2 : 0.0, n2,
+          icbin_n ? static_cast<double>(f1 + f2) / icbin_n : 0.0,
+          frames_n ? total_ms / frames_n : 0.0, icbin_n ? icbin_ms / icbin_n : 0.0);
       if (!icbin_per_object.empty()) {
         std::printf("%-5s IC-BIN false detections per object (all frames):", "");
         for (const auto& [id, n] : icbin_per_object) std::printf(" obj %d: %d", id, n);

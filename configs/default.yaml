@@ -46,7 +46,7 @@ hashing:                       # hashing/tables.h HashingOptions, vote.h VoteOpt
   saturation_bits: 0.001       # joint-entropy gain below which a new table group starts
   seed: 1
   min_votes: 3                 # v (paper: 3)
-  max_candidates: 100          # N (paper: 100)
+  max_candidates: 20           # N (paper: 100; 20 with the full-pose DB, see docs/DECISIONS.md)
   entry_depth_margin: 3.0      # mm, multi-entry (training, stored in the DB): a template whose
                                # relative depth is this close to a depth-bin boundary is entered
                                # in both bins (0 = the paper's one bin per table)
@@ -57,8 +57,8 @@ hashing:                       # hashing/tables.h HashingOptions, vote.h VoteOpt
                                # probe both bins; 0 when the DB's entry_normal_margin_deg is not
   depth_probe_margin: 0        # mm, multi-probe for relative depths; 0 when entry_depth_margin
                                # is not
-  max_bin_fraction: 0.005      # a probed bin holding more than this fraction of all templates
-                               # (and more than 16) does not vote (not in the paper; 1 = off)
+  max_bin_fraction: 0.002      # a probed bin holding more than this fraction of all templates
+  min_capped_bin: 100          # (and more than this many) does not vote (not in the paper; 1 = off)
   votes_per_table: 0.07        # a template in n tables needs max(v, round(0.07 n)) votes
                                # (not in the paper; 0 = the fixed v)
   depth_gate: 1.0              # window votes for an object only if its central depth is within

@@ -85,7 +85,10 @@ void RunDemo(const DemoFlags& f) {
   CASCADE_INPUT_CHECK(f.frames >= 1, "--frames: give at least 1 frame, got " << f.frames);
   // --config sets the training, hashing, detection, sensor-noise and evaluation options; the
   // demo's scene layout below is fixed.
+  // The demo's scenes are upright (LINEMOD-like): it trains the hemisphere of views unless a
+  // config's training.viewpoints says otherwise.
   TrainingOptions training;
+  training.viewpoints = ViewpointOptions::Hemisphere();
   HashingOptions hashing;
   DetectorOptions options;
   SynthOptions from_file;
@@ -141,7 +144,8 @@ void RunDemo(const DemoFlags& f) {
       synth_options.num_scenes, synth_options.num_scenes == 1 ? "" : "s", f.objects.c_str(),
       dataset.c_str(), timer.ElapsedMs() / 1000);
 
-  // 2. Templates of the parts (the paper's 2,916 views each).
+  // 2. Templates of the parts (the hemisphere: the paper's 2,916 views each, fewer for the
+  // symmetric ones).
   timer.Restart();
   std::vector<ObjectModel> models = LoadObjectModels(dataset / "models", ids);
   for (ObjectModel& m : models) m.name = names[m.id];

@@ -16,6 +16,8 @@ void VoteOptions::Check() const {
   CASCADE_INPUT_CHECK(
       max_bin_fraction > 0 && max_bin_fraction <= 1,
       "hashing.max_bin_fraction must be in (0, 1] (got " << max_bin_fraction << ")");
+  CASCADE_INPUT_CHECK(min_capped_bin >= 0,
+                      "hashing.min_capped_bin must be >= 0 (got " << min_capped_bin << ")");
   CASCADE_INPUT_CHECK(votes_per_table >= 0 && votes_per_table <= 1,
                       "hashing.votes_per_table must be in [0, 1] (got " << votes_per_table << ")");
   CASCADE_INPUT_CHECK(normal_probe_margin >= 0 && normal_probe_margin < M_PI / 8,
@@ -53,11 +55,11 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
   s.touched.clear();
   const int depth_bins = tables.depth_bins();
   const float margin = static_cast<float>(options.depth_probe_margin);
-  const size_t max_bin =
-      options.max_bin_fraction >= 1.0
-          ? tables.num_templates()
-          : std::max<size_t>(kMinCappedBin, static_cast<size_t>(options.max_bin_fraction *
-                                                                tables.num_templates()));
+  const size_t max_bin = options.max_bin_fraction >= 1.0
+                             ? tables.num_templates()
+                             : std::max<size_t>(static_cast<size_t>(options.min_capped_bin),
+                                                static_cast<size_t>(options.max_bin_fraction *
+                                                                    tables.num_templates()));
   const std::pair<uint32_t, uint32_t>* ranges =
       filter != nullptr && filter->num_ranges > 0 ? filter->ranges : nullptr;
   const int num_ranges = ranges ? filter->num_ranges : 0;

@@ -14,9 +14,10 @@
 namespace cascade {
 
 struct VoteOptions {
-  // At least `min_votes` votes (v), at most `max_candidates` (N) per window (paper: 3 and 100).
+  // At least `min_votes` votes (v), at most `max_candidates` (N) per window (paper: 3 and 100;
+  // 20 here, see docs/DECISIONS.md).
   int min_votes = 3;
-  int max_candidates = 100;
+  int max_candidates = 20;
   // Multi-probe voting (not in the paper): scene normals within normal_probe_margin (rad) of a
   // normal-bin boundary also probe the neighbouring bin (the scene's GridSample::alt_normal_bin),
   // relative depths within depth_probe_margin (mm) of a depth-bin boundary the neighbouring depth
@@ -27,9 +28,10 @@ struct VoteOptions {
   double depth_probe_margin = 0.0;   // mm
   // Uninformative bins (not in the paper): a probed bin that holds more than this fraction of all
   // templates is skipped. Its key is one that many views share, so its votes are mostly chance
-  // agreements, and it costs the most to count. Bins of up to kMinCappedBin templates always vote
-  // (in a small DB every bin is informative). 1 = off (the paper).
-  double max_bin_fraction = 0.005;
+  // agreements, and it costs the most to count. Bins of up to min_capped_bin templates always
+  // vote (in a small DB every bin is informative). 1 = off (the paper).
+  double max_bin_fraction = 0.002;
+  int min_capped_bin = 100;
   // Vote threshold per template (not in the paper): a template entered in n of the tables needs
   // max(min_votes, round(votes_per_table * n)) votes. Templates differ widely in n (a thin part's
   // views are valid in few triplets, a bulky one's in most), and the chance agreements a wrong
@@ -53,7 +55,6 @@ struct VoteOptions {
 // votes from one table.
 void CheckProbeMargins(const VoteOptions& vote, const HashingOptions& trained);
 
-constexpr size_t kMinCappedBin = 16;  // see VoteOptions::max_bin_fraction
 // Vote scans bins of at most this many ids for an allowed id range and searches longer ones.
 constexpr ptrdiff_t kScanBin = 32;
 

@@ -137,6 +137,7 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   hashing.GetDegrees("normal_probe_margin_deg", &o->vote.normal_probe_margin);
   hashing.Get("depth_probe_margin", &o->vote.depth_probe_margin);
   hashing.Get("max_bin_fraction", &o->vote.max_bin_fraction);
+  hashing.Get("min_capped_bin", &o->vote.min_capped_bin);
   hashing.Get("votes_per_table", &o->vote.votes_per_table);
   hashing.Get("depth_gate", &o->vote.depth_gate);
   const ConfigSection verify = config.Section("verify");

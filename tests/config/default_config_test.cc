@@ -120,6 +120,11 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_NEAR(t.viewpoints.azimuth_step, t0.viewpoints.azimuth_step, 1e-12);
   EXPECT_NEAR(t.viewpoints.inplane_min, t0.viewpoints.inplane_min, 1e-12);
   EXPECT_NEAR(t.viewpoints.elevation_max, t0.viewpoints.elevation_max, 1e-12);
+  EXPECT_NEAR(t.viewpoints.elevation_min, t0.viewpoints.elevation_min, 1e-12);
+  EXPECT_NEAR(t.viewpoints.inplane_max, t0.viewpoints.inplane_max, 1e-12);
+  EXPECT_NEAR(t.viewpoints.view_step, t0.viewpoints.view_step, 1e-12);
+  EXPECT_EQ(t.viewpoints.sampler, t0.viewpoints.sampler);
+  EXPECT_EQ(t.viewpoints.use_symmetries, t0.viewpoints.use_symmetries);
   EXPECT_EQ(t.normals.radius, t0.normals.radius);
   EXPECT_EQ(t.gradients.blur_size, t0.gradients.blur_size);
   EXPECT_DOUBLE_EQ(t.gradients.magnitude_threshold, t0.gradients.magnitude_threshold);
@@ -127,6 +132,8 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_EQ(h.num_tables, h0.num_tables);
   EXPECT_EQ(h.num_candidates, h0.num_candidates);
   EXPECT_DOUBLE_EQ(h.entry_depth_margin, h0.entry_depth_margin);
+  EXPECT_EQ(h.min_tables_per_template, h0.min_tables_per_template);
+  EXPECT_EQ(h.max_coverage_tables, h0.max_coverage_tables);
   const DetectorOptions d0;
   EXPECT_DOUBLE_EQ(d.scales.factor, d0.scales.factor);
   EXPECT_EQ(d.scales.min_step, d0.scales.min_step);
@@ -141,6 +148,10 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_NEAR(d.vote.normal_probe_margin, d0.vote.normal_probe_margin, 1e-12);
   EXPECT_DOUBLE_EQ(d.vote.depth_probe_margin, d0.vote.depth_probe_margin);
   EXPECT_DOUBLE_EQ(d.vote.max_bin_fraction, d0.vote.max_bin_fraction);
+  EXPECT_EQ(d.vote.min_capped_bin, d0.vote.min_capped_bin);
+  EXPECT_EQ(d.hypotheses.per_place, d0.hypotheses.per_place);
+  EXPECT_NEAR(d.hypotheses.min_rotation, d0.hypotheses.min_rotation, 1e-12);
+  EXPECT_DOUBLE_EQ(d.hypotheses.stop_score, d0.hypotheses.stop_score);
   EXPECT_DOUBLE_EQ(d.vote.depth_gate, d0.vote.depth_gate);
   EXPECT_DOUBLE_EQ(d.vote.votes_per_table, d0.vote.votes_per_table);
   EXPECT_EQ(d.pyramid_levels, d0.pyramid_levels);
@@ -200,7 +211,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_NO_THROW(e.Check());
 }
 
-TEST(DefaultConfig, FastConfigLoadsAndOnlyLowersTheCandidates) {
+TEST(DefaultConfig, FastConfigLoadsAndOnlyTrainsTheHemisphere) {
   const Config config = Config::Load(CASCADE_FAST_CONFIG);
   TrainingOptions t;
   HashingOptions h;
@@ -210,7 +221,10 @@ TEST(DefaultConfig, FastConfigLoadsAndOnlyLowersTheCandidates) {
   Apply(config, &t, &h, &d, &s, &e);
   EXPECT_NO_THROW(config.CheckAllKeysUsed());
   EXPECT_NO_THROW(d.Check());
-  EXPECT_EQ(d.vote.max_candidates, 25);
+  EXPECT_EQ(t.viewpoints.sampler, ViewSampler::kGrid);
+  EXPECT_DOUBLE_EQ(t.viewpoints.elevation_min, ViewpointOptions::Hemisphere().elevation_min);
+  EXPECT_DOUBLE_EQ(t.viewpoints.inplane_max, ViewpointOptions::Hemisphere().inplane_max);
+  EXPECT_EQ(d.vote.max_candidates, DetectorOptions().vote.max_candidates);
   EXPECT_EQ(d.vote.min_votes, DetectorOptions().vote.min_votes);
 }
 
@@ -271,7 +285,7 @@ TEST(DefaultConfig, EveryStageIsBoundInOnePlace) {
   EXPECT_EQ(o.eval.km.size(), 2u);
   EXPECT_TRUE(o.pyramid.features.edges == EdgeMode::kThick);
   EXPECT_EQ(o.pyramid.search.num_levels, 2);
-  EXPECT_EQ(o.hashing.num_tables, 50);     // trained
+  EXPECT_EQ(o.hashing.num_tables, 50);      // trained
   EXPECT_EQ(o.detector.vote.min_votes, 4);  // detection time, same section
   EXPECT_EQ(o.detector.pso.swarm.particles, 8);
   EXPECT_EQ(o.detector.pso.polish.rounds, 2);

@@ -406,9 +406,9 @@ TEST_F(TrainedDb, VoteRespectsMinVotesAndMaxCandidates) {
   EXPECT_TRUE(Vote(db_->tables, empty, vote).empty());
 }
 
-// Bins that hold more than max_bin_fraction of the templates (and more than kMinCappedBin) do
+// Bins that hold more than max_bin_fraction of the templates (and more than min_capped_bin) do
 // not vote. Three tables over the same triplet, 100 templates; the grid's key holds templates
-// 0-39 in table 0, 0-9 in table 1 and 50-65 (kMinCappedBin of them) in table 2.
+// 0-39 in table 0, 0-9 in table 1 and 50-65 (min_capped_bin = 16 of them) in table 2.
 TEST(Hashing, LargeBinsDoNotVote) {
   constexpr int kDepthBins = 5;
   std::vector<GridSample> grid(144);
@@ -423,7 +423,8 @@ TEST(Hashing, LargeBinsDoNotVote) {
     std::iota(v.begin(), v.end(), first);
     return v;
   };
-  const std::vector<std::vector<uint32_t>> bins = {ids(0, 40), ids(0, 10), ids(50, kMinCappedBin)};
+  constexpr int kFloor = 16;
+  const std::vector<std::vector<uint32_t>> bins = {ids(0, 40), ids(0, 10), ids(50, kFloor)};
   for (int k = 0; k < 3; ++k) {
     HashTable& h = tables[k];
     h.spec.points = {0, 5, 77};
@@ -440,6 +441,7 @@ TEST(Hashing, LargeBinsDoNotVote) {
   VoteOptions vote;
   vote.depth_probe_margin = 0;
   vote.min_votes = 1;
+  vote.min_capped_bin = kFloor;
   auto votes = [&](double fraction) {
     vote.max_bin_fraction = fraction;
     std::vector<int> out(100, 0);
@@ -454,10 +456,10 @@ TEST(Hashing, LargeBinsDoNotVote) {
   EXPECT_EQ(capped[0], 1);
   EXPECT_EQ(capped[20], 0);
   EXPECT_EQ(capped[50], 1);
-  const std::vector<int> floor = votes(0.01);  // 1 template, raised to kMinCappedBin
+  const std::vector<int> floor = votes(0.01);  // 1 template, raised to min_capped_bin
   EXPECT_EQ(floor[0], 1);
   EXPECT_EQ(floor[20], 0);
-  EXPECT_EQ(floor[50], 1) << "a bin of kMinCappedBin templates always votes";
+  EXPECT_EQ(floor[50], 1) << "a bin of min_capped_bin templates always votes";
   vote.max_bin_fraction = 0;
   EXPECT_THROW(vote.Check(), InputError);
 }
