@@ -441,6 +441,7 @@ TEST(Hashing, LargeBinsDoNotVote) {
   VoteOptions vote;
   vote.depth_probe_margin = 0;
   vote.min_votes = 1;
+  vote.max_candidates = 100;
   vote.min_capped_bin = kFloor;
   auto votes = [&](double fraction) {
     vote.max_bin_fraction = fraction;

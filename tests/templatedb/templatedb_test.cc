@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <Eigen/Geometry>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -42,6 +43,33 @@ class DbFile : public testing::TrainedDb {
     return "";
   }
 };
+
+// The objects' symmetries and the viewpoint and reachability settings survive the file.
+TEST_F(DbFile, SymmetriesAndViewSettingsRoundTrip) {
+  TemplateDb db = *db_;
+  db.objects[0].symmetries_discrete = {
+      Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix()};
+  db.objects[0].symmetry_axes = {Eigen::Vector3d(0, 0.6, 0.8)};
+  db.training.viewpoints.view_step = 0.2;
+  db.training.viewpoints.use_symmetries = false;
+  db.hashing.min_tables_per_template = 7;
+  const fs::path path = Path("symmetries.tdb");
+  SaveTemplateDb(path, db);
+  const TemplateDb loaded = LoadTemplateDb(path, /*with_masks=*/false);
+  ASSERT_EQ(loaded.objects[0].symmetries_discrete.size(), 1u);
+  EXPECT_TRUE(loaded.objects[0].symmetries_discrete[0].isApprox(
+      db.objects[0].symmetries_discrete[0], 1e-12));
+  ASSERT_EQ(loaded.objects[0].symmetry_axes.size(), 1u);
+  EXPECT_TRUE(loaded.objects[0].symmetry_axes[0].isApprox(db.objects[0].symmetry_axes[0]));
+  EXPECT_EQ(loaded.training.viewpoints.view_step, 0.2);
+  EXPECT_FALSE(loaded.training.viewpoints.use_symmetries);
+  EXPECT_EQ(loaded.hashing.min_tables_per_template, 7);
+  EXPECT_FALSE(TrainedWith(loaded, db_->training, db_->hashing));
+  // Discrete x continuous (1 deg steps): 2 x 360 rotations, the identity first.
+  const std::vector<Eigen::Matrix3d> all = SymmetryRotations(loaded.objects[0]);
+  ASSERT_EQ(all.size(), 720u);
+  EXPECT_TRUE(all[0].isApprox(Eigen::Matrix3d::Identity()));
+}
 
 TEST_F(DbFile, RoundTripIsIdentical) {
   const fs::path path = Path("roundtrip.tdb");
@@ -151,16 +179,16 @@ TEST_F(DbFile, DamagedFilesAreRefusedWithTheirOwnMessage) {
 
 // A DB of format version 2 (which stored the voting fields) is refused with the version message,
 // before its payload is read.
-TEST_F(DbFile, Version2IsRefused) {
-  const fs::path path = Path("version2.tdb");
+TEST_F(DbFile, Version3IsRefused) {
+  const fs::path path = Path("version3.tdb");
   SaveTemplateDb(path, *db_);
   std::string bytes = Read(path);
-  ASSERT_EQ(kTemplateDbVersion, 3u);
-  const uint32_t two = 2;
-  std::memcpy(&bytes[8], &two, 4);
+  ASSERT_EQ(kTemplateDbVersion, 4u);
+  const uint32_t three = 3;
+  std::memcpy(&bytes[8], &three, 4);
   Write(path, bytes);
   const std::string e = LoadError(path);
-  EXPECT_NE(e.find(path.string() + ": template DB format version 2, this build reads version 3; "
+  EXPECT_NE(e.find(path.string() + ": template DB format version 3, this build reads version 4; "
                                    "retrain it with `cascade train`"),
             std::string::npos)
       << e;
