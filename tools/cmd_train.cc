@@ -118,7 +118,12 @@ void RunTrain(const TrainFlags& f) {
     for (const ObjectEntry& o : db.objects) {
       std::printf("  obj %2d: %u templates, diameter %.1f mm, Z_t %.1f mm, min depth edges %d%s\n",
                   o.obj_id, o.num_templates, o.diameter, o.z_t, o.min_depth_edge_count,
-                  o.symmetric ? " (symmetric)" : "");
+                  !o.symmetric  ? ""
+                  : o.views_cut ? " (symmetric: views cut)"
+                  : db.training.viewpoints.use_symmetries
+                      ? " (declared symmetric, but it looks different under the symmetry: every "
+                        "view trained)"
+                      : " (symmetric; use_symmetries off)");
     }
     std::printf("  hashing: %s\n", report.hashing.Summary().c_str());
     std::printf(

@@ -314,6 +314,7 @@ void SaveTemplateDb(const fs::path& path, const TemplateDb& db) {
     for (const Eigen::Matrix3d& m : o.symmetries_discrete) w.Matrix3(m);
     w.Pod<uint32_t>(static_cast<uint32_t>(o.symmetry_axes.size()));
     for (const Eigen::Vector3d& a : o.symmetry_axes) w.Vector3(a);
+    w.Pod<uint8_t>(o.views_cut ? 1 : 0);
     w.Pod<uint32_t>(o.first_template);
     w.Pod<uint32_t>(o.num_templates);
     w.Pod<int32_t>(o.min_depth_edge_count);
@@ -360,6 +361,7 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
     const uint32_t num_axes = r.Pod<uint32_t>();
     if (num_axes > 3) r.Fail("continuous symmetry count out of range");
     for (uint32_t k = 0; k < num_axes; ++k) o.symmetry_axes.push_back(r.Vector3());
+    o.views_cut = r.Pod<uint8_t>() != 0;
     o.first_template = r.Pod<uint32_t>();
     o.num_templates = r.Pod<uint32_t>();
     o.min_depth_edge_count = r.Pod<int32_t>();

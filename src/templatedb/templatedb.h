@@ -38,6 +38,7 @@ struct ObjectEntry {
   bool symmetric = false;
   std::vector<Eigen::Matrix3d> symmetries_discrete;  // rotations as declared (no identity)
   std::vector<Eigen::Vector3d> symmetry_axes;        // continuous symmetries' axes, model frame
+  bool views_cut = false;       // its views were cut by the symmetries (TrainingTimes::views_cut)
   uint32_t first_template = 0;  // templates [first, first + count) in TemplateDb::templates
   uint32_t num_templates = 0;
   int min_depth_edge_count = 0;

@@ -41,6 +41,7 @@ TemplateDb TrainTemplateDb(const std::vector<ObjectModel>& models, const Camera&
     e.bounding_radius = BoundingRadius(m);
     e.center = m.box.Center();
     e.symmetric = m.IsSymmetric();
+    e.views_cut = times.views_cut;
     for (const Rigid3d& s : m.symmetries_discrete) e.symmetries_discrete.push_back(s.rotation);
     for (const ContinuousSymmetry& c : m.symmetries_continuous) {
       e.symmetry_axes.push_back(c.axis.normalized());

@@ -1,5 +1,6 @@
 #include "templates/templates.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -24,9 +25,8 @@ struct Candidate {
 // `min_spacing`.
 std::vector<int> SelectSpread(std::vector<Candidate> candidates, int cols, int rows, int count,
                               double min_spacing, double shrink) {
-  std::stable_sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
-    return a.score > b.score;
-  });
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
   std::vector<int> best;
   if (candidates.empty() || count <= 0) return best;
   double spacing = std::max(min_spacing, std::sqrt(static_cast<double>(candidates.size()) / count));
@@ -61,18 +61,18 @@ void TrainingOptions::Check() const {
   viewpoints.Check();
   normals.Check();
   gradients.Check();
-  CASCADE_INPUT_CHECK(template_size >= 16 && template_size <= 1024,
-                      "training.template_size must be in [16, 1024] px (got " << template_size
-                                                                              << ")");
+  CASCADE_INPUT_CHECK(
+      template_size >= 16 && template_size <= 1024,
+      "training.template_size must be in [16, 1024] px (got " << template_size << ")");
   CASCADE_INPUT_CHECK(grid_size >= 2 && grid_size <= template_size,
                       "training.grid_size must be in [2, template_size] (got " << grid_size << ")");
   CASCADE_INPUT_CHECK(num_normal_features >= 1 && num_normal_features <= 10000,
                       "training.num_normal_features must be in [1, 10000]");
   CASCADE_INPUT_CHECK(num_gradient_features >= 1 && num_gradient_features <= 10000,
                       "training.num_gradient_features must be in [1, 10000]");
-  CASCADE_INPUT_CHECK(min_feature_spacing >= 1.0,
-                      "training.min_feature_spacing must be >= 1 px (got " << min_feature_spacing
-                                                                            << ")");
+  CASCADE_INPUT_CHECK(
+      min_feature_spacing >= 1.0,
+      "training.min_feature_spacing must be >= 1 px (got " << min_feature_spacing << ")");
   CASCADE_INPUT_CHECK(spacing_shrink > 0.0 && spacing_shrink < 1.0,
                       "training.spacing_shrink must be in (0, 1)");
   CASCADE_INPUT_CHECK(normal_min_edge_distance >= 0,
@@ -185,8 +185,7 @@ std::vector<NormalFeature> SelectNormalFeatures(const cv::Mat& depth, const cv::
       for (int dy = -1; dy <= 1 && same; ++dy) {
         for (int dx = -1; dx <= 1 && same; ++dx) {
           const int yy = y + dy, xx = x + dx;
-          if (yy < 0 || xx < 0 || yy >= rows || xx >= cols ||
-              nbins.at<uint8_t>(yy, xx) != b[x]) {
+          if (yy < 0 || xx < 0 || yy >= rows || xx >= cols || nbins.at<uint8_t>(yy, xx) != b[x]) {
             same = false;
           }
         }
@@ -301,6 +300,55 @@ void ExtractTemplateFeatures(const TemplateImage& image, const Camera& crop_came
   out->grid = SampleTemplateGrid(depth, mask, normals, nbins, options.grid_size);
 }
 
+bool LooksSymmetric(const ObjectModel& model, const Renderer& renderer, int render_model,
+                    const Camera& camera, const std::vector<Rigid3d>& poses) {
+  constexpr double kSymmetryMinIoU = 0.945, kSymmetryMaxColor = 25.0;
+  std::vector<Rigid3d> symmetries = model.symmetries_discrete;
+  for (const ContinuousSymmetry& c : model.symmetries_continuous) {
+    for (const double a : {0.5 * M_PI, M_PI, 1.5 * M_PI}) {
+      const Eigen::Matrix3d r = Eigen::AngleAxisd(a, c.axis.normalized()).toRotationMatrix();
+      symmetries.push_back(Rigid3d(r, c.offset - r * c.offset));
+    }
+  }
+  if (symmetries.empty() || poses.empty()) return true;
+  std::vector<Rigid3d> all;
+  for (const Rigid3d& p : poses) {
+    all.push_back(p);
+    for (const Rigid3d& s : symmetries) all.push_back(p * s);
+  }
+  RenderOptions options;
+  options.outputs = kRenderMask | kRenderColor;
+  const std::vector<Rendering> r =
+      renderer.RenderBatch(render_model, all, camera, RenderRegion::Full(), options);
+  const size_t per = symmetries.size() + 1;
+  double iou_sum = 0, diff_sum = 0;
+  int pairs = 0;
+  for (size_t p = 0; p < poses.size(); ++p) {
+    const Rendering& a = r[p * per];
+    for (size_t k = 1; k < per; ++k) {
+      const Rendering& b = r[p * per + k];
+      long both = 0, either = 0;
+      double diff = 0;
+      for (int y = 0; y < a.mask.rows; ++y) {
+        for (int x = 0; x < a.mask.cols; ++x) {
+          const bool in_a = a.mask.at<uint8_t>(y, x) != 0, in_b = b.mask.at<uint8_t>(y, x) != 0;
+          either += in_a || in_b;
+          if (!(in_a && in_b)) continue;
+          ++both;
+          const cv::Vec3b ca = a.color.at<cv::Vec3b>(y, x), cb = b.color.at<cv::Vec3b>(y, x);
+          for (int c = 0; c < 3; ++c) diff += std::abs(static_cast<int>(ca[c]) - cb[c]) / 3.0;
+        }
+      }
+      if (either == 0 || both == 0) continue;
+      iou_sum += static_cast<double>(both) / either;
+      diff_sum += diff / both;
+      ++pairs;
+    }
+  }
+  return pairs == 0 ||
+         (iou_sum / pairs >= kSymmetryMinIoU && diff_sum / pairs <= kSymmetryMaxColor);
+}
+
 std::vector<Template> TrainObjectTemplates(const ObjectModel& model, const Renderer& renderer,
                                            int render_model, const Camera& camera,
                                            const TrainingOptions& options, double theta_e,
@@ -308,10 +356,25 @@ std::vector<Template> TrainObjectTemplates(const ObjectModel& model, const Rende
                                            TrainingTimes* times) {
   options.Check();
   CASCADE_INPUT_CHECK(theta_e > 0, "training: the depth-edge threshold must be > 0 mm");
-  const std::vector<Viewpoint> views = SampleObjectViewpoints(options.viewpoints, model);
-  const double z_t = TrainingDistance(model, camera, options.template_size, views);
+  std::vector<Viewpoint> views = SampleObjectViewpoints(options.viewpoints, model);
+  double z_t = TrainingDistance(model, camera, options.template_size, views);
   cv::Point offset;
   const Camera crop = TemplateCamera(camera, options.template_size, &offset);
+  bool views_cut = model.IsSymmetric() && options.viewpoints.use_symmetries;
+  if (views_cut) {
+    // A declared symmetry that the object's colours break would lose the views it cut.
+    const std::vector<Viewpoint> all = SampleViewpoints(options.viewpoints);
+    std::vector<Rigid3d> probes;
+    for (size_t i = 0; i < all.size(); i += std::max<size_t>(1, all.size() / 8)) {
+      probes.push_back(TemplatePose(model, all[i], z_t));
+    }
+    if (!LooksSymmetric(model, renderer, render_model, crop, probes)) {
+      views = all;
+      z_t = TrainingDistance(model, camera, options.template_size, views);
+      views_cut = false;
+    }
+  }
+  if (times) times->views_cut = views_cut;
   RenderOptions render_options;
   render_options.outputs = kRenderDepth | kRenderMask | kRenderColor;
 

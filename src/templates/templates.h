@@ -247,7 +247,21 @@ Camera TemplateCamera(const Camera& camera, int template_size, cv::Point* offset
 struct TrainingTimes {
   double render_ms = 0.0;
   double features_ms = 0.0;
+  // Whether the object's declared symmetries cut its views (ViewpointOptions::use_symmetries
+  // and LooksSymmetric); false for an asymmetric object.
+  bool views_cut = false;
 };
+
+// Whether the object looks the same under its declared symmetries: rendered (colour and mask) at
+// `poses` and at each pose times each symmetry (the discrete ones, and turns of 90, 180 and 270
+// deg about each continuous axis), the pairs' masks overlap by at least 0.945 (IoU) and their
+// colours differ by at most 25 (absolute BGR difference, 0-255, on the common pixels), both
+// averaged over the pairs.
+// Declared symmetries are geometric (BOP's models_info.json is written for the pose error); a
+// label or a coloured part breaks them for a detector that matches colour, and views cut by them
+// are then missed.
+bool LooksSymmetric(const ObjectModel& model, const Renderer& renderer, int render_model,
+                    const Camera& camera, const std::vector<Rigid3d>& poses);
 
 // Renders and extracts all templates of one object (model index `render_model` in
 // `renderer`). Parallel with OpenMP. `progress` (if set) is called with the number of

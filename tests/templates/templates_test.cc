@@ -130,6 +130,51 @@ TEST(Viewpoints, ContinuousSymmetryNeedsOneMeridian) {
   EXPECT_EQ(SampleObjectViewpoints(options, fuse).size(), 9u * 36 + 1);
 }
 
+// The appearance check of declared symmetries: a centred box under a half turn about z looks the
+// same; painted in two colours, or the asymmetric test blocks, it does not, and training then
+// keeps every view.
+TEST(Viewpoints, DeclaredSymmetriesAreCheckedOnRenders) {
+  auto box = [](bool two_colours) {
+    ObjectModel m;
+    m.id = 3;
+    testing::AddBox(m.mesh, {-40, -25, -15}, {0, 25, 15}, {0.7f, 0.7f, 0.7f});
+    testing::AddBox(
+        m.mesh, {0, -25, -15}, {40, 25, 15},
+        two_colours ? Eigen::Vector3f(0.9f, 0.1f, 0.1f) : Eigen::Vector3f(0.7f, 0.7f, 0.7f));
+    m.symmetries_discrete = {RotZ(M_PI)};
+    m.ComputeGeometry();
+    return m;
+  };
+  ObjectModel blocks = testing::MakeTestObject();
+  blocks.symmetries_discrete = {RotZ(M_PI)};
+  blocks.ComputeGeometry();
+  const ObjectModel plain = box(false), painted = box(true);
+  Renderer renderer;
+  const int plain_index = renderer.AddModel(plain), painted_index = renderer.AddModel(painted),
+            blocks_index = renderer.AddModel(blocks);
+  const Camera camera = TemplateCamera(Camera::KinectV1(), 108, nullptr);
+  std::vector<Rigid3d> poses;
+  for (const Viewpoint& v : SampleViewpoints(ViewpointOptions()))
+    if (poses.size() < 6 && v.inplane == 0) poses.push_back(TemplatePose(plain, v, 700));
+  EXPECT_TRUE(LooksSymmetric(plain, renderer, plain_index, camera, poses));
+  EXPECT_FALSE(LooksSymmetric(painted, renderer, painted_index, camera, poses));
+  EXPECT_FALSE(LooksSymmetric(blocks, renderer, blocks_index, camera, poses));
+  TrainingOptions options;
+  options.viewpoints.view_step = options.viewpoints.inplane_step = 40 * kDeg;
+  TrainingTimes times;
+  const size_t all = SampleViewpoints(options.viewpoints).size();
+  EXPECT_LT(TrainObjectTemplates(plain, renderer, plain_index, Camera::KinectV1(), options, 20, {},
+                                 &times)
+                .size(),
+            all);
+  EXPECT_TRUE(times.views_cut);
+  EXPECT_EQ(TrainObjectTemplates(painted, renderer, painted_index, Camera::KinectV1(), options, 20,
+                                 {}, &times)
+                .size(),
+            all);
+  EXPECT_FALSE(times.views_cut);
+}
+
 TEST(Viewpoints, OtherSettings) {
   ViewpointOptions o = ViewpointOptions::Hemisphere();
   o.azimuth_step = 30 * kDeg;
