@@ -13,8 +13,8 @@
 
 #include "core/errors.h"
 #include "core/progress.h"
-#include "templatedb/templatedb.h"
 #include "pipeline/pipeline.h"
+#include "templatedb/templatedb.h"
 
 namespace cascade {
 
@@ -309,9 +309,12 @@ std::set<ImageKey> PrepareOutputs(const BatchOptions& options, BatchSummary* sum
   summary->recognition_md = options.out / "recognition.md";
   summary->plot_png = options.out / "recognition_vs_km.png";
   summary->report_md = options.out / "report.md";
+  summary->detections_csv = options.out / "detections.csv";
+  summary->precision_recall_png = options.out / "precision_recall.png";
 
   std::set<ImageKey> done;
-  const fs::path* files[] = {&summary->results_csv, &summary->errors_csv, &summary->timing_csv};
+  const fs::path* files[] = {&summary->results_csv, &summary->errors_csv, &summary->timing_csv,
+                             &summary->detections_csv};
   if (options.resume && fs::exists(summary->timing_csv, ec)) {
     done = DoneImages(summary->timing_csv);
     for (const fs::path* p : files) CutToDoneImages(*p, done);
@@ -392,6 +395,7 @@ void RunImages(const BatchOptions& options, const std::vector<ImageJob>& jobs,
     const ImageResult r = runner.Run(*job, detector, options.eval);
     AppendResultsCsv(summary->results_csv, r.estimates);
     AppendErrorsCsv(summary->errors_csv, r.evaluation.targets, options.eval.vsd_taus);
+    AppendScoredCsv(summary->detections_csv, r.evaluation.scored);
     AppendTimingCsv(summary->timing_csv, {r.record});
     ++summary->images_run;
     recall.Add(r.evaluation.targets, km);
@@ -410,7 +414,8 @@ void RunImages(const BatchOptions& options, const std::vector<ImageJob>& jobs,
 // Step 5: aggregates over every image in the files (this run and the resumed ones)
 
 struct Aggregates {
-  std::vector<TargetRecord> rows;  // every target instance of errors.csv
+  std::vector<TargetRecord> rows;       // every target instance of errors.csv
+  std::vector<ScoredDetection> scored;  // every detection of detections.csv
   int ok_images = 0;
   double n_ok = 1;    // max(1, ok_images), the divisor of the means
   ImageRecord total;  // times and window counts summed over the images that did not fail
@@ -422,6 +427,7 @@ Aggregates AggregateOutputs(const EvalOptions& eval, BatchSummary* summary) {
   std::error_code ec;
   if (fs::exists(summary->errors_csv, ec)) a.rows = ReadErrorsCsv(summary->errors_csv);
   if (fs::exists(summary->timing_csv, ec)) images = ReadTimingCsv(summary->timing_csv);
+  if (fs::exists(summary->detections_csv, ec)) a.scored = ReadScoredCsv(summary->detections_csv);
   summary->images = static_cast<int>(images.size());
   summary->recognition = ComputeRecognition(a.rows, eval.km);
   summary->bop = ComputeBopScores(a.rows, eval);
@@ -621,7 +627,7 @@ std::string ReportHead(const ReportInput& in, const BatchSummary& summary) {
         Fixed(options.eval.false_positive_km, 2) +
         " x diameter (pose error) of an instance of its object not already "
         "taken by a "
-        "better-scoring detection.\n\n";
+        "better-scoring detection.\n\n![precision vs recall](precision_recall.png)\n\n";
   return md;
 }
 
@@ -669,6 +675,9 @@ std::string ReportTail(const ReportInput& in, const BatchSummary& summary) {
       "[recognition.md](recognition.md): recognition "
       "rate per object and k_m\n";
   md += "- [recognition_vs_km.png](recognition_vs_km.png): the plot above\n";
+  md +=
+      "- [detections.csv](detections.csv), [precision_recall.png](precision_recall.png): every "
+      "detection's score and whether it is true, and the precision-recall curve of the score\n";
   md +=
       "- [timing.csv](timing.csv): per image, stage counts and times, "
       "detections, false "
@@ -722,6 +731,13 @@ BatchSummary RunBatchEvaluation(const BatchOptions& options, std::shared_ptr<con
         RunLoadedObjectsStudy(options, {db, models, detector_options}, choice, plan.jobs, runner);
 
   const std::string table_md = WriteRecognitionTables(summary, options.eval.km_highlight, names);
+  const bool final_score =
+      detector_options.final_verify.enabled && detector_options.refine != RefineMode::kNone;
+  WriteImage(
+      summary.precision_recall_png,
+      DrawPrecisionRecallPlot(
+          PrecisionRecall(aggregates.scored, static_cast<int>(aggregates.rows.size())),
+          final_score ? detector_options.final_verify.min_score : detector_options.min_score));
   const ReportInput report{options,           detector_options, *db,     choice.objects,
                            plan.targets_name, aggregates,       table_md};
   WriteTextAtomic(summary.report_md, ReportHead(report, summary) + ReportTail(report, summary));

@@ -77,7 +77,6 @@ struct EvalOptions {
   void Check() const;
 };
 
-
 // --------------------------------------------------------------------------------------- Pose
 // errors
 
@@ -188,8 +187,19 @@ struct TargetRecord {
   std::string failure;                  // why the image could not be evaluated
 };
 
+// One output detection of an image, judged as a true or a false positive (within
+// false_positive_km x diameter of an instance of its object not taken by a better one).
+struct ScoredDetection {
+  int scene_id = 0;
+  int im_id = 0;
+  int obj_id = 0;
+  double score = 0.0;
+  bool true_positive = false;
+};
+
 struct ImageEvaluation {
   std::vector<TargetRecord> targets;
+  std::vector<ScoredDetection> scored;  // every estimate, best first
   int detections = 0;
   int true_positives = 0;
   int false_positives = 0;
@@ -265,7 +275,24 @@ std::vector<TargetRecord> ReadErrorsCsv(const std::filesystem::path& path);
 void AppendTimingCsv(const std::filesystem::path& path, const std::vector<ImageRecord>& rows);
 std::vector<ImageRecord> ReadTimingCsv(const std::filesystem::path& path);
 
+// detections.csv: scene_id,im_id,obj_id,score,true_positive (0/1); Append writes the header when
+// the file is new and flushes.
+void AppendScoredCsv(const std::filesystem::path& path, const std::vector<ScoredDetection>& rows);
+std::vector<ScoredDetection> ReadScoredCsv(const std::filesystem::path& path);
+
 // --------------------------------------------------------------------------------------- Reports
+
+// The precision-recall curve of the detections' scores: one point per distinct score, highest
+// first (precision = true / all detections at or above it, recall = true / `instances`).
+struct PrecisionRecallPoint {
+  double threshold = 0.0;
+  double precision = 0.0;
+  double recall = 0.0;
+};
+std::vector<PrecisionRecallPoint> PrecisionRecall(std::vector<ScoredDetection> detections,
+                                                  int instances);
+// The curve as a PNG: recall on x, precision on y, the detector's threshold `threshold` marked.
+cv::Mat DrawPrecisionRecallPlot(const std::vector<PrecisionRecallPoint>& curve, double threshold);
 
 // recognition.csv: obj_id (0 = average of objects, -1 = pooled), targets, one column per k_m (rate
 // in %).

@@ -35,7 +35,6 @@ void EvalOptions::Check() const {
                       "eval.false_positive_km must be > 0, got " << false_positive_km);
 }
 
-
 // ---------------------------------------------------------------------------------------
 // Closest-point grid
 

@@ -263,4 +263,35 @@ std::vector<ImageRecord> ReadTimingCsv(const fs::path& path) {
   return out;
 }
 
+constexpr const char* kScoredHeader = "scene_id,im_id,obj_id,score,true_positive\n";
+
+void AppendScoredCsv(const fs::path& path, const std::vector<ScoredDetection>& rows) {
+  std::string text;
+  char score[32];
+  for (const ScoredDetection& r : rows) {
+    std::snprintf(score, sizeof(score), "%.6f", r.score);
+    text += std::to_string(r.scene_id) + "," + std::to_string(r.im_id) + "," +
+            std::to_string(r.obj_id) + "," + score + "," + (r.true_positive ? "1" : "0") + "\n";
+  }
+  AppendText(path, kScoredHeader, text);
+}
+
+std::vector<ScoredDetection> ReadScoredCsv(const fs::path& path) {
+  const CsvTable t = CsvTable::Read(path);
+  std::vector<ScoredDetection> out;
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    ScoredDetection r;
+    r.scene_id = static_cast<int>(t.Int(i, "scene_id"));
+    r.im_id = static_cast<int>(t.Int(i, "im_id"));
+    r.obj_id = static_cast<int>(t.Int(i, "obj_id"));
+    r.score = t.Double(i, "score");
+    const long long tp = t.Int(i, "true_positive");
+    CASCADE_INPUT_CHECK(tp == 0 || tp == 1, t.Where(i, "true_positive")
+                                                << ": expected 0 or 1, got " << tp);
+    r.true_positive = tp == 1;
+    out.push_back(r);
+  }
+  return out;
+}
+
 }  // namespace cascade

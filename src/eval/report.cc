@@ -1,4 +1,5 @@
 // Recognition tables (CSV, Markdown) and the recognition-rate-versus-k_m plot.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
@@ -173,6 +174,70 @@ cv::Mat DrawRecognitionPlot(const RecognitionTable& table,
     legend(label, kColors[i % 10], 2, false);
   }
   if (!table.km.empty()) legend("average", black, 3, true);
+  return img;
+}
+
+std::vector<PrecisionRecallPoint> PrecisionRecall(std::vector<ScoredDetection> detections,
+                                                  int instances) {
+  std::stable_sort(
+      detections.begin(), detections.end(),
+      [](const ScoredDetection& a, const ScoredDetection& b) { return a.score > b.score; });
+  std::vector<PrecisionRecallPoint> curve;
+  int all = 0, good = 0;
+  for (size_t i = 0; i < detections.size(); ++i) {
+    ++all;
+    good += detections[i].true_positive;
+    // One point per distinct score: after the last detection of that score.
+    if (i + 1 < detections.size() && detections[i + 1].score == detections[i].score) continue;
+    curve.push_back({detections[i].score, static_cast<double>(good) / all,
+                     instances > 0 ? std::min(1.0, static_cast<double>(good) / instances) : 0.0});
+  }
+  return curve;
+}
+
+cv::Mat DrawPrecisionRecallPlot(const std::vector<PrecisionRecallPoint>& curve, double threshold) {
+  const int width = 700, height = 600, left = 80, right = 30, top = 50, bottom = 70;
+  cv::Mat img(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
+  const int pw = width - left - right, ph = height - top - bottom;
+  const auto px = [&](double recall, double precision) {
+    return cv::Point2d(left + recall * pw, top + (1.0 - precision) * ph);
+  };
+  const cv::Scalar black(0, 0, 0), grey(215, 215, 215), blue(180, 119, 31), red(40, 39, 214);
+  const int font = cv::FONT_HERSHEY_SIMPLEX;
+  for (int i = 0; i <= 10; ++i) {
+    const double v = i / 10.0;
+    cv::line(img, px(0, v), px(1, v), grey, 1, cv::LINE_AA);
+    cv::line(img, px(v, 0), px(v, 1), grey, 1, cv::LINE_AA);
+    const std::string label = std::to_string(i * 10);
+    int base = 0;
+    const cv::Size s = cv::getTextSize(label, font, 0.45, 1, &base);
+    cv::putText(img, label,
+                cv::Point(left - 8 - s.width, static_cast<int>(px(0, v).y) + s.height / 2), font,
+                0.45, black, 1, cv::LINE_AA);
+    cv::putText(img, label,
+                cv::Point(static_cast<int>(px(v, 0).x) - s.width / 2,
+                          static_cast<int>(px(v, 0).y) + s.height + 8),
+                font, 0.45, black, 1, cv::LINE_AA);
+  }
+  cv::rectangle(img, cv::Point(left, top), cv::Point(left + pw, top + ph), black, 1);
+  cv::putText(img, "recall [%] (true detections / target instances)",
+              cv::Point(left + pw / 2 - 190, height - 20), font, 0.55, black, 1, cv::LINE_AA);
+  cv::putText(img, "precision [%]", cv::Point(8, top - 12), font, 0.5, black, 1, cv::LINE_AA);
+  cv::putText(img, "Precision vs recall of the output score", cv::Point(left, 32), font, 0.7, black,
+              2, cv::LINE_AA);
+  for (size_t i = 0; i + 1 < curve.size(); ++i) {
+    cv::line(img, px(curve[i].recall, curve[i].precision),
+             px(curve[i + 1].recall, curve[i + 1].precision), blue, 2, cv::LINE_AA);
+  }
+  // The operating point: the lowest score still output, i.e. the whole curve's end.
+  if (!curve.empty()) {
+    const PrecisionRecallPoint& p = curve.back();
+    cv::circle(img, px(p.recall, p.precision), 6, red, cv::FILLED, cv::LINE_AA);
+    char label[96];
+    std::snprintf(label, sizeof(label), "threshold %.2f: precision %.1f %%, recall %.1f %%",
+                  threshold, 100 * p.precision, 100 * p.recall);
+    cv::putText(img, label, cv::Point(left + 10, top + ph - 12), font, 0.5, red, 1, cv::LINE_AA);
+  }
   return img;
 }
 

@@ -66,6 +66,7 @@ ImageEvaluation EvaluateImage(const std::vector<Target>& targets, const std::vec
     for (size_t i : order) {
       const PoseEstimate& e = estimates[i];
       ++out.detections;
+      out.scored.push_back({e.scene_id, e.im_id, e.obj_id, e.score, false});
       const EvalModel* model = models.Find(e.obj_id);
       int best_g = -1;
       double best = kNoError;
@@ -83,6 +84,7 @@ ImageEvaluation EvaluateImage(const std::vector<Target>& targets, const std::vec
         if (best_g >= 0 && best < options.false_positive_km * model->diameter()) {
           used[best_g] = true;
           ++out.true_positives;
+          out.scored.back().true_positive = true;
           continue;
         }
       }

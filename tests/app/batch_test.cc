@@ -92,9 +92,9 @@ TEST(EvalBatch, CommandWritesEveryOutputWithPlausibleRecall) {
                               " --loaded-objects 1,2 --loaded-objects-images 2");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("recognition rate at k_m = 0.10"), std::string::npos) << r.output;
-  for (const char* name :
-       {"cascade_dataset-test.csv", "errors.csv", "recognition.csv", "recognition.md",
-        "recognition_vs_km.png", "timing.csv", "report.md", "loaded_objects.csv"})
+  for (const char* name : {"cascade_dataset-test.csv", "errors.csv", "recognition.csv",
+                           "recognition.md", "recognition_vs_km.png", "timing.csv", "report.md",
+                           "loaded_objects.csv", "detections.csv", "precision_recall.png"})
     EXPECT_TRUE(fs::exists(out / name)) << name;
 
   // The results read back through the project's BOP reader, with one time per image.
@@ -108,6 +108,7 @@ TEST(EvalBatch, CommandWritesEveryOutputWithPlausibleRecall) {
     detections += im.detections;
   }
   EXPECT_EQ(static_cast<int>(results.size()), detections);
+  EXPECT_EQ(static_cast<int>(ReadScoredCsv(out / "detections.csv").size()), detections);
   for (const PoseEstimate& e : results) EXPECT_GT(e.time_s, 0);
 
   // 2 objects x 4 images; coarse templates find about half of them (measured 4-6 of 8).
@@ -124,7 +125,8 @@ TEST(EvalBatch, CommandWritesEveryOutputWithPlausibleRecall) {
   std::ifstream report(out / "report.md");
   std::stringstream text;
   text << report.rdbuf();
-  for (const char* link : {"(errors.csv)", "(recognition_vs_km.png)", "(timing.csv)", "AR"})
+  for (const char* link :
+       {"(errors.csv)", "(recognition_vs_km.png)", "(timing.csv)", "(precision_recall.png)", "AR"})
     EXPECT_NE(text.str().find(link), std::string::npos) << link;
 }
 

@@ -1,6 +1,7 @@
 // Pose errors, matching, recognition-rate arithmetic, BOP recalls and the CSV files of the
 // evaluation, on the embedded default parts and hand-made tables.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <filesystem>
@@ -239,6 +240,38 @@ TEST(Matching, ImageWithTwoInstancesAndFalseDetections) {
   EXPECT_EQ(r.detections, 4);
   EXPECT_EQ(r.true_positives, 2);
   EXPECT_EQ(r.false_positives, 2);
+  // The same judgement per detection, best first, for the precision-recall curve.
+  ASSERT_EQ(r.scored.size(), 4u);
+  const bool truth[] = {false, true, false, true};
+  const double scores[] = {0.99, 0.95, 0.90, 0.85};
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(r.scored[i].true_positive, truth[i]) << i;
+    EXPECT_DOUBLE_EQ(r.scored[i].score, scores[i]) << i;
+  }
+  // 2 instances: precision 0/1, 1/2, 1/3, 2/4; recall 0, 0.5, 0.5, 1.
+  const std::vector<PrecisionRecallPoint> pr = PrecisionRecall(r.scored, 2);
+  ASSERT_EQ(pr.size(), 4u);
+  EXPECT_DOUBLE_EQ(pr[0].precision, 0.0);
+  EXPECT_DOUBLE_EQ(pr[1].precision, 0.5);
+  EXPECT_DOUBLE_EQ(pr[1].recall, 0.5);
+  EXPECT_NEAR(pr[2].precision, 1.0 / 3, 1e-12);
+  EXPECT_DOUBLE_EQ(pr[3].recall, 1.0);
+  EXPECT_DOUBLE_EQ(pr[3].threshold, 0.85);
+  const cv::Mat plot = DrawPrecisionRecallPlot(pr, 0.85);
+  EXPECT_FALSE(plot.empty());
+  // Round trip through detections.csv.
+  const fs::path csv =
+      fs::temp_directory_path() / ("cascade_scored_" + std::to_string(getpid()) + ".csv");
+  fs::remove(csv);
+  AppendScoredCsv(csv, r.scored);
+  const std::vector<ScoredDetection> back = ReadScoredCsv(csv);
+  ASSERT_EQ(back.size(), 4u);
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(back[i].true_positive, r.scored[i].true_positive);
+    EXPECT_NEAR(back[i].score, r.scored[i].score, 1e-6);
+    EXPECT_EQ(back[i].obj_id, r.scored[i].obj_id);
+  }
+  fs::remove(csv);
 }
 
 std::vector<TargetRecord> HandMadeTable() {
