@@ -149,9 +149,7 @@ void RunDemo(const DemoFlags& f) {
   timer.Restart();
   std::vector<ObjectModel> models = LoadObjectModels(dataset / "models", ids);
   for (ObjectModel& m : models) m.name = names[m.id];
-  size_t views = 0;
-  for (const ObjectModel& m : models)
-    views += SampleObjectViewpoints(training.viewpoints, m).size();
+  const size_t views = CountTrainingViews(models, synth_options.camera, training);
   std::shared_ptr<const TemplateDb> db;
   {
     ProgressBar bar("train", views, !f.common.quiet);

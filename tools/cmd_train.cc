@@ -69,10 +69,7 @@ void RunTrain(const TrainFlags& f) {
   const std::vector<ObjectModel> models =
       LoadObjectModels(f.models, ParseIdList(f.objects, "--objects"));
   CASCADE_INPUT_CHECK(!models.empty(), f.models << ": no objects to train");
-  size_t total_views = 0;
-  for (const ObjectModel& m : models) {
-    total_views += SampleObjectViewpoints(training.viewpoints, m).size();
-  }
+  const size_t total_views = CountTrainingViews(models, camera, training);
   if (!f.common.quiet) {
     std::printf(
         "train: %zu objects, %zu viewpoints (%s, %zu per object before symmetries), camera fx "

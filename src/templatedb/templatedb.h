@@ -80,6 +80,11 @@ struct TrainReport {
   HashingStats hashing;
 };
 
+// The number of templates TrainTemplateDb will render for these models (TrainingViews of each):
+// the total of a progress bar.
+size_t CountTrainingViews(const std::vector<ObjectModel>& models, const Camera& camera,
+                          const TrainingOptions& training);
+
 // Trains templates of every model (rendered for `camera`) and builds the hash tables over
 // all of them. theta_e = training.depth_edge_fraction * smallest diameter. `progress` gets
 // the number of templates finished (total: models x viewpoints).

@@ -68,6 +68,20 @@ TemplateDb TrainTemplateDb(const std::vector<ObjectModel>& models, const Camera&
   return db;
 }
 
+size_t CountTrainingViews(const std::vector<ObjectModel>& models, const Camera& camera,
+                          const TrainingOptions& training) {
+  Renderer renderer;
+  size_t total = 0;
+  for (const ObjectModel& m : models) {
+    if (!m.IsSymmetric() || !training.viewpoints.use_symmetries) {
+      total += SampleViewpoints(training.viewpoints).size();
+      continue;
+    }
+    total += TrainingViews(m, renderer, renderer.AddModel(m), camera, training).size();
+  }
+  return total;
+}
+
 std::vector<Eigen::Matrix3d> SymmetryRotations(const ObjectEntry& object, double continuous_step) {
   std::vector<Eigen::Matrix3d> discrete{Eigen::Matrix3d::Identity()};
   for (const Eigen::Matrix3d& m : object.symmetries_discrete) discrete.push_back(m);

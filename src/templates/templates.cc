@@ -349,6 +349,29 @@ bool LooksSymmetric(const ObjectModel& model, const Renderer& renderer, int rend
          (iou_sum / pairs >= kSymmetryMinIoU && diff_sum / pairs <= kSymmetryMaxColor);
 }
 
+std::vector<Viewpoint> TrainingViews(const ObjectModel& model, const Renderer& renderer,
+                                     int render_model, const Camera& camera,
+                                     const TrainingOptions& options, bool* views_cut) {
+  std::vector<Viewpoint> views = SampleObjectViewpoints(options.viewpoints, model);
+  bool cut = model.IsSymmetric() && options.viewpoints.use_symmetries;
+  if (cut) {
+    // A declared symmetry that the object's looks break would lose the views it cut.
+    const std::vector<Viewpoint> all = SampleViewpoints(options.viewpoints);
+    const double z_t = TrainingDistance(model, camera, options.template_size, views);
+    const Camera crop = TemplateCamera(camera, options.template_size, nullptr);
+    std::vector<Rigid3d> probes;
+    for (size_t i = 0; i < all.size(); i += std::max<size_t>(1, all.size() / 8)) {
+      probes.push_back(TemplatePose(model, all[i], z_t));
+    }
+    if (!LooksSymmetric(model, renderer, render_model, crop, probes)) {
+      views = all;
+      cut = false;
+    }
+  }
+  if (views_cut) *views_cut = cut;
+  return views;
+}
+
 std::vector<Template> TrainObjectTemplates(const ObjectModel& model, const Renderer& renderer,
                                            int render_model, const Camera& camera,
                                            const TrainingOptions& options, double theta_e,
@@ -356,24 +379,12 @@ std::vector<Template> TrainObjectTemplates(const ObjectModel& model, const Rende
                                            TrainingTimes* times) {
   options.Check();
   CASCADE_INPUT_CHECK(theta_e > 0, "training: the depth-edge threshold must be > 0 mm");
-  std::vector<Viewpoint> views = SampleObjectViewpoints(options.viewpoints, model);
-  double z_t = TrainingDistance(model, camera, options.template_size, views);
+  bool views_cut = false;
+  const std::vector<Viewpoint> views =
+      TrainingViews(model, renderer, render_model, camera, options, &views_cut);
+  const double z_t = TrainingDistance(model, camera, options.template_size, views);
   cv::Point offset;
   const Camera crop = TemplateCamera(camera, options.template_size, &offset);
-  bool views_cut = model.IsSymmetric() && options.viewpoints.use_symmetries;
-  if (views_cut) {
-    // A declared symmetry that the object's colours break would lose the views it cut.
-    const std::vector<Viewpoint> all = SampleViewpoints(options.viewpoints);
-    std::vector<Rigid3d> probes;
-    for (size_t i = 0; i < all.size(); i += std::max<size_t>(1, all.size() / 8)) {
-      probes.push_back(TemplatePose(model, all[i], z_t));
-    }
-    if (!LooksSymmetric(model, renderer, render_model, crop, probes)) {
-      views = all;
-      z_t = TrainingDistance(model, camera, options.template_size, views);
-      views_cut = false;
-    }
-  }
   if (times) times->views_cut = views_cut;
   RenderOptions render_options;
   render_options.outputs = kRenderDepth | kRenderMask | kRenderColor;

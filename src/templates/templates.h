@@ -262,6 +262,13 @@ struct TrainingTimes {
 // are then missed.
 bool LooksSymmetric(const ObjectModel& model, const Renderer& renderer, int render_model,
                     const Camera& camera, const std::vector<Rigid3d>& poses);
+// The views an object is trained from: SampleObjectViewpoints, or every view of
+// SampleViewpoints when the object does not look the same under its declared symmetries
+// (LooksSymmetric on 8 of them, rendered for `camera`'s template crop). `views_cut`: whether the
+// symmetries cut them.
+std::vector<Viewpoint> TrainingViews(const ObjectModel& model, const Renderer& renderer,
+                                     int render_model, const Camera& camera,
+                                     const TrainingOptions& options, bool* views_cut = nullptr);
 
 // Renders and extracts all templates of one object (model index `render_model` in
 // `renderer`). Parallel with OpenMP. `progress` (if set) is called with the number of

@@ -179,6 +179,36 @@ TEST_F(DbFile, DamagedFilesAreRefusedWithTheirOwnMessage) {
 
 // A DB of format version 2 (which stored the voting fields) is refused with the version message,
 // before its payload is read.
+// The progress bar's total is what training renders: a declared symmetry that the shape breaks
+// (the test blocks) adds back the views it would have cut, a true one (a centred box) cuts them.
+TEST(CountTrainingViews, IsWhatTrainingRenders) {
+  const Rigid3d half_turn(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+                          Eigen::Vector3d::Zero());
+  ObjectModel blocks = testing::MakeTestObject(1);
+  blocks.symmetries_discrete = {half_turn};
+  blocks.ComputeGeometry();
+  ObjectModel box;
+  box.id = 2;
+  testing::AddBox(box.mesh, {-40, -25, -15}, {40, 25, 15}, {0.7f, 0.7f, 0.7f});
+  box.symmetries_discrete = {half_turn};
+  box.ComputeGeometry();
+  TrainingOptions training;
+  training.viewpoints.view_step = training.viewpoints.inplane_step = 40 * M_PI / 180;
+  const Camera camera = Camera::KinectV1();
+  const size_t all = SampleViewpoints(training.viewpoints).size();
+  const size_t expected = CountTrainingViews({blocks, box}, camera, training);
+  size_t progressed = 0;
+  const TemplateDb db = TrainTemplateDb({blocks, box}, camera, training, HashingOptions(),
+                                        [&](size_t n) { progressed += n; });
+  EXPECT_EQ(db.templates.size(), expected);
+  EXPECT_EQ(progressed, expected);
+  ASSERT_EQ(db.objects.size(), 2u);
+  EXPECT_EQ(db.objects[0].num_templates, all);
+  EXPECT_FALSE(db.objects[0].views_cut);
+  EXPECT_LT(db.objects[1].num_templates, all);
+  EXPECT_TRUE(db.objects[1].views_cut);
+}
+
 TEST_F(DbFile, Version3IsRefused) {
   const fs::path path = Path("version3.tdb");
   SaveTemplateDb(path, *db_);
