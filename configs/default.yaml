@@ -212,6 +212,7 @@ synth:                         # synth/synth.h SynthOptions (cascade synth)
   camera_elevation_min_deg: 20.0
   camera_elevation_max_deg: 80.0
   camera_roll_max_deg: 15.0
+  principal_point_jitter_px: 0   # a camera per image: principal point moved within +-px per frame
   look_at_jitter_mm: 20.0
   light_cone_deg: 60.0
   light_min: 0.55

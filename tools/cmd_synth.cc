@@ -23,6 +23,8 @@ struct SynthFlags {
   int frames = 10;
   double occlusion = 0.5;
   bool upright = false;
+  double camera_jitter = 0;
+  int instances = 1;
   CommonFlags common;
   bool seed_given = false;
 };
@@ -50,6 +52,8 @@ void RunSynth(const SynthFlags& f, const CLI::App& sub) {
     CASCADE_INPUT_CHECK(o.camera.width > 0 && o.camera.height > 0,
                         f.camera << ": width and height are required for synthesis");
   }
+  if (given("--camera-jitter")) o.principal_point_jitter_px = f.camera_jitter;
+  if (given("--instances")) o.instances_per_target = f.instances;
   if (given("--noise") && f.noise == "off") o.noise = NoiseOptions::Off();
   if (given("--noise") && f.noise == "on") o.noise.enabled = true;
   o.progress = !f.common.quiet;
@@ -83,7 +87,15 @@ CASCADE_REGISTER_COMMAND(synth, 40) {
                 "targets stand on their model -z face (model +z up), as in LINEMOD scenes; "
                 "default: any face of their box down");
   sub->add_option("--camera", flags->camera,
-                  "camera.json with intrinsics and size (default: Kinect v1, 640x480)");
+                  "camera.json with intrinsics, size and depth_scale (default: Kinect v1, "
+                  "640x480, depth_scale 1)");
+  sub->add_option("--camera-jitter", flags->camera_jitter,
+                  "a camera per image: each frame's principal point moves within +-PX, written "
+                  "to scene_camera.json (as T-LESS's crops; default 0)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--instances", flags->instances,
+                  "instances of each target object per scene (1-20, default 1)")
+      ->check(CLI::Range(1, 20));
   AddCommonFlags(sub, &flags->common);
   sub->callback([flags, sub] { RunSynth(*flags, *sub); });
 }

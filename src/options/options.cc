@@ -249,6 +249,7 @@ void BindSynth(const Config& config, SynthOptions* o) {
   s.Get("camera_elevation_min_deg", &o->camera_elevation_min_deg);
   s.Get("camera_elevation_max_deg", &o->camera_elevation_max_deg);
   s.Get("camera_roll_max_deg", &o->camera_roll_max_deg);
+  s.Get("principal_point_jitter_px", &o->principal_point_jitter_px);
   s.Get("look_at_jitter_mm", &o->look_at_jitter_mm);
   s.Get("light_cone_deg", &o->light_cone_deg);
   s.Get("light_min", &o->light_min);

@@ -33,7 +33,13 @@ constexpr double kCoarseMargin = 0.03;     // extra visible fraction asked of th
 constexpr double kPlaneHalfSize = 3000.0;  // mm
 
 // Seeds of the independent random streams.
-enum Stream : uint64_t { kSceneStream = 1, kFrameStream = 2, kDepthStream = 3, kRgbStream = 4 };
+enum Stream : uint64_t {
+  kSceneStream = 1,
+  kFrameStream = 2,
+  kDepthStream = 3,
+  kRgbStream = 4,
+  kCameraStream = 5
+};
 
 // Camera of an image three times as large with the original in its centre.
 Camera EnlargedCamera(const Camera& c) {
@@ -299,6 +305,10 @@ void SynthOptions::Check() const {
                       "synth.num_scenes must be in [1, 999999], got " << num_scenes);
   CASCADE_INPUT_CHECK(frames_per_scene >= 1 && frames_per_scene <= 999999,
                       "synth.frames_per_scene must be in [1, 999999], got " << frames_per_scene);
+  CASCADE_INPUT_CHECK(principal_point_jitter_px >= 0 &&
+                          principal_point_jitter_px <= 0.25 * std::min(camera.width, camera.height),
+                      "synth.principal_point_jitter_px must be in [0, a quarter of the image], got "
+                          << principal_point_jitter_px);
   CASCADE_INPUT_CHECK(targets_per_scene >= 1,
                       "synth.targets_per_scene must be >= 1, got " << targets_per_scene);
   CASCADE_INPUT_CHECK(
@@ -456,9 +466,8 @@ SynthScene Synthesizer::MakeScene(int scene_id) {
   std::vector<double> radius(items.size());
   double area = 0;
   for (size_t i = 0; i < items.size(); ++i) {
-    items[i].object.world_from_model =
-        RestingPose(*items[i].mesh, items[i].box, o.upright && items[i].object.target, rng,
-                    &radius[i]);
+    items[i].object.world_from_model = RestingPose(
+        *items[i].mesh, items[i].box, o.upright && items[i].object.target, rng, &radius[i]);
     area += (radius[i] + o.object_gap_mm) * (radius[i] + o.object_gap_mm);
   }
   std::vector<int> place(items.size());
@@ -503,7 +512,16 @@ SynthFrame Synthesizer::RenderFrame(const SynthScene& scene, int im_id) const {
   const SynthOptions& o = options_;
   Rng rng(DeriveSeed(o.seed, static_cast<uint64_t>(scene.scene_id),
                      static_cast<uint64_t>(im_id) + 1, kFrameStream));
-  const Camera& camera = o.camera;
+  Camera camera = o.camera;
+  if (o.principal_point_jitter_px > 0) {
+    // Its own stream: the rest of the frame is the same with and without the jitter.
+    Rng camera_rng(DeriveSeed(o.seed, static_cast<uint64_t>(scene.scene_id),
+                              static_cast<uint64_t>(im_id) + 1, kCameraStream));
+    const double j = o.principal_point_jitter_px;
+    const double dx = camera_rng.Uniform(-j, j), dy = camera_rng.Uniform(-j, j);
+    camera = Camera(o.camera.fx(), o.camera.fy(), o.camera.cx() + dx, o.camera.cy() + dy,
+                    o.camera.width, o.camera.height, o.camera.depth_scale);
+  }
   SynthFrame frame;
   frame.scene_id = scene.scene_id;
   frame.im_id = im_id;

@@ -195,6 +195,10 @@ struct SynthOptions {
 
   // Camera on the upper hemisphere looking at the scene centre.
   Camera camera = Camera::KinectV1();
+  // A camera per image: the principal point moves uniformly within +-this (px) per frame, as
+  // in datasets whose images are crops of a larger sensor (T-LESS); written per image to
+  // scene_camera.json. 0: every image has `camera`.
+  double principal_point_jitter_px = 0.0;
   double camera_distance_min_mm = 400.0;
   double camera_distance_max_mm = 1500.0;
   double camera_elevation_min_deg = 20.0;  // above the plane
@@ -308,7 +312,6 @@ class Synthesizer {
   std::vector<AlignedBox> model_boxes_;  // per renderer model
   int plane_model_ = -1;
 };
-
 
 // Writes one frame's images into a BOP scene folder (rgb/, depth/, mask_visib/).
 void WriteSynthFrame(const fs::path& scene_dir, const SynthFrame& frame);

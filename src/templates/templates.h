@@ -182,7 +182,7 @@ struct GridSample {
 
 struct Template {
   int obj_id = 0;
-  int view_index = 0;  // index into SampleObjectViewpoints(options.viewpoints, model)
+  int view_index = 0;  // index into TrainingViews(model, ...)
   Viewpoint view;
   // Pose of the template: object centre at (0, 0, Z_t) in the camera frame.
   Rigid3d cam_from_model;

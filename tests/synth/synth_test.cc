@@ -160,9 +160,13 @@ TEST(DefaultParts, SymmetricPartsRenderIdenticallyUnderDeclaredSymmetries) {
 
 // The dataset reads back through the BOP reader, and the ground-truth poses re-rendered give
 // the written (noiseless) depth on the visible pixels.
+// T-LESS style: depth in 0.1 mm units and a camera per image (the principal point moved within
+// +-6 px per frame); the ground truth renders at each image's own camera onto its depth.
 TEST(Synthesizer, GroundTruthMatchesWrittenNoiselessDepth) {
   SynthOptions o = SmallOptions();
   o.noise = NoiseOptions::Off();
+  o.camera.depth_scale = 0.1;
+  o.principal_point_jitter_px = 6;
   const fs::path dir = OutDir("gt");
   Synthesizer synth(o);
   ASSERT_EQ(synth.WriteDataset(dir), 2);
@@ -183,6 +187,10 @@ TEST(Synthesizer, GroundTruthMatchesWrittenNoiselessDepth) {
     const RgbdFrame frame = dataset.LoadFrame(1, im_id, scene);
     ASSERT_TRUE(frame.HasDepth());
     EXPECT_EQ(frame.camera.width, o.camera.width);
+    EXPECT_DOUBLE_EQ(frame.camera.depth_scale, 0.1);
+    EXPECT_LE(std::abs(frame.camera.cx() - o.camera.cx()), 6.0);
+    EXPECT_LE(std::abs(frame.camera.cy() - o.camera.cy()), 6.0);
+    EXPECT_EQ(frame.camera.fx(), o.camera.fx());
     EXPECT_EQ(gt.size(), 5u);
     const std::vector<GtInfo>& info = scene.gt_info.at(im_id);
     for (size_t g = 0; g < gt.size(); ++g) {
@@ -206,6 +214,7 @@ TEST(Synthesizer, GroundTruthMatchesWrittenNoiselessDepth) {
     }
   }
   EXPECT_EQ(instances, 10);
+  EXPECT_NE(scene.cameras.at(0).cx(), scene.cameras.at(1).cx()) << "one camera per image";
 }
 
 // Every listed target respects the occlusion bound and most instances qualify.
