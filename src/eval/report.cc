@@ -223,8 +223,8 @@ cv::Mat DrawPrecisionRecallPlot(const std::vector<PrecisionRecallPoint>& curve, 
   cv::putText(img, "recall [%] (true detections / target instances)",
               cv::Point(left + pw / 2 - 190, height - 20), font, 0.55, black, 1, cv::LINE_AA);
   cv::putText(img, "precision [%]", cv::Point(8, top - 12), font, 0.5, black, 1, cv::LINE_AA);
-  cv::putText(img, "Precision vs recall of the output score", cv::Point(left, 32), font, 0.7, black,
-              2, cv::LINE_AA);
+  cv::putText(img, "Precision vs recall of the output score", cv::Point(left + 110, 30), font, 0.7,
+              black, 2, cv::LINE_AA);
   for (size_t i = 0; i + 1 < curve.size(); ++i) {
     cv::line(img, px(curve[i].recall, curve[i].precision),
              px(curve[i + 1].recall, curve[i + 1].precision), blue, 2, cv::LINE_AA);
