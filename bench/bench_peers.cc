@@ -5,7 +5,7 @@
 //   bench_peers [--dataset BOP_DIR] [--objects ids] [--out DIR] [--frames N]
 //               [--scaling 1,4,8] [--scaling-frames K] [--methods cascade,cascade-pyramid,...]
 //               [--models DIR] [--cache DIR] [--pyramid-radius MIN,MAX,STEP]
-//               [--pyramid-inplane MIN,MAX,STEP] [--coarse]
+//               [--pyramid-inplane MIN,MAX,STEP] [--coarse] [--views hemisphere|sphere]
 //               [--threads T] [--seed S] [--config FILE] [--no-isolate] [--synth-only]
 //               [--quiet]
 //
@@ -18,7 +18,8 @@
 // frame vs objects loaded). Every (method, n) runs in a child process of its own, so its peak
 // memory is the child's ru_maxrss (training or loading, the frames and the detection);
 // --no-isolate runs in this process and reports the growth of this process's peak instead.
-// --synth-only writes the dataset and prints its path. Outputs in --out: peers.csv, peers.md,
+// The cascade's and LINEMOD's templates cover the hemisphere (the frames are upright) unless
+// --views sphere asks for every pose. --synth-only writes the dataset and prints its path. Outputs in --out: peers.csv, peers.md,
 // scaling.png.
 #include <omp.h>
 #include <spawn.h>
@@ -38,8 +39,8 @@
 
 #include "bench_cli.h"
 #include "core/errors.h"
-#include "options/options.h"
 #include "io/io.h"
+#include "options/options.h"
 #include "peers/peers.h"
 #include "synth/synth.h"
 
@@ -86,7 +87,8 @@ int main(int argc, char** argv) {
   fs::path dataset, out = "peers_out", models_dir = "../shared/data/lmo/models",
                     cache = "bench_cache", config_path, child_result;
   std::string objects_text, scaling_text = "1,4,8", methods_text, child_method,
-                            radius_text = "500,1100,100", inplane_text = "0,0,10";
+                            radius_text = "500,1100,100", inplane_text = "0,0,10",
+                            views_text = "hemisphere";
   int frames = 50, scaling_frames = 10, threads = 2, child_loaded = 0, child_frames = 0;
   uint64_t seed = 1;
   bool coarse = false, isolate = true, quiet = false, synth_only = false;
@@ -104,6 +106,10 @@ int main(int argc, char** argv) {
   app.add_option("--pyramid-radius", radius_text, "pyramid radius grid MIN,MAX,STEP (mm)");
   app.add_option("--pyramid-inplane", inplane_text, "pyramid in-plane grid MIN,MAX,STEP (deg)");
   app.add_flag("--coarse", coarse, "coarse view and pyramid grids (quick runs)");
+  app.add_option("--views", views_text,
+                 "views of the cascade's and LINEMOD's templates: hemisphere (the upright "
+                 "frames' poses) or sphere (every pose)")
+      ->check(CLI::IsMember({"hemisphere", "sphere"}));
   app.add_option("--threads", threads, "OpenMP and OpenCV threads")->check(CLI::PositiveNumber);
   app.add_option("--seed", seed, "seed of the synthetic dataset");
   app.add_option("--config", config_path, "options file (training, hashing, detector)");
@@ -134,14 +140,16 @@ int main(int argc, char** argv) {
     if (models.size() != ids.size()) throw InputError("--objects: unknown id in " + objects_text);
 
     PeerOptions options;
+    options.training.viewpoints = ParseViewPreset(views_text, "--views");
+    if (views_text == "sphere") options.cache_tag = "sphere";
     options.cache = cache;
     options.progress = !quiet;
     if (coarse) {
       ViewpointOptions& v = options.training.viewpoints;
-      v.azimuth_step = v.elevation_step = v.inplane_step = 40 * M_PI / 180;
+      v.view_step = v.azimuth_step = v.elevation_step = v.inplane_step = 40 * M_PI / 180;
       options.pyramid.grid.latitude_step = 15 * M_PI / 180;
       options.pyramid.grid.longitude_step = 30 * M_PI / 180;
-      options.cache_tag = "coarse";
+      options.cache_tag = views_text == "sphere" ? "sphere_coarse" : "coarse";
     }
     {
       const std::vector<int> r = ParseIds(radius_text);

@@ -58,8 +58,13 @@ PeerMethod ParsePeerMethod(const std::string& text);
 std::vector<PeerMethod> AllPeerMethods();
 
 struct PeerOptions {
-  // Views of the cascade's templates and of LINEMOD's (the same viewpoints, renderer and Z_t).
-  TrainingOptions training;
+  // Views of the cascade's templates and of LINEMOD's (the same viewpoints, renderer and Z_t):
+  // the hemisphere by default, as the peer frames are upright.
+  TrainingOptions training = [] {
+    TrainingOptions t;
+    t.viewpoints = ViewpointOptions::Hemisphere();
+    return t;
+  }();
   HashingOptions hashing;
   // The cascade's detector (candidates and refine are set per method: PSO for both).
   DetectorOptions detector;
