@@ -92,7 +92,7 @@ CASCADE_REGISTER_COMMAND(synth, 40) {
   sub->add_option("--camera-jitter", flags->camera_jitter,
                   "a camera per image: each frame's principal point moves within +-PX, written "
                   "to scene_camera.json (as T-LESS's crops; default 0)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 10000.0));
   sub->add_option("--instances", flags->instances,
                   "instances of each target object per scene (1-20, default 1)")
       ->check(CLI::Range(1, 20));

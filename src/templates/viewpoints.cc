@@ -101,7 +101,8 @@ void ViewpointOptions::Check() const {
                           sampler == ViewSampler::kSphere,
                       "viewpoints.sampler must be sphere, grid or icosphere");
   CASCADE_INPUT_CHECK(view_step >= 0.5 * M_PI / 180 && view_step <= M_PI,
-                      "viewpoints.view_step must be in [0.5, 180] deg");
+                      "training.viewpoints.view_step_deg must be in [0.5, 180] (got "
+                          << view_step * 180 / M_PI << ")");
   CASCADE_INPUT_CHECK(azimuth_step > 0 && azimuth_step <= 2 * M_PI,
                       "viewpoints.azimuth_step must be in (0, 360] deg");
   CASCADE_INPUT_CHECK(elevation_step > 0, "viewpoints.elevation_step must be > 0");
