@@ -160,7 +160,7 @@ CASCADE_REGISTER_COMMAND(train, 10) {
                   "elevation, the hemisphere's) or icosphere");
   sub->add_option("--step-deg", flags->step_deg,
                   "one angular step (deg), default 10. sphere: between neighbouring "
-                  "directions and between in-plane rotations (8 deg: 26.8 K views per "
+                  "directions and between in-plane rotations (8 deg: 33.5 K views per "
                   "object, 12 deg: 9.9 K); grid: the azimuth, elevation and in-plane steps; "
                   "icosphere: the in-plane step only (the subdivision sets the directions)");
   AddCommonFlags(sub, &flags->common);
