@@ -17,8 +17,9 @@ training:                      # templates/templates.h TrainingOptions (paper Se
   depth_edge_fraction: 0.3     # theta_e = this x smallest diameter (paper Sec. III-A: 30 %)
   batch_size: 256              # templates rendered per batch (memory bound)
   viewpoints:                  # any pose: 476 directions x 36 in-plane = 17,136 per object
-    views: sphere              # preset, applied first: sphere | hemisphere (LINEMOD: elevation
-                               # 0-80 deg, in-plane -40..40 deg, grid 10 deg: 2,916 per object)
+    views: sphere              # preset, applied first, then the keys below override it: sphere |
+                               # hemisphere (LINEMOD: elevation 0-80 deg, in-plane -40..40 deg, grid
+                               # 10 deg: 2,916 per object; give it without the keys below)
     sampler: sphere            # sphere (evenly spread) | grid (azimuth x elevation) | icosphere
     view_step_deg: 10          # sphere: between neighbouring directions
     azimuth_step_deg: 10       # grid

@@ -317,6 +317,9 @@ std::set<ImageKey> PrepareOutputs(const BatchOptions& options, BatchSummary* sum
                              &summary->detections_csv};
   if (options.resume && fs::exists(summary->timing_csv, ec)) {
     done = DoneImages(summary->timing_csv);
+    // A folder written before detections.csv existed: its images' detections are not judged
+    // there, so the precision-recall curve would undercount; it is not drawn.
+    summary->precision_recall_complete = done.empty() || fs::exists(summary->detections_csv, ec);
     for (const fs::path* p : files) CutToDoneImages(*p, done);
   } else {
     for (const fs::path* p : files) fs::remove(*p, ec);
@@ -627,7 +630,11 @@ std::string ReportHead(const ReportInput& in, const BatchSummary& summary) {
         Fixed(options.eval.false_positive_km, 2) +
         " x diameter (pose error) of an instance of its object not already "
         "taken by a "
-        "better-scoring detection.\n\n![precision vs recall](precision_recall.png)\n\n";
+        "better-scoring detection.\n\n" +
+        (summary.precision_recall_complete
+             ? std::string("![precision vs recall](precision_recall.png)\n\n")
+             : std::string("No precision-recall curve: resumed from a run without "
+                           "detections.csv.\n\n"));
   return md;
 }
 

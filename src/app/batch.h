@@ -66,6 +66,8 @@ struct BatchSummary {
   std::vector<LoadedObjects> loaded_objects;
   std::filesystem::path results_csv, errors_csv, recognition_csv, recognition_md, plot_png,
       timing_csv, report_md, detections_csv, precision_recall_png;
+  // False when resuming a folder without detections.csv (then no precision_recall.png).
+  bool precision_recall_complete = true;
 };
 
 // The file name of the results CSV: METHOD_DATASET-SPLIT.csv, DATASET the folder name.

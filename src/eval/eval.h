@@ -283,7 +283,9 @@ std::vector<ScoredDetection> ReadScoredCsv(const std::filesystem::path& path);
 // --------------------------------------------------------------------------------------- Reports
 
 // The precision-recall curve of the detections' scores: one point per distinct score, highest
-// first (precision = true / all detections at or above it, recall = true / `instances`).
+// first (precision = true / all detections at or above it, recall = true / `instances`, at most
+// 1: a true detection may match an annotated instance that is not a target, e.g. one too
+// occluded).
 struct PrecisionRecallPoint {
   double threshold = 0.0;
   double precision = 0.0;

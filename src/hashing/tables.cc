@@ -456,7 +456,7 @@ std::string HashingStats::Summary() const {
                 "%d tables over %u templates: %.1f %% of templates entered per table, "
                 "in %.2f bins each, %.0f non-empty bins per table, bin length mean %.2f max %u; "
                 "table entropy %.2f bits, grouped joint entropy %.1f bits; "
-                "%d tables replaced for reachability, every template in >= %u tables "
+                "%d tables replaced for reachability, every reachable template in >= %u tables "
                 "(%u below the target, %u with < 3 grid points) "
                 "(selection %.0f ms, fill %.0f ms)",
                 num_tables, num_templates, 100.0 * mean_valid_fraction, mean_bins_per_entry,
@@ -616,13 +616,17 @@ HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size
     stats->min_tables_per_template = std::numeric_limits<uint32_t>::max();
     for (size_t t = 0; t < templates.size(); ++t) {
       const uint32_t in = tables.tables_per_template()[t];
-      stats->min_tables_per_template = std::min(stats->min_tables_per_template, in);
       if (valid.counts[t] < 3) {
         ++stats->unreachable;
-      } else if (static_cast<int>(in) < options.min_tables_per_template) {
+        continue;
+      }
+      stats->min_tables_per_template = std::min(stats->min_tables_per_template, in);
+      if (static_cast<int>(in) < options.min_tables_per_template) {
         ++stats->below_min_tables;
       }
     }
+    if (stats->min_tables_per_template == std::numeric_limits<uint32_t>::max())
+      stats->min_tables_per_template = 0;
     double entries = 0, nonempty = 0;
     for (const HashTable& t : tables.tables()) {
       entries += t.ids.size();

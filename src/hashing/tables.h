@@ -55,7 +55,8 @@ struct HashingOptions {
   // three points lie on it, so random triplets miss thin or small views. After the entropy
   // selection, tables are replaced, one at a time, by a triplet drawn from the grid points of
   // the least-entered template, while templates remain in fewer than min_tables_per_template
-  // tables and a replacement gains more than it costs; at most max_coverage_tables of them.
+  // tables and a replacement gains more than it costs (EnsureTemplateCoverage); at most
+  // max_coverage_tables of them.
   int min_tables_per_template = 12;
   int max_coverage_tables = 40;
 
@@ -193,7 +194,7 @@ struct HashingStats {
   double mean_table_entropy = 0.0;       // bits, selection subsample
   double grouped_joint_entropy = 0.0;    // bits, selection subsample
   int coverage_tables = 0;               // tables replaced for reachability
-  uint32_t min_tables_per_template = 0;  // least tables a template is entered in
+  uint32_t min_tables_per_template = 0;  // least tables a reachable template is entered in
   uint32_t below_min_tables = 0;         // templates in fewer than min_tables_per_template
   uint32_t unreachable = 0;              // templates with fewer than 3 valid grid points
   double selection_ms = 0.0;
@@ -203,8 +204,12 @@ struct HashingStats {
 };
 
 // The reachability step (HashingOptions::min_tables_per_template): replaces entries of
-// `triplets` (selection order, the last ones first) by triplets on the least-entered
-// templates. Returns the number replaced; `triplets` is updated in place.
+// `triplets` by triplets on the least-entered templates. Each round draws 256 triplets from the
+// valid grid points of the template in fewest tables and takes the one of largest gain (the
+// shortfalls below the target of the templates it covers, summed); it gives up the table of
+// least cost (the templates at or below the target that it covers; the latest selected among
+// equals) while the gain exceeds the cost. Returns the number replaced; `triplets` is updated in
+// place.
 int EnsureTemplateCoverage(const std::vector<Template>& templates, int grid_points,
                            const HashingOptions& options,
                            std::vector<std::array<int, 3>>* triplets);

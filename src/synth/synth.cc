@@ -258,9 +258,9 @@ void RandomLight(const SynthOptions& o, Rng* rng, RenderOptions* ro) {
 }
 
 // Value-noise textures on the support plane (in world mm) and on the background (in px).
-void PaintTextures(const SynthOptions& o, const SynthScene& scene, int im_id, const Rendering& r,
-                   int plane_index, const Rigid3d& world_from_cam, cv::Mat* rgb) {
-  const Camera& camera = o.camera;
+void PaintTextures(const SynthOptions& o, const SynthScene& scene, int im_id, const Camera& camera,
+                   const Rendering& r, int plane_index, const Rigid3d& world_from_cam,
+                   cv::Mat* rgb) {
   const ValueNoise plane_noise(DeriveSeed(o.seed, scene.scene_id, 0, 11));
   const ValueNoise back_noise(DeriveSeed(o.seed, scene.scene_id, im_id + 1, 12));
   const Eigen::Vector3d bg = scene.background_color;
@@ -578,7 +578,7 @@ SynthFrame Synthesizer::RenderFrame(const SynthScene& scene, int im_id) const {
 
   // Plane and background textures.
   frame.rgb = r.color.clone();
-  PaintTextures(o, scene, im_id, r, static_cast<int>(inst.size()) - 1, best_pose.Inverse(),
+  PaintTextures(o, scene, im_id, camera, r, static_cast<int>(inst.size()) - 1, best_pose.Inverse(),
                 &frame.rgb);
 
   // Sensor model.

@@ -45,7 +45,7 @@ struct ObjectEntry {
 };
 
 // The object's symmetry rotations, the identity first: the discrete ones, each combined with
-// the continuous ones in steps of `continuous_step` (rad).
+// turns about the first continuous axis in steps of `continuous_step` (rad).
 std::vector<Eigen::Matrix3d> SymmetryRotations(const ObjectEntry& object,
                                                double continuous_step = M_PI / 180);
 
@@ -87,7 +87,7 @@ size_t CountTrainingViews(const std::vector<ObjectModel>& models, const Camera& 
 
 // Trains templates of every model (rendered for `camera`) and builds the hash tables over
 // all of them. theta_e = training.depth_edge_fraction * smallest diameter. `progress` gets
-// the number of templates finished (total: models x viewpoints).
+// the number of templates finished (total: CountTrainingViews).
 TemplateDb TrainTemplateDb(const std::vector<ObjectModel>& models, const Camera& camera,
                            const TrainingOptions& training, const HashingOptions& hashing,
                            const std::function<void(size_t)>& progress = {},

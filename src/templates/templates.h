@@ -94,8 +94,11 @@ std::vector<Viewpoint> SampleViewpoints(const ViewpointOptions& options = {});
 //   steps of about view_step, one in-plane rotation at the poles; only the upper half when a
 //   discrete symmetry turns the axis over.
 // - Discrete symmetries: a view R is kept when it is, to within half a step, the member of
-//   its orbit {R S} nearest the identity (a Dirichlet domain with a margin, so that no pose
-//   near the domain's border is left uncovered): 1/n of the views for an n-element group.
+//   its orbit {R S} nearest the identity among those in the sampled range (a Dirichlet domain
+//   with a margin, so that no pose near the domain's border is left uncovered): 1/n of the
+//   views for an n-element group on the whole sphere.
+// - A continuous symmetry whose axis is not the model's +z cuts nothing unless every pose is
+//   sampled.
 std::vector<Viewpoint> SampleObjectViewpoints(const ViewpointOptions& options,
                                               const ObjectModel& model);
 // "sphere", "grid" or "icosphere"; throws InputError naming `where` otherwise.
@@ -264,8 +267,8 @@ bool LooksSymmetric(const ObjectModel& model, const Renderer& renderer, int rend
                     const Camera& camera, const std::vector<Rigid3d>& poses);
 // The views an object is trained from: SampleObjectViewpoints, or every view of
 // SampleViewpoints when the object does not look the same under its declared symmetries
-// (LooksSymmetric on 8 of them, rendered for `camera`'s template crop). `views_cut`: whether the
-// symmetries cut them.
+// (LooksSymmetric on 8 or 9 of them, evenly spaced, rendered for `camera`'s template crop).
+// `views_cut`: whether the symmetries cut them.
 std::vector<Viewpoint> TrainingViews(const ObjectModel& model, const Renderer& renderer,
                                      int render_model, const Camera& camera,
                                      const TrainingOptions& options, bool* views_cut = nullptr);

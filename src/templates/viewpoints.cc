@@ -177,6 +177,26 @@ std::vector<Viewpoint> SampleViewpoints(const ViewpointOptions& o) {
 
 namespace {
 
+// Whether the options sample every pose: the whole sphere and the full circle in-plane.
+bool SamplesEveryPose(const ViewpointOptions& o) {
+  return o.elevation_min <= -M_PI / 2 + 1e-6 && o.elevation_max >= M_PI / 2 - 1e-6 &&
+         FullCircle(o.inplane_min, o.inplane_max);
+}
+
+// Whether a cam_from_model rotation lies, to within `margin`, in the sampled elevation and
+// in-plane ranges (azimuth always covers the circle): its viewing direction and its roll
+// against LookAtRotation's upright view of that direction.
+bool InSampledRange(const ViewpointOptions& o, const Eigen::Matrix3d& rotation, double margin) {
+  const Eigen::Vector3d dir = -rotation.row(2).transpose();
+  const double el = std::asin(std::clamp(dir.z(), -1.0, 1.0));
+  if (el < o.elevation_min - margin || el > o.elevation_max + margin) return false;
+  if (FullCircle(o.inplane_min, o.inplane_max)) return true;
+  const double az = std::atan2(dir.y(), dir.x());
+  const Eigen::Matrix3d roll = rotation * LookAtRotation(az, el, 0.0).transpose();
+  const double inplane = std::atan2(roll(1, 0), roll(0, 0));
+  return inplane >= o.inplane_min - margin && inplane <= o.inplane_max + margin;
+}
+
 // The meridian views of a continuous symmetry about `axis`: azimuth 0 of a sphere whose pole
 // is the axis, elevations in [lowest, elevation_max] in about view_step steps, all in-plane
 // rotations but one at a pole (there the in-plane rotation is a turn about the axis).
@@ -209,12 +229,15 @@ std::vector<Viewpoint> SampleObjectViewpoints(const ViewpointOptions& o, const O
   if (!o.use_symmetries || !model.IsSymmetric()) return SampleViewpoints(o);
   if (!model.symmetries_continuous.empty()) {
     const Eigen::Vector3d axis = model.symmetries_continuous.front().axis.normalized();
+    // The meridian reads the ranges in the axis' frame: right for every pose, or for a
+    // restricted range about the model's +z; otherwise the views are not cut.
+    if (!SamplesEveryPose(o) && axis.z() < 1.0 - 1e-6) return SampleViewpoints(o);
     bool flips = false;
     for (const Rigid3d& s : model.symmetries_discrete) flips |= (s.rotation * axis).dot(axis) < 0;
     return MeridianViews(o, axis, flips);
   }
-  // Discrete group: identity + declared (already closed under composition by
-  // ExpandSymmetries when the model's geometry was computed).
+  // Discrete group: the model's symmetry transforms (ExpandSymmetries; a group that is not
+  // closed under composition only keeps more views).
   std::vector<Eigen::Matrix3d> group;
   for (const Rigid3d& s : model.symmetries) {
     if (AngleOf(s.rotation) > 1e-6) group.push_back(s.rotation);
@@ -230,7 +253,10 @@ std::vector<Viewpoint> SampleObjectViewpoints(const ViewpointOptions& o, const O
     const double own = AngleOf(v.rotation);
     bool keep = true;
     for (const Eigen::Matrix3d& s : group) {
-      if (AngleOf(v.rotation * s) + margin < own) {
+      // R goes only where its nearer equivalent R S is itself sampled (a restricted range may
+      // not hold it: a flip of a hemisphere view lies below the object).
+      const Eigen::Matrix3d rs = v.rotation * s;
+      if (AngleOf(rs) + margin < own && InSampledRange(o, rs, margin)) {
         keep = false;
         break;
       }
@@ -256,7 +282,8 @@ ViewCoverage MeasureViewCoverage(const std::vector<Eigen::Matrix3d>& template_ro
   std::mt19937 rng(seed);
   std::normal_distribution<double> normal(0.0, 1.0);
   for (Eigen::Matrix3d& q : queries) {
-    Eigen::Quaterniond u(normal(rng), normal(rng), normal(rng), normal(rng));
+    const double w = normal(rng), x = normal(rng), y = normal(rng), z = normal(rng);
+    Eigen::Quaterniond u(w, x, y, z);
     q = u.normalized().toRotationMatrix();
   }
   std::vector<double> angles(samples);

@@ -106,6 +106,29 @@ TEST(Viewpoints, DiscreteSymmetriesKeepAFractionAndTheCoverage) {
   EXPECT_EQ(SampleObjectViewpoints(off, SymmetricBox({RotZ(M_PI)}, {})).size(), all);
 }
 
+// On the hemisphere a flip (a half turn about x) maps every view below the object, where nothing
+// is sampled: no view may go. A half turn about z keeps the views in the range: half of them go.
+// A continuous symmetry about another axis than +z cuts nothing there.
+TEST(Viewpoints, RestrictedRangesKeepViewsWhoseEquivalentsAreNotSampled) {
+  const ViewpointOptions hemisphere = ViewpointOptions::Hemisphere();
+  const size_t all = SampleViewpoints(hemisphere).size();
+  const Rigid3d flip(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix(),
+                     Eigen::Vector3d::Zero());
+  EXPECT_EQ(SampleObjectViewpoints(hemisphere, SymmetricBox({flip}, {})).size(), all);
+  const size_t half = SampleObjectViewpoints(hemisphere, SymmetricBox({RotZ(M_PI)}, {})).size();
+  EXPECT_GE(half, all / 2);
+  EXPECT_LT(half, 0.6 * all);
+  EXPECT_EQ(
+      SampleObjectViewpoints(hemisphere, SymmetricBox({}, {{-Eigen::Vector3d::UnitZ(), {0, 0, 0}}}))
+          .size(),
+      all);
+  // About +z the meridian of the hemisphere: 9 elevations x 9 in-plane rotations.
+  EXPECT_EQ(
+      SampleObjectViewpoints(hemisphere, SymmetricBox({}, {{Eigen::Vector3d::UnitZ(), {0, 0, 0}}}))
+          .size(),
+      81u);
+}
+
 // A continuous symmetry about a tilted axis: one meridian of a sphere aligned to the axis
 // (19 elevations, one in-plane rotation at each pole), the upper half when a discrete
 // symmetry turns the axis over; every rotation still lies near a template modulo the symmetry.
