@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 
 #include "core/errors.h"
@@ -11,86 +12,131 @@ namespace cascade {
 void NormalEstimationOptions::Check() const {
   CASCADE_INPUT_CHECK(radius >= 1 && radius <= 10,
                       "normals.radius must be in [1, 10] pixels (got " << radius << ")");
-  CASCADE_INPUT_CHECK(max_depth_difference > 0,
-                      "normals.max_depth_difference must be > 0 mm (got "
-                          << max_depth_difference << ")");
+  CASCADE_INPUT_CHECK(max_depth_difference > 0, "normals.max_depth_difference must be > 0 mm (got "
+                                                    << max_depth_difference << ")");
   CASCADE_INPUT_CHECK(min_valid >= 3, "normals.min_valid must be >= 3 (got " << min_valid << ")");
 }
 
 void GradientOptions::Check() const {
-  CASCADE_INPUT_CHECK(magnitude_threshold >= 0,
-                      "gradients.magnitude_threshold must be >= 0 (got " << magnitude_threshold
-                                                                         << ")");
-  CASCADE_INPUT_CHECK(blur_size >= 0 && (blur_size <= 1 || blur_size % 2 == 1),
-                      "gradients.blur_size must be 0, 1 or an odd kernel size (got " << blur_size
-                                                                                     << ")");
+  CASCADE_INPUT_CHECK(magnitude_threshold >= 0, "gradients.magnitude_threshold must be >= 0 (got "
+                                                    << magnitude_threshold << ")");
+  CASCADE_INPUT_CHECK(
+      blur_size >= 0 && (blur_size <= 1 || blur_size % 2 == 1),
+      "gradients.blur_size must be 0, 1 or an odd kernel size (got " << blur_size << ")");
 }
+
+namespace {
+
+// The normal of the surface z(u, v) fitted at pixel (u, v) with depth gradient (a, b) = (dz/du,
+// dz/dv) and fitted depth z, facing the camera; false when degenerate.
+inline bool NormalFromFit(double a, double b, double z, int u, int v, double fx, double fy,
+                          double cx, double cy, cv::Vec3f* out) {
+  if (!(z > 0)) return false;
+  const double xu = u - cx, yv = v - cy;
+  // Tangents of X(u, v) = ((u - cx) z / fx, (v - cy) z / fy, z).
+  const double tu0 = (z + xu * a) / fx, tu1 = yv * a / fy, tu2 = a;
+  const double tv0 = xu * b / fx, tv1 = (z + yv * b) / fy, tv2 = b;
+  double nx = tu1 * tv2 - tu2 * tv1;
+  double ny = tu2 * tv0 - tu0 * tv2;
+  double nz = tu0 * tv1 - tu1 * tv0;
+  const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
+  if (!(len > 0)) return false;
+  double sign = 1.0 / len;
+  // Face the camera: n . p < 0 for the surface point p.
+  if (nx * xu / fx + ny * yv / fy + nz > 0) sign = -sign;
+  *out = cv::Vec3f(static_cast<float>(nx * sign), static_cast<float>(ny * sign),
+                   static_cast<float>(nz * sign));
+  return true;
+}
+
+// The guarded least-squares fit at one pixel over its clipped neighbourhood.
+inline void FitNormalAt(const cv::Mat& depth, int u, int v, int r, float max_diff, int min_valid,
+                        double fx, double fy, double cx, double cy, cv::Vec3f* out) {
+  const int rows = depth.rows, cols = depth.cols;
+  const float z0 = depth.ptr<float>(v)[u];
+  // Sums for the least-squares fit of dz = a du + b dv + c.
+  double n = 0, su = 0, sv = 0, sz = 0, suu = 0, svv = 0, suv = 0, suz = 0, svz = 0;
+  const int v0 = std::max(0, v - r), v1 = std::min(rows - 1, v + r);
+  const int u0 = std::max(0, u - r), u1 = std::min(cols - 1, u + r);
+  for (int y = v0; y <= v1; ++y) {
+    const float* row = depth.ptr<float>(y);
+    const double dv = y - v;
+    for (int x = u0; x <= u1; ++x) {
+      const float z = row[x];
+      if (!(z > 0) || std::abs(z - z0) > max_diff) continue;
+      const double du = x - u, dz = z - z0;
+      n += 1;
+      su += du;
+      sv += dv;
+      sz += dz;
+      suu += du * du;
+      svv += dv * dv;
+      suv += du * dv;
+      suz += du * dz;
+      svz += dv * dz;
+    }
+  }
+  if (n < min_valid) return;
+  // Centred normal equations for (a, b).
+  const double cuu = suu - su * su / n, cvv = svv - sv * sv / n, cuv = suv - su * sv / n;
+  const double cuz = suz - su * sz / n, cvz = svz - sv * sz / n;
+  const double det = cuu * cvv - cuv * cuv;
+  if (!(det > 1e-9)) return;
+  const double a = (cuz * cvv - cvz * cuv) / det;    // dz/du
+  const double b = (cvz * cuu - cuz * cuv) / det;    // dz/dv
+  const double z = z0 + (sz - a * su - b * sv) / n;  // fitted depth at the pixel
+  NormalFromFit(a, b, z, u, v, fx, fy, cx, cy, out);
+}
+
+}  // namespace
 
 cv::Mat EstimateNormals(const cv::Mat& depth, const Camera& camera,
                         const NormalEstimationOptions& options) {
   CASCADE_CHECK(depth.type() == CV_32F, "EstimateNormals needs a CV_32F depth image");
-  const int rows = depth.rows, cols = depth.cols, r = options.radius;
+  const int rows = depth.rows, cols = depth.cols, r = options.radius, side = 2 * r + 1;
   const double fx = camera.fx(), fy = camera.fy(), cx = camera.cx(), cy = camera.cy();
   const float max_diff = static_cast<float>(options.max_depth_difference);
   cv::Mat normals(rows, cols, CV_32FC3, cv::Scalar::all(0));
+  if (rows == 0 || cols == 0) return normals;
+  // Where the whole neighbourhood lies inside the image, is valid and within max_diff of the
+  // centre, the guard drops no neighbour: the fit's sums are then box filters (du and dv sum to
+  // zero, their squares to a constant), a = sum(du z) / S, b = sum(dv z) / S and the fitted depth
+  // is the mean. Every other pixel gets the per-pixel fit.
+  const bool fast = side * side >= options.min_valid && rows > 2 * r && cols > 2 * r;
+  cv::Mat z_min, z_max, sum_uz, sum_vz, mean_z;
+  if (fast) {
+    const cv::Mat box = cv::Mat::ones(side, side, CV_8U);
+    cv::erode(depth, z_min, box, cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+    cv::dilate(depth, z_max, box, cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+    cv::Mat ramp(1, side, CV_32F), ones(1, side, CV_32F, cv::Scalar(1.0f));
+    for (int i = 0; i < side; ++i) ramp.at<float>(i) = static_cast<float>(i - r);
+    // cv::sepFilter2D correlates: out(u) = sum_i kernel(i) in(u + i - r).
+    cv::sepFilter2D(depth, sum_uz, CV_32F, ramp, ones, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+    cv::sepFilter2D(depth, sum_vz, CV_32F, ones, ramp, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+    cv::boxFilter(depth, mean_z, CV_32F, cv::Size(side, side), cv::Point(-1, -1), true,
+                  cv::BORDER_REPLICATE);
+  }
+  // sum over the square of du^2 (= that of dv^2).
+  const double s2 = static_cast<double>(side) * r * (r + 1) * side / 3.0;
 #pragma omp parallel for schedule(static) if (rows * cols > 40000)
   for (int v = 0; v < rows; ++v) {
     const float* drow = depth.ptr<float>(v);
     cv::Vec3f* nrow = normals.ptr<cv::Vec3f>(v);
+    const bool interior_row = fast && v >= r && v < rows - r;
+    const float* lo = interior_row ? z_min.ptr<float>(v) : nullptr;
+    const float* hi = interior_row ? z_max.ptr<float>(v) : nullptr;
+    const float* suz = interior_row ? sum_uz.ptr<float>(v) : nullptr;
+    const float* svz = interior_row ? sum_vz.ptr<float>(v) : nullptr;
+    const float* mz = interior_row ? mean_z.ptr<float>(v) : nullptr;
     for (int u = 0; u < cols; ++u) {
       const float z0 = drow[u];
       if (!(z0 > 0)) continue;
-      // Sums for the least-squares fit of dz = a du + b dv + c.
-      double n = 0, su = 0, sv = 0, sz = 0, suu = 0, svv = 0, suv = 0, suz = 0, svz = 0;
-      const int v0 = std::max(0, v - r), v1 = std::min(rows - 1, v + r);
-      const int u0 = std::max(0, u - r), u1 = std::min(cols - 1, u + r);
-      for (int y = v0; y <= v1; ++y) {
-        const float* row = depth.ptr<float>(y);
-        const double dv = y - v;
-        for (int x = u0; x <= u1; ++x) {
-          const float z = row[x];
-          if (!(z > 0) || std::abs(z - z0) > max_diff) continue;
-          const double du = x - u, dz = z - z0;
-          n += 1;
-          su += du;
-          sv += dv;
-          sz += dz;
-          suu += du * du;
-          svv += dv * dv;
-          suv += du * dv;
-          suz += du * dz;
-          svz += dv * dz;
-        }
+      if (interior_row && u >= r && u < cols - r && lo[u] > 0 && hi[u] - z0 <= max_diff &&
+          z0 - lo[u] <= max_diff) {
+        NormalFromFit(suz[u] / s2, svz[u] / s2, mz[u], u, v, fx, fy, cx, cy, &nrow[u]);
+      } else {
+        FitNormalAt(depth, u, v, r, max_diff, options.min_valid, fx, fy, cx, cy, &nrow[u]);
       }
-      if (n < options.min_valid) continue;
-      // Centred normal equations for (a, b).
-      const double cuu = suu - su * su / n, cvv = svv - sv * sv / n, cuv = suv - su * sv / n;
-      const double cuz = suz - su * sz / n, cvz = svz - sv * sz / n;
-      const double det = cuu * cvv - cuv * cuv;
-      if (!(det > 1e-9)) continue;
-      const double a = (cuz * cvv - cvz * cuv) / det;  // dz/du
-      const double b = (cvz * cuu - cuz * cuv) / det;  // dz/dv
-      const double z = z0 + (sz - a * su - b * sv) / n;  // fitted depth at the pixel
-      if (!(z > 0)) continue;
-      const double xu = u - cx, yv = v - cy;
-      // Tangents of X(u, v) = ((u - cx) z / fx, (v - cy) z / fy, z).
-      const double tu0 = (z + xu * a) / fx, tu1 = yv * a / fy, tu2 = a;
-      const double tv0 = xu * b / fx, tv1 = (z + yv * b) / fy, tv2 = b;
-      double nx = tu1 * tv2 - tu2 * tv1;
-      double ny = tu2 * tv0 - tu0 * tv2;
-      double nz = tu0 * tv1 - tu1 * tv0;
-      const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
-      if (!(len > 0)) continue;
-      nx /= len;
-      ny /= len;
-      nz /= len;
-      // Face the camera: n . p < 0 for the surface point p.
-      if (nx * xu / fx + ny * yv / fy + nz > 0) {
-        nx = -nx;
-        ny = -ny;
-        nz = -nz;
-      }
-      nrow[u] = cv::Vec3f(static_cast<float>(nx), static_cast<float>(ny), static_cast<float>(nz));
     }
   }
   return normals;
@@ -98,15 +144,57 @@ cv::Mat EstimateNormals(const cv::Mat& depth, const Camera& camera,
 
 namespace {
 
-// Bin of a normal's orientation around the optical axis (the angle of its (x, y) component in
-// [0, 2 pi), returned in *angle), kInvalidBin for a zero normal. A normal exactly along the
-// optical axis has no orientation; it goes to bin 0.
-inline uint8_t NormalBin(float nx, float ny, float nz, double* angle) {
-  if (nx == 0 && ny == 0 && nz == 0) return kInvalidBin;
-  *angle = std::atan2(static_cast<double>(ny), static_cast<double>(nx));
-  if (*angle < 0) *angle += 2 * M_PI;
-  const int bin = static_cast<int>(*angle / (2 * M_PI / kNumOrientationBins));
-  return static_cast<uint8_t>(std::min(bin, kNumOrientationBins - 1));
+// The octant of a normal's orientation around the optical axis (the angle of its (x, y)
+// component in [0, 2 pi), 45 degree sectors starting at +x), found without trigonometry: the
+// quadrant, then the sign of y' - x' in that quadrant's frame. *w and *u are min and max of
+// |x'| and |y'|, so the angle from the nearest multiple of 90 degrees is atan(w / u). A normal
+// along the optical axis has no orientation; it goes to bin 0 with w = u = 0.
+inline uint8_t NormalOctant(float nx, float ny, float* w, float* u) {
+  float x, y;
+  int quadrant;
+  if (ny >= 0 && nx > 0) {
+    quadrant = 0, x = nx, y = ny;
+  } else if (ny > 0) {  // nx <= 0
+    quadrant = 1, x = ny, y = -nx;
+  } else if (nx < 0) {  // ny <= 0
+    quadrant = 2, x = -nx, y = -ny;
+  } else if (ny < 0) {  // nx >= 0
+    quadrant = 3, x = -ny, y = nx;
+  } else {
+    *w = *u = 0;
+    return 0;
+  }
+  const bool upper = y >= x;
+  *w = upper ? x : y;
+  *u = upper ? y : x;
+  return static_cast<uint8_t>(2 * quadrant + (upper ? 1 : 0));
+}
+
+// Tangents of the multi-probe margin m: tan m and tan(45 deg - m).
+struct MarginTangents {
+  explicit MarginTangents(double margin)
+      : enabled(margin > 0),
+        low(margin >= M_PI / 2 ? std::numeric_limits<float>::infinity()
+                               : static_cast<float>(std::tan(margin))),
+        high(static_cast<float>(std::tan(std::max(M_PI / 4 - margin, -M_PI / 4)))) {}
+  bool enabled;
+  float low, high;
+};
+
+// The neighbouring bin of a normal in octant `bin` (valid) with min / max coordinates w, u
+// (NormalOctant) when its orientation lies within the margin of the boundary to it, else
+// kInvalidBin. In an even octant the offset from the bin's lower boundary is atan(w / u), in an
+// odd one 45 degrees minus that.
+inline uint8_t NeighbourOfOctant(uint8_t bin, float w, float u, const MarginTangents& m) {
+  if (!m.enabled) return kInvalidBin;
+  const uint8_t lower = static_cast<uint8_t>((bin + kNumOrientationBins - 1) % kNumOrientationBins);
+  const uint8_t upper = static_cast<uint8_t>((bin + 1) % kNumOrientationBins);
+  if (u == 0) return lower;  // along the optical axis: at the lower boundary of bin 0
+  // atan(w / u) below m, and above 45 degrees - m.
+  const bool near_axis = w<u * m.low, near_diagonal = w> u * m.high;
+  // The lower boundary is tested first, as NeighbourOfAngle does.
+  if (bin % 2 == 0) return near_axis ? lower : near_diagonal ? upper : kInvalidBin;
+  return near_diagonal ? lower : near_axis ? upper : kInvalidBin;
 }
 
 // The neighbouring bin for an orientation `angle` that lies in `bin` (valid), kInvalidBin when
@@ -123,19 +211,22 @@ inline uint8_t NeighbourOfAngle(double angle, int bin, double margin) {
 }  // namespace
 
 uint8_t QuantizeNormal(float nx, float ny, float nz) {
-  double angle = 0;
-  return NormalBin(nx, ny, nz, &angle);
+  if (nx == 0 && ny == 0 && nz == 0) return kInvalidBin;
+  float w, u;
+  return NormalOctant(nx, ny, &w, &u);
 }
 
 uint8_t NeighbourNormalBin(float nx, float ny, float nz, double margin) {
-  double angle = 0;
-  const uint8_t bin = NormalBin(nx, ny, nz, &angle);
-  return bin == kInvalidBin ? kInvalidBin : NeighbourOfAngle(angle, bin, margin);
+  if (nx == 0 && ny == 0 && nz == 0) return kInvalidBin;
+  float w, u;
+  const uint8_t bin = NormalOctant(nx, ny, &w, &u);
+  return NeighbourOfOctant(bin, w, u, MarginTangents(margin));
 }
 
 uint8_t NormalTurn(float nx, float ny, float nz) {
-  double angle = 0;
-  if (NormalBin(nx, ny, nz, &angle) == kInvalidBin) return 0;
+  if (nx == 0 && ny == 0 && nz == 0) return 0;
+  double angle = std::atan2(static_cast<double>(ny), static_cast<double>(nx));
+  if (angle < 0) angle += 2 * M_PI;
   return static_cast<uint8_t>(std::min(255.0, std::floor(angle * 256 / (2 * M_PI))));
 }
 
@@ -151,15 +242,20 @@ void QuantizeNormals(const cv::Mat& normals, double margin, cv::Mat* bins, cv::M
   CASCADE_CHECK(normals.type() == CV_32FC3, "QuantizeNormals needs a CV_32FC3 image");
   bins->create(normals.size(), CV_8U);
   alt_bins->create(normals.size(), CV_8U);
+  const MarginTangents tangents(margin);
 #pragma omp parallel for schedule(static) if (normals.rows * normals.cols > 40000)
   for (int v = 0; v < normals.rows; ++v) {
     const cv::Vec3f* n = normals.ptr<cv::Vec3f>(v);
     uint8_t* b = bins->ptr<uint8_t>(v);
     uint8_t* a = alt_bins->ptr<uint8_t>(v);
     for (int u = 0; u < normals.cols; ++u) {
-      double angle = 0;
-      b[u] = NormalBin(n[u][0], n[u][1], n[u][2], &angle);
-      a[u] = b[u] == kInvalidBin ? kInvalidBin : NeighbourOfAngle(angle, b[u], margin);
+      if (n[u][0] == 0 && n[u][1] == 0 && n[u][2] == 0) {
+        b[u] = a[u] = kInvalidBin;
+        continue;
+      }
+      float w, m;
+      b[u] = NormalOctant(n[u][0], n[u][1], &w, &m);
+      a[u] = NeighbourOfOctant(b[u], w, m, tangents);
     }
   }
 }
@@ -176,21 +272,39 @@ cv::Mat NeighbourNormalBins(const cv::Mat& normals, double margin) {
   return alt_bins;
 }
 
-uint8_t QuantizeGradient(float gx, float gy) {
-  double angle = std::atan2(static_cast<double>(gy), static_cast<double>(gx));
-  if (angle < 0) angle += M_PI;
-  if (angle >= M_PI) angle -= M_PI;
-  const int bin = static_cast<int>(angle / (M_PI / kNumOrientationBins));
-  return static_cast<uint8_t>(std::min(bin, kNumOrientationBins - 1));
+namespace {
+
+// The orientation bin of a gradient without trigonometry: folded into [0, pi) (the sign of the
+// contrast is ignored), the half-plane, then the tangent of the angle within it against
+// tan(22.5), tan(45) and tan(67.5 degrees). (0, 0) goes to bin 0.
+template <typename T>
+inline uint8_t GradientBin(T gx, T gy) {
+  if (gy < 0 || (gy == 0 && gx < 0)) {
+    gx = -gx;
+    gy = -gy;
+  }
+  int half = 0;
+  float x = static_cast<float>(gx), y = static_cast<float>(gy);
+  if (!(gx > 0)) {
+    if (!(gy > 0)) return 0;
+    half = 1;
+    x = static_cast<float>(gy);
+    y = static_cast<float>(-gx);
+  }
+  constexpr float kTan22 = 0.41421356237f, kTan67 = 2.41421356237f;
+  const int sub = y < x * kTan22 ? 0 : y < x ? 1 : y < x * kTan67 ? 2 : 3;
+  return static_cast<uint8_t>(4 * half + sub);
 }
 
-ColorGradients ComputeColorGradients(const cv::Mat& bgr, const GradientOptions& options) {
+// Per pixel the channel of the largest Sobel magnitude: its orientation bin (kInvalidBin below
+// the threshold) and, when `magnitude` is given, its magnitude.
+void GradientsOfColor(const cv::Mat& bgr, const GradientOptions& options, cv::Mat* orientation,
+                      cv::Mat* magnitude) {
   CASCADE_CHECK(bgr.type() == CV_8UC3, "ComputeColorGradients needs a CV_8UC3 image");
   // The blur goes into a buffer of its own: `smoothed = bgr` would share the caller's pixels and
   // GaussianBlur would then overwrite the input image. The intermediate images are kept per
-  // thread between calls: a VGA frame's Sobel images take 7 MB, and fresh allocations of that size
-  // are fresh pages (page faults and zeroing) on every frame.
-  // (Thread-local, so the parallel loop below reads them through the local headers gx and gy.)
+  // thread between calls: fresh allocations of a VGA frame's size are fresh pages (page faults
+  // and zeroing) on every frame. 16-bit Sobel responses of 8-bit channels are exact (|g| <= 1020).
   thread_local cv::Mat blurred, gx_buffer, gy_buffer;
   cv::Mat smoothed;
   if (options.blur_size > 1) {
@@ -200,36 +314,51 @@ ColorGradients ComputeColorGradients(const cv::Mat& bgr, const GradientOptions& 
   } else {
     smoothed = bgr;
   }
-  cv::Sobel(smoothed, gx_buffer, CV_32F, 1, 0, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
-  cv::Sobel(smoothed, gy_buffer, CV_32F, 0, 1, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
+  cv::Sobel(smoothed, gx_buffer, CV_16S, 1, 0, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
+  cv::Sobel(smoothed, gy_buffer, CV_16S, 0, 1, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
   const cv::Mat gx = gx_buffer, gy = gy_buffer;
-  ColorGradients out;
-  out.magnitude.create(bgr.size(), CV_32F);
-  out.orientation.create(bgr.size(), CV_8U);
-  const float threshold_sq =
-      static_cast<float>(options.magnitude_threshold * options.magnitude_threshold);
+  orientation->create(bgr.size(), CV_8U);
+  if (magnitude != nullptr) magnitude->create(bgr.size(), CV_32F);
+  // Squared magnitudes are integers; the threshold compares with the least integer above it.
+  const double t = options.magnitude_threshold;
+  const int threshold_sq = std::max(1, static_cast<int>(std::ceil(t * t)));
 #pragma omp parallel for schedule(static) if (bgr.rows * bgr.cols > 40000)
   for (int v = 0; v < bgr.rows; ++v) {
-    const cv::Vec3f* x = gx.ptr<cv::Vec3f>(v);
-    const cv::Vec3f* y = gy.ptr<cv::Vec3f>(v);
-    float* mag = out.magnitude.ptr<float>(v);
-    uint8_t* ori = out.orientation.ptr<uint8_t>(v);
+    const int16_t* x = gx.ptr<int16_t>(v);
+    const int16_t* y = gy.ptr<int16_t>(v);
+    float* mag = magnitude != nullptr ? magnitude->ptr<float>(v) : nullptr;
+    uint8_t* ori = orientation->ptr<uint8_t>(v);
     for (int u = 0; u < bgr.cols; ++u) {
-      int best = 0;
-      float best_sq = -1.0f;
+      const int16_t* xu = x + 3 * u;
+      const int16_t* yu = y + 3 * u;
+      int best = 0, best_sq = -1;
       for (int c = 0; c < 3; ++c) {
-        const float sq = x[u][c] * x[u][c] + y[u][c] * y[u][c];
+        const int sq = xu[c] * xu[c] + yu[c] * yu[c];
         if (sq > best_sq) {
           best_sq = sq;
           best = c;
         }
       }
-      mag[u] = std::sqrt(best_sq);
-      ori[u] = (best_sq >= threshold_sq && best_sq > 0) ? QuantizeGradient(x[u][best], y[u][best])
-                                                         : kInvalidBin;
+      if (mag != nullptr) mag[u] = std::sqrt(static_cast<float>(best_sq));
+      ori[u] = best_sq >= threshold_sq ? GradientBin<int>(xu[best], yu[best]) : kInvalidBin;
     }
   }
+}
+
+}  // namespace
+
+uint8_t QuantizeGradient(float gx, float gy) { return GradientBin<float>(gx, gy); }
+
+ColorGradients ComputeColorGradients(const cv::Mat& bgr, const GradientOptions& options) {
+  ColorGradients out;
+  GradientsOfColor(bgr, options, &out.orientation, &out.magnitude);
   return out;
+}
+
+cv::Mat ColorGradientBins(const cv::Mat& bgr, const GradientOptions& options) {
+  cv::Mat orientation;
+  GradientsOfColor(bgr, options, &orientation, nullptr);
+  return orientation;
 }
 
 cv::Mat DepthEdges(const cv::Mat& depth, double threshold, double reference_depth) {

@@ -83,6 +83,8 @@ struct ColorGradients {
 // gradient magnitude is kept (Hinterstoisser et al.), its orientation taken modulo pi (the
 // sign of the contrast is ignored) and quantised into 8 bins of 22.5 degrees.
 ColorGradients ComputeColorGradients(const cv::Mat& bgr, const GradientOptions& options = {});
+// The orientation of ComputeColorGradients alone.
+cv::Mat ColorGradientBins(const cv::Mat& bgr, const GradientOptions& options = {});
 // The orientation bin of a gradient (gx, gy) (any magnitude > 0).
 uint8_t QuantizeGradient(float gx, float gy);
 

@@ -39,6 +39,51 @@ void CheckProbeMargins(const VoteOptions& vote, const HashingOptions& trained) {
                           << "): a template would get two votes from one table");
 }
 
+namespace {
+
+// std::lower_bound without branches on the comparisons (conditional moves): the ids of a bin are
+// random from one window to the next, so a branching search mispredicts half of its steps.
+inline const uint32_t* LowerBound(const uint32_t* first, const uint32_t* last, uint32_t value) {
+  ptrdiff_t n = last - first;
+  if (n <= 0) return first;
+  while (n > 1) {
+    const ptrdiff_t half = n / 2;
+    first = first[half - 1] < value ? first + half : first;
+    n -= half;
+  }
+  return first + (*first < value);
+}
+
+}  // namespace
+
+ObjectBins MakeObjectBins(const HashTables& tables, const std::vector<uint32_t>& object_first) {
+  CASCADE_CHECK(object_first.size() >= 2 && object_first.back() == tables.num_templates(),
+                "MakeObjectBins: object starts must end with the number of templates");
+  ObjectBins out;
+  out.num_objects = static_cast<int>(object_first.size()) - 1;
+  const int stride = out.num_objects + 1, num_bins = tables.NumBins();
+  out.bounds.resize(tables.size());
+#pragma omp parallel for schedule(dynamic)
+  for (int t = 0; t < static_cast<int>(tables.size()); ++t) {
+    const HashTable& table = tables.tables()[t];
+    std::vector<uint32_t>& b = out.bounds[t];
+    b.resize(static_cast<size_t>(num_bins) * stride);
+    for (int k = 0; k < num_bins; ++k) {
+      const uint32_t* ids = table.ids.data();
+      const uint32_t* begin = ids + table.offsets[k];
+      const uint32_t* end = ids + table.offsets[k + 1];
+      const uint32_t* p = begin;
+      uint32_t* row = b.data() + static_cast<size_t>(k) * stride;
+      for (int o = 0; o < out.num_objects; ++o) {
+        while (p < end && *p < object_first[o]) ++p;
+        row[o] = static_cast<uint32_t>(p - ids);
+      }
+      row[out.num_objects] = table.offsets[k + 1];
+    }
+  }
+  return out;
+}
+
 int MinVotesFor(const VoteOptions& options, int tables_entered) {
   return std::max(options.min_votes,
                   static_cast<int>(std::lround(options.votes_per_table * tables_entered)));
@@ -52,7 +97,6 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
   VoteScratch local;
   VoteScratch& s = scratch ? *scratch : local;
   if (s.counts.size() != tables.num_templates()) s.counts.assign(tables.num_templates(), 0);
-  s.touched.clear();
   const int depth_bins = tables.depth_bins();
   const float margin = static_cast<float>(options.depth_probe_margin);
   const size_t max_bin = options.max_bin_fraction >= 1.0
@@ -63,25 +107,59 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
   const std::pair<uint32_t, uint32_t>* ranges =
       filter != nullptr && filter->num_ranges > 0 ? filter->ranges : nullptr;
   const int num_ranges = ranges ? filter->num_ranges : 0;
+  // Every id counted is written, without a branch, and kept when it was its first vote: at most
+  // every template once, and one slot to overwrite.
+  const size_t room = tables.num_templates() + 1;
+  if (s.touched.size() < room) s.touched.resize(room);
+  uint32_t* touched = s.touched.data();
+  size_t num_touched = 0;
+  uint16_t* counts = s.counts.data();
+  auto count_ids = [&](const uint32_t* p, const uint32_t* end) {
+    for (; p < end; ++p) {
+      const uint32_t id = *p;
+      touched[num_touched] = id;
+      num_touched += counts[id]++ == 0;
+    }
+  };
   // Counts the ids of one bin, only those in the allowed ranges when there are ranges.
   auto count_bin = [&](const uint32_t* begin, const uint32_t* end) {
     if (static_cast<size_t>(end - begin) > max_bin || begin == end) return;
     if (ranges == nullptr ||
         (num_ranges == 1 && *begin >= ranges[0].first && end[-1] < ranges[0].second)) {
-      for (const uint32_t* p = begin; p < end; ++p)
-        if (s.counts[*p]++ == 0) s.touched.push_back(*p);
+      count_ids(begin, end);
       return;
     }
     const uint32_t* p = begin;
     for (int r = 0; r < num_ranges && p < end; ++r) {
       // Short bins are scanned (sequential reads), long ones searched.
       if (end - p > kScanBin) {
-        p = std::lower_bound(p, end, ranges[r].first);
+        p = LowerBound(p, end, ranges[r].first);
       } else {
         while (p < end && *p < ranges[r].first) ++p;
       }
-      for (; p < end && *p < ranges[r].second; ++p)
-        if (s.counts[*p]++ == 0) s.touched.push_back(*p);
+      const uint32_t* q = end - p > kScanBin ? LowerBound(p, end, ranges[r].second) : p;
+      while (q < end && *q < ranges[r].second) ++q;
+      count_ids(p, q);
+      p = q;
+    }
+  };
+  // Counts bin `key` of table t: only the allowed objects' parts with ObjectBins.
+  const ObjectBins* object_bins =
+      filter != nullptr && filter->bins != nullptr && filter->objects != nullptr ? filter->bins
+                                                                                 : nullptr;
+  const int stride = object_bins ? object_bins->num_objects + 1 : 0;
+  auto count_key = [&](size_t t, uint16_t key) {
+    const uint32_t* ids = tables.tables()[t].ids.data();
+    if (object_bins == nullptr) {
+      const std::vector<uint32_t>& offsets = tables.tables()[t].offsets;
+      count_bin(ids + offsets[key], ids + offsets[key + 1]);
+      return;
+    }
+    const uint32_t* row = object_bins->bounds[t].data() + static_cast<size_t>(key) * stride;
+    if (row[stride - 1] - row[0] > max_bin) return;
+    for (int i = 0; i < filter->num_objects; ++i) {
+      const int o = filter->objects[i];
+      count_ids(ids + row[o], ids + row[o + 1]);
     }
   };
   // Without multi-probe (no depth margin, no alternative normal bins) each table has one key.
@@ -97,24 +175,43 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
     for (size_t t = 0; t < n; ++t) {
       const uint16_t key = HashKey(all_tables[t].spec, depth_bins, grid.data());
       s.keys[t] = key;
-      if (key != kInvalidKey) __builtin_prefetch(all_tables[t].offsets.data() + key);
-    }
-    for (size_t t = 0; t < n; ++t) {
-      const uint16_t key = s.keys[t];
-      if (key == kInvalidKey) {
-        s.bins[t] = {0, 0};
-        continue;
+      if (key == kInvalidKey) continue;
+      if (object_bins != nullptr) {
+        __builtin_prefetch(object_bins->bounds[t].data() + static_cast<size_t>(key) * stride);
+      } else {
+        __builtin_prefetch(all_tables[t].offsets.data() + key);
       }
-      const HashTable& table = all_tables[t];
-      s.bins[t] = {table.offsets[key], table.offsets[key + 1]};
-      __builtin_prefetch(table.ids.data() + s.bins[t].first);
     }
-    for (size_t t = 0; t < n; ++t) {
-      const uint32_t* ids = all_tables[t].ids.data();
-      count_bin(ids + s.bins[t].first, ids + s.bins[t].second);
+    if (object_bins != nullptr) {
+      if (filter->num_objects > 0) {
+        for (size_t t = 0; t < n; ++t) {
+          if (s.keys[t] == kInvalidKey) continue;
+          const uint32_t* row =
+              object_bins->bounds[t].data() + static_cast<size_t>(s.keys[t]) * stride;
+          __builtin_prefetch(all_tables[t].ids.data() + row[filter->objects[0]]);
+        }
+      }
+      for (size_t t = 0; t < n; ++t)
+        if (s.keys[t] != kInvalidKey) count_key(t, s.keys[t]);
+    } else {
+      for (size_t t = 0; t < n; ++t) {
+        const uint16_t key = s.keys[t];
+        if (key == kInvalidKey) {
+          s.bins[t] = {0, 0};
+          continue;
+        }
+        const HashTable& table = all_tables[t];
+        s.bins[t] = {table.offsets[key], table.offsets[key + 1]};
+        __builtin_prefetch(table.ids.data() + s.bins[t].first);
+      }
+      for (size_t t = 0; t < n; ++t) {
+        const uint32_t* ids = all_tables[t].ids.data();
+        count_bin(ids + s.bins[t].first, ids + s.bins[t].second);
+      }
     }
   } else {
-    for (const HashTable& table : all_tables) {
+    for (size_t t = 0; t < all_tables.size(); ++t) {
+      const HashTable& table = all_tables[t];
       const GridSample& a = grid[table.spec.points[0]];
       const GridSample& b = grid[table.spec.points[1]];
       const GridSample& c = grid[table.spec.points[2]];
@@ -122,15 +219,14 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
       uint16_t keys[kMaxKeysPerTable];
       const uint8_t alt[3] = {a.alt_normal_bin, b.alt_normal_bin, c.alt_normal_bin};
       const int num_keys = NeighbourKeys(table.spec, depth_bins, a, b, c, alt, margin, keys);
-      for (int i = 0; i < num_keys; ++i)
-        count_bin(table.ids.data() + table.offsets[keys[i]],
-                  table.ids.data() + table.offsets[keys[i] + 1]);
+      for (int i = 0; i < num_keys; ++i) count_key(t, keys[i]);
     }
   }
   std::vector<VoteCandidate> out;
   const bool filtered = filter != nullptr && filter->template_object && filter->object_allowed;
   const std::vector<uint16_t>& entered = tables.tables_per_template();
-  for (uint32_t id : s.touched) {
+  for (size_t i = 0; i < num_touched; ++i) {
+    const uint32_t id = touched[i];
     // MinVotesFor >= min_votes: most touched templates have fewer and need no rounding.
     if (s.counts[id] >= options.min_votes && s.counts[id] >= MinVotesFor(options, entered[id]) &&
         (!filtered || filter->object_allowed[filter->template_object[id]]))

@@ -78,12 +78,30 @@ struct VoteScratch {
 // range is found by a scan in short bins, by binary search in long ones): the vote then costs in
 // proportion to the templates of the allowed objects, not to all templates. All arrays are owned
 // by the caller.
+// With `bins` (ObjectBins of the same tables), the allowed objects' part of each probed bin is
+// read directly and `objects` (the allowed object indices, ascending) replaces `ranges`.
+struct ObjectBins;
 struct VoteFilter {
   const uint16_t* template_object = nullptr;  // per template: its object's index
   const uint8_t* object_allowed = nullptr;    // per object index
   const std::pair<uint32_t, uint32_t>* ranges = nullptr;
   int num_ranges = 0;
+  const ObjectBins* bins = nullptr;
+  const int* objects = nullptr;
+  int num_objects = 0;
 };
+
+// Each table's bins split by object: the ids of a bin are ascending and each object's templates
+// are one contiguous id range, so object o's part of bin k of table t is ids[b[k (O + 1) + o] ..
+// b[k (O + 1) + o + 1]) with b = bounds[t] and O objects (b[k (O + 1)] and b[k (O + 1) + O] are
+// the bin's offsets). A filtered vote then reads only the allowed objects' ids, with no search.
+struct ObjectBins {
+  int num_objects = 0;
+  std::vector<std::vector<uint32_t>> bounds;  // per table: NumBins() * (num_objects + 1)
+};
+// `object_first`: the first template id of each object, ascending, and the end (num_templates)
+// last. Runs in parallel over the tables.
+ObjectBins MakeObjectBins(const HashTables& tables, const std::vector<uint32_t>& object_first);
 
 // The votes a template entered in `tables_entered` tables needs (see votes_per_table).
 int MinVotesFor(const VoteOptions& options, int tables_entered);

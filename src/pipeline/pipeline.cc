@@ -60,6 +60,9 @@ void HypothesisOptions::Check() const {
       "hypotheses.min_rotation_deg must be in (0, 180] (got " << min_rotation * 180 / M_PI << ")");
   CASCADE_INPUT_CHECK(stop_score >= 0 && stop_score <= 1,
                       "hypotheses.stop_score must be in [0, 1] (got " << stop_score << ")");
+  CASCADE_INPUT_CHECK(
+      min_initial_score >= 0 && min_initial_score <= 1,
+      "hypotheses.min_initial_score must be in [0, 1] (got " << min_initial_score << ")");
 }
 
 void DetectorOptions::Check() const {
@@ -70,6 +73,10 @@ void DetectorOptions::Check() const {
   nms.Check();
   pso.Check();
   final_verify.Check();
+  CASCADE_INPUT_CHECK(hypotheses.min_initial_score <= final_verify.min_score,
+                      "hypotheses.min_initial_score (" << hypotheses.min_initial_score
+                                                       << ") must not exceed final.min_score ("
+                                                       << final_verify.min_score << ")");
   // The DB's entry margins are checked against the probe margins by the Detector.
   vote.Check();
   CASCADE_INPUT_CHECK(pyramid_levels >= 1 && pyramid_levels <= 10,
@@ -79,6 +86,30 @@ void DetectorOptions::Check() const {
   CASCADE_INPUT_CHECK(max_detections >= 0,
                       "detect.max_detections must be >= 0 (got " << max_detections << ")");
 }
+
+namespace {
+
+// The median depth of the valid central grid points (0 when none is valid).
+float CentralDepth(const std::vector<GridSample>& grid, const std::vector<int>& central) {
+  float depths[144];
+  int n = 0;
+  for (const int g : central)
+    if (grid[g].valid && n < 144) depths[n++] = grid[g].depth;
+  if (n == 0) return 0.0f;
+  std::nth_element(depths, depths + n / 2, depths + n);
+  return depths[n / 2];
+}
+
+// The central grid points of the depth gate: the middle half of the grid in each direction.
+std::vector<int> CentralGridPoints(int grid_size) {
+  std::vector<int> central;
+  for (int r = grid_size / 4; r < grid_size - grid_size / 4; ++r)
+    for (int c = grid_size / 4; c < grid_size - grid_size / 4; ++c)
+      central.push_back(r * grid_size + c);
+  return central;
+}
+
+}  // namespace
 
 Detector::Detector(std::shared_ptr<const TemplateDb> db, std::vector<ObjectModel> models,
                    DetectorOptions options)
@@ -112,6 +143,16 @@ Detector::Detector(std::shared_ptr<const TemplateDb> db, std::vector<ObjectModel
       first = false;
     }
   }
+  if (db_->objects.size() > 1) {
+    std::vector<uint32_t> first;
+    for (const ObjectEntry& e : db_->objects) first.push_back(e.first_template);
+    first.push_back(static_cast<uint32_t>(db_->templates.size()));
+    bool contiguous = first.front() == 0;
+    for (size_t k = 0; k + 1 < db_->objects.size(); ++k)
+      contiguous &= db_->objects[k].first_template + db_->objects[k].num_templates == first[k + 1];
+    if (contiguous && db_->tables.num_templates() == db_->templates.size())
+      object_bins_ = MakeObjectBins(db_->tables, first);
+  }
   renderer_ = std::make_unique<Renderer>();
   for (const ObjectModel& m : models_) render_index_.push_back(renderer_->AddModel(m));
   if (options_.refine != RefineMode::kNone) {
@@ -133,6 +174,7 @@ StageStats& StageStats::operator+=(const StageStats& o) {
   verified += o.verified;
   after_nms += o.after_nms;
   hypotheses_refined += o.hypotheses_refined;
+  hypotheses_screened += o.hypotheses_screened;
   after_final += o.after_final;
   scales += o.scales;
   features_ms += o.features_ms;
@@ -187,7 +229,9 @@ std::string StageStats::Summary(double frames) const {
   row("nms", count(after_nms).c_str(), nms_ms, "");
   if (refine_ms > 0)
     row("refine", count(after_nms).c_str(), refine_ms,
-        "(" + count(hypotheses_refined) + " hypotheses refined)");
+        "(" + count(hypotheses_refined) + " hypotheses refined" +
+            (hypotheses_screened > 0 ? ", " + count(hypotheses_screened) + " screened out" : "") +
+            ")");
   if (final_ms > 0) row("final", count(after_final).c_str(), final_ms, "(final verification)");
   row("total", "", total_ms, "");
   return out;
@@ -396,17 +440,6 @@ struct GateBand {
   double needed_edges;
 };
 
-// The median depth of the valid central grid points (0 when none is valid).
-float CentralDepth(const std::vector<GridSample>& grid, const std::vector<int>& central) {
-  float depths[144];
-  int n = 0;
-  for (const int g : central)
-    if (grid[g].valid && n < 144) depths[n++] = grid[g].depth;
-  if (n == 0) return 0.0f;
-  std::nth_element(depths, depths + n / 2, depths + n);
-  return depths[n / 2];
-}
-
 // The template id ranges of the allowed objects, neighbours merged, into *ranges.
 void AllowedRanges(const TemplateDb& db, const std::vector<GateBand>& bands,
                    const std::vector<uint8_t>& allowed,
@@ -449,11 +482,7 @@ std::vector<Detector::WindowVotes> Detector::GateAndVote(const SceneFeatures& sc
            MinWindowEdges(e.min_depth_edge_count, plan.scales[si], options_.prefilter)});
     }
   }
-  // The central grid points: the middle half of the grid in each direction.
-  std::vector<int> central;
-  for (int r = grid_size / 4; r < grid_size - grid_size / 4; ++r)
-    for (int c = grid_size / 4; c < grid_size - grid_size / 4; ++c)
-      central.push_back(r * grid_size + c);
+  const std::vector<int> central = CentralGridPoints(grid_size);
   std::vector<WindowVotes> votes(windows.size());
   long long candidate_count = 0, gated = 0;
 #pragma omp parallel reduction(+ : candidate_count, gated)
@@ -463,7 +492,10 @@ std::vector<Detector::WindowVotes> Detector::GateAndVote(const SceneFeatures& sc
     std::vector<uint8_t> allowed(db.objects.size(), 0);
     std::vector<std::pair<uint32_t, uint32_t>> ranges;
     ranges.reserve(db.objects.size());
+    std::vector<int> objects;
+    objects.reserve(db.objects.size());
     VoteFilter filter{template_object_.data(), allowed.data()};
+    if (!object_bins_.bounds.empty()) filter.bins = &object_bins_;
 #pragma omp for schedule(dynamic, 16)
     for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
       const Window& win = windows[w];
@@ -477,10 +509,18 @@ std::vector<Detector::WindowVotes> Detector::GateAndVote(const SceneFeatures& sc
                                win.edges >= band.needed_edges;
         any |= allowed[band.object] != 0;
       }
-      AllowedRanges(db, bands[win.level], allowed, &ranges);
-      filter.ranges = ranges.data();
-      filter.num_ranges = static_cast<int>(ranges.size());
       if (!any) continue;
+      if (filter.bins != nullptr) {
+        objects.clear();
+        for (const GateBand& band : bands[win.level])
+          if (allowed[band.object]) objects.push_back(band.object);
+        filter.objects = objects.data();
+        filter.num_objects = static_cast<int>(objects.size());
+      } else {
+        AllowedRanges(db, bands[win.level], allowed, &ranges);
+        filter.ranges = ranges.data();
+        filter.num_ranges = static_cast<int>(ranges.size());
+      }
       ++gated;
       votes[w] = Vote(db.tables, grid, options_.vote, &scratch, &filter);
       candidate_count += static_cast<long long>(votes[w].size());
@@ -586,31 +626,47 @@ void Detector::Refine(const cv::Mat& hsv, const RefineScene& scene,
   Timer timer;
   const bool polish = options_.refine == RefineMode::kPsoCeres;
   const FinalScene final_scene{&scene, hsv};
+  const bool verify = options_.final_verify.enabled;
+  const double screen = verify ? options_.hypotheses.min_initial_score : 0.0;
   for (Detection& d : *detections) {
     const ObjectModel* model = Model(d.obj_id);
     CASCADE_CHECK(model != nullptr, "no model for object " << d.obj_id);
     const int index = RenderIndex(d.obj_id);
-    RefineResult r = RefinePose(scene, *renderer_, index, *model, d.initial_cam_from_model,
-                                options_.pso, polish);
-    d.cam_from_model = r.cam_from_model;
-    d.refine = std::move(r);
-    d.hypotheses_refined = 1;
-    if (d.alternatives.empty() || !options_.final_verify.enabled) continue;
-    // The NMS winner first; an alternative replaces it when its final score is higher.
     auto final_score = [&](const Rigid3d& pose, double verify_score, FinalScores* scores) {
       *scores = FinalVerify(final_scene, *renderer_, index, *model, pose, options_.final_verify,
                             options_.verify);
       return scores->passed ? verify_score * scores->agreement : 0.0;
     };
+    // The refinement budget: a hypothesis scoring below the screen at its initial pose is not
+    // refined (its initial scores stand for it).
+    auto screened_out = [&](const Rigid3d& initial, double verify_score, FinalScores* scores) {
+      if (screen <= 0) return false;
+      const bool out = final_score(initial, verify_score, scores) < screen;
+      stats->hypotheses_screened += out;
+      return out;
+    };
+    // The NMS winner first; an alternative replaces it when its final score is higher.
     FinalScores best_scores;
-    double best = final_score(d.cam_from_model, d.verify_score, &best_scores);
-    d.final = best_scores;
+    double best = -1.0;
+    if (screened_out(d.initial_cam_from_model, d.verify_score, &best_scores)) {
+      d.final = best_scores;
+    } else {
+      RefineResult r = RefinePose(scene, *renderer_, index, *model, d.initial_cam_from_model,
+                                  options_.pso, polish);
+      d.cam_from_model = r.cam_from_model;
+      d.refine = std::move(r);
+      d.hypotheses_refined = 1;
+      if (d.alternatives.empty() || !verify) continue;
+      best = final_score(d.cam_from_model, d.verify_score, &best_scores);
+      d.final = best_scores;
+    }
     for (size_t k = 0; k < d.alternatives.size() && best < options_.hypotheses.stop_score; ++k) {
       const Hypothesis& h = d.alternatives[k];
+      FinalScores scores;
+      if (screened_out(h.initial_cam_from_model, h.verify_score, &scores)) continue;
       RefineResult alt = RefinePose(scene, *renderer_, index, *model, h.initial_cam_from_model,
                                     options_.pso, polish);
       ++d.hypotheses_refined;
-      FinalScores scores;
       const double score = final_score(alt.cam_from_model, h.verify_score, &scores);
       if (score <= best) continue;
       best = score;

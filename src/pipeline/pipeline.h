@@ -43,11 +43,13 @@ RefineMode ParseRefineMode(const std::string& text);
 // per_place - 1 of the candidates it suppressed (same object, its box) are refined, each turned
 // at least min_rotation from the winner and from each other (different views, not neighbours),
 // best first; the one of the best final score is kept. Refinement stops at the first hypothesis
-// whose final score reaches stop_score.
+// whose final score reaches stop_score. A hypothesis whose final score at its initial pose (the
+// template's, before refinement) is below min_initial_score is not refined (refinement budget).
 struct HypothesisOptions {
   int per_place = 3;                      // 1 = the NMS winner only (the paper)
   double min_rotation = 30 * M_PI / 180;  // rad
   double stop_score = 0.75;               // final score (m / 4 x agreement) that ends the search
+  double min_initial_score = 0.2;         // at most final.min_score; 0 = every hypothesis refined
 
   void Check() const;
 };
@@ -121,8 +123,9 @@ struct StageStats {
   RejectionCounts rejected;        // candidates rejected, per test
   long long verified = 0;
   long long after_nms = 0;
-  long long hypotheses_refined = 0;  // refinements run (several per place: HypothesisOptions)
-  long long after_final = 0;         // detections output (after the final verification and its NMS)
+  long long hypotheses_refined = 0;   // refinements run (several per place: HypothesisOptions)
+  long long hypotheses_screened = 0;  // not refined: their final score at the initial pose was low
+  long long after_final = 0;  // detections output (after the final verification and its NMS)
   int scales = 0;
   double features_ms = 0, prefilter_ms = 0, hashing_ms = 0, verify_ms = 0, nms_ms = 0,
          refine_ms = 0, final_ms = 0, total_ms = 0;
@@ -180,6 +183,7 @@ class Detector {
   std::vector<int> render_index_;          // per models_ entry
   std::vector<bool> object_enabled_;       // per db object
   std::vector<uint16_t> template_object_;  // db object index per template
+  ObjectBins object_bins_;                 // the tables' bins split by object (several objects)
   int min_template_edges_ = 0;
   std::vector<std::shared_ptr<const TemplatePyramid>> pyramids_;  // per db object, may be null
   // Verification templates of pyramid grid poses, rendered on first use: (object, template id).

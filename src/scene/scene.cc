@@ -101,40 +101,80 @@ std::vector<ScanLevel> ScanLevels(const ScaleOptions& options, const std::vector
   return levels;
 }
 
-cv::Mat SpreadOrientations(const cv::Mat& bins, int t) {
+namespace {
+
+// One byte per pixel, 1 << bin (0 for kInvalidBin).
+cv::Mat OrientationBits(const cv::Mat& bins) {
   CASCADE_CHECK(bins.type() == CV_8U, "orientation bins must be CV_8U");
-  CASCADE_CHECK(t >= 1 && t % 2 == 1, "spread size must be odd");
-  const int rows = bins.rows, cols = bins.cols, r = t / 2;
   cv::Mat bits(bins.size(), CV_8U);
-  for (int y = 0; y < rows; ++y) {
+  for (int y = 0; y < bins.rows; ++y) {
     const uint8_t* src = bins.ptr<uint8_t>(y);
     uint8_t* dst = bits.ptr<uint8_t>(y);
-    for (int x = 0; x < cols; ++x) dst[x] = src[x] < 8 ? static_cast<uint8_t>(1u << src[x]) : 0;
+    for (int x = 0; x < bins.cols; ++x)
+      dst[x] = src[x] < 8 ? static_cast<uint8_t>(1u << src[x]) : 0;
   }
-  if (r == 0) return bits;
-  // Separable OR: rows, then columns.
-  cv::Mat horizontal(bins.size(), CV_8U);
-  for (int y = 0; y < rows; ++y) {
-    const uint8_t* src = bits.ptr<uint8_t>(y);
-    uint8_t* dst = horizontal.ptr<uint8_t>(y);
-    for (int x = 0; x < cols; ++x) {
-      uint8_t v = 0;
-      const int a = std::max(0, x - r), b = std::min(cols - 1, x + r);
-      for (int k = a; k <= b; ++k) v |= src[k];
-      dst[x] = v;
+  return bits;
+}
+
+// OR of n elements spaced `stride` apart over the window [i - r, i + r] clipped to [0, n):
+// `lines` lines of `width` contiguous bytes (a row is one element of width `width` for the
+// vertical pass, a pixel one of width 1 for the horizontal one). Runs of length L = 1, 2, 4, ...
+// are OR-ed by doubling until 2L > 2r + 1; a window is then the OR of two runs, one from each
+// end (windows shorter than L at the border are OR-ed element by element).
+void SpreadLine(const uint8_t* src, int n, int width, int r, uint8_t* out, uint8_t* buf_a,
+                uint8_t* buf_b) {
+  const int t = 2 * r + 1;
+  const size_t stride = static_cast<size_t>(width);
+  std::copy(src, src + n * stride, buf_a);
+  const uint8_t* run = buf_a;
+  int length = 1;
+  while (2 * length <= t && length < n) {
+    uint8_t* next = run == buf_a ? buf_b : buf_a;
+    const size_t shifted = static_cast<size_t>(n - length) * stride;
+    const uint8_t* __restrict lo = run;
+    const uint8_t* __restrict hi = run + length * stride;
+    uint8_t* __restrict dst = next;
+    for (size_t k = 0; k < shifted; ++k) dst[k] = lo[k] | hi[k];
+    std::copy(run + shifted, run + n * stride, next + shifted);  // runs clipped at the end
+    run = next;
+    length *= 2;
+  }
+  for (int i = 0; i < n; ++i) {
+    const int a = std::max(0, i - r), b = std::min(n - 1, i + r);
+    uint8_t* __restrict dst = out + i * stride;
+    if (b - a + 1 >= length) {
+      const uint8_t* __restrict first = run + a * stride;
+      const uint8_t* __restrict last = run + (b - length + 1) * stride;
+      for (int k = 0; k < width; ++k) dst[k] = first[k] | last[k];
+    } else {
+      std::fill(dst, dst + width, 0);
+      for (int j = a; j <= b; ++j) {
+        const uint8_t* __restrict s = src + j * stride;
+        for (int k = 0; k < width; ++k) dst[k] |= s[k];
+      }
     }
   }
-  cv::Mat out(bins.size(), CV_8U);
-  for (int y = 0; y < rows; ++y) {
-    uint8_t* dst = out.ptr<uint8_t>(y);
-    std::fill(dst, dst + cols, 0);
-    const int a = std::max(0, y - r), b = std::min(rows - 1, y + r);
-    for (int k = a; k <= b; ++k) {
-      const uint8_t* src = horizontal.ptr<uint8_t>(k);
-      for (int x = 0; x < cols; ++x) dst[x] |= src[x];
-    }
-  }
+}
+
+// The t x t OR spread of a bit image (CV_8U, t odd).
+cv::Mat SpreadBits(const cv::Mat& bits, int t) {
+  CASCADE_CHECK(t >= 1 && t % 2 == 1, "spread size must be odd");
+  const int rows = bits.rows, cols = bits.cols, r = t / 2;
+  if (r == 0 || rows == 0 || cols == 0) return bits.clone();
+  const cv::Mat in = bits.isContinuous() ? bits : bits.clone();
+  cv::Mat horizontal(bits.size(), CV_8U), out(bits.size(), CV_8U);
+  std::vector<uint8_t> a(std::max(rows, cols) * static_cast<size_t>(cols)), b(a.size());
+  for (int y = 0; y < rows; ++y)
+    SpreadLine(in.ptr<uint8_t>(y), cols, 1, r, horizontal.ptr<uint8_t>(y), a.data(), b.data());
+  SpreadLine(horizontal.ptr<uint8_t>(), rows, cols, r, out.ptr<uint8_t>(), a.data(), b.data());
   return out;
+}
+
+}  // namespace
+
+cv::Mat SpreadOrientations(const cv::Mat& bins, int t) {
+  CASCADE_CHECK(t >= 1 && t % 2 == 1, "spread size must be odd");
+  return SpreadBits(OrientationBits(bins), t);
 }
 
 int SpreadSizeForScale(int neighbourhood, double scale) {
@@ -183,7 +223,7 @@ SceneFeatures ComputeSceneFeatures(const RgbdFrame& frame, const NormalEstimatio
   f.depth = frame.depth.empty() ? cv::Mat(frame.rgb.size(), CV_32F, cv::Scalar(0)) : frame.depth;
   const cv::Mat n = EstimateNormals(f.depth, frame.camera, normals);
   QuantizeNormals(n, normal_probe_margin, &f.normal_bins, &f.normal_alt_bins);
-  f.gradient_bins = ComputeColorGradients(frame.rgb, gradients).orientation;
+  f.gradient_bins = ColorGradientBins(frame.rgb, gradients);
   f.hsv = BgrToHsv(frame.rgb);
   std::vector<int> sizes = spread_sizes;
   std::sort(sizes.begin(), sizes.end());
@@ -191,13 +231,15 @@ SceneFeatures ComputeSceneFeatures(const RgbdFrame& frame, const NormalEstimatio
   f.spread_sizes = sizes;
   f.spread_normals.resize(sizes.size());
   f.spread_gradients.resize(sizes.size());
+  const cv::Mat normal_bits = OrientationBits(f.normal_bins);
+  const cv::Mat gradient_bits = OrientationBits(f.gradient_bins);
 #pragma omp parallel for schedule(dynamic)
   for (int i = 0; i < static_cast<int>(2 * sizes.size()); ++i) {
     const int k = i / 2;
     if (i % 2 == 0) {
-      f.spread_normals[k] = SpreadOrientations(f.normal_bins, sizes[k]);
+      f.spread_normals[k] = SpreadBits(normal_bits, sizes[k]);
     } else {
-      f.spread_gradients[k] = SpreadOrientations(f.gradient_bins, sizes[k]);
+      f.spread_gradients[k] = SpreadBits(gradient_bits, sizes[k]);
     }
   }
   return f;

@@ -395,6 +395,48 @@ TEST_F(TrainedDb, FilteredVoteCountsTheIdsOfTheAllowedRangesOnly) {
   EXPECT_GT(long_bins, 0);
 }
 
+// Bins split by object (ObjectBins): a vote for some of the objects gives exactly the votes of
+// the unfiltered vote for their templates, whether the objects are split at bin boundaries or
+// inside bins, with every object allowed, some, or one.
+TEST_F(TrainedDb, ObjectBinsVoteCountsTheAllowedObjectsOnly) {
+  const VoteOptions vote = EveryVote();
+  const uint32_t n = db_->tables.num_templates();
+  ASSERT_GT(n, 100u);
+  // Five pretend objects of unequal id ranges.
+  const std::vector<uint32_t> first = {0, 7, n / 3, n / 3 + 1, n / 2, n};
+  const int num_objects = static_cast<int>(first.size()) - 1;
+  std::vector<uint16_t> object(n, 0);
+  for (int o = 0; o < num_objects; ++o)
+    for (uint32_t id = first[o]; id < first[o + 1]; ++id) object[id] = static_cast<uint16_t>(o);
+  const ObjectBins bins = MakeObjectBins(db_->tables, first);
+  ASSERT_EQ(bins.bounds.size(), db_->tables.size());
+  const std::vector<std::vector<int>> allowed_sets = {{0, 1, 2, 3, 4}, {1, 3}, {4}, {0}, {2, 4}};
+  VoteScratch scratch;
+  int compared = 0;
+  for (size_t i = 0; i < db_->templates.size(); i += 23) {
+    const std::vector<GridSample>& grid = db_->templates[i].grid;
+    std::vector<int> all(n, 0);
+    for (const VoteCandidate& c : Vote(db_->tables, grid, vote, &scratch))
+      all[c.template_id] = c.votes;
+    for (const std::vector<int>& objects : allowed_sets) {
+      std::vector<uint8_t> allowed(num_objects, 0);
+      for (int o : objects) allowed[o] = 1;
+      VoteFilter filter{object.data(), allowed.data()};
+      filter.bins = &bins;
+      filter.objects = objects.data();
+      filter.num_objects = static_cast<int>(objects.size());
+      std::vector<int> expected(n, 0), got(n, 0);
+      for (uint32_t id = 0; id < n; ++id)
+        if (allowed[object[id]]) expected[id] = all[id];
+      for (const VoteCandidate& c : Vote(db_->tables, grid, vote, &scratch, &filter))
+        got[c.template_id] = c.votes;
+      EXPECT_EQ(got, expected) << "template " << i << ", " << objects.size() << " objects";
+      compared += std::count_if(got.begin(), got.end(), [](int v) { return v > 0; });
+    }
+  }
+  EXPECT_GT(compared, 100);
+}
+
 TEST_F(TrainedDb, VoteRespectsMinVotesAndMaxCandidates) {
   VoteOptions vote;
   vote.min_votes = 3;

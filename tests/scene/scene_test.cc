@@ -18,7 +18,8 @@ TEST(Scene, SpreadOrientationsMatchesBruteForce) {
   for (int y = 0; y < bins.rows; ++y)
     for (int x = 0; x < bins.cols; ++x)
       bins.at<uint8_t>(y, x) = rng() % 10 == 0 ? kInvalidBin : static_cast<uint8_t>(rng() % 8);
-  for (int t : {1, 3, 5, 7}) {
+  // Sizes up to beyond the image (31 > 23 rows): doubled runs, clipped windows at the borders.
+  for (int t : {1, 3, 5, 7, 9, 11, 13, 15, 21, 25, 31, 47, 63}) {
     const cv::Mat spread = SpreadOrientations(bins, t);
     for (int y = 0; y < bins.rows; ++y)
       for (int x = 0; x < bins.cols; ++x) {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
@@ -20,7 +21,8 @@ cv::Mat PlaneDepth(const Camera& camera, const Eigen::Vector3d& n, double d) {
   cv::Mat depth(camera.height, camera.width, CV_32F);
   for (int v = 0; v < camera.height; ++v) {
     for (int u = 0; u < camera.width; ++u) {
-      const Eigen::Vector3d ray((u - camera.cx()) / camera.fx(), (v - camera.cy()) / camera.fy(), 1);
+      const Eigen::Vector3d ray((u - camera.cx()) / camera.fx(), (v - camera.cy()) / camera.fy(),
+                                1);
       depth.at<float>(v, u) = static_cast<float>(d / n.dot(ray));
     }
   }
@@ -100,7 +102,7 @@ TEST(ImageOps, NormalsOfASphere) {
   for (int count : per_bin) bins_seen += count > 0;
   EXPECT_GT(checked, 3000);
   EXPECT_LT(worst, 3.0);
-  EXPECT_EQ(bins_seen, 8);  // a sphere shows every orientation
+  EXPECT_EQ(bins_seen, 8);                         // a sphere shows every orientation
   EXPECT_EQ(bins.at<uint8_t>(0, 0), kInvalidBin);  // background
 }
 
@@ -117,6 +119,61 @@ TEST(ImageOps, NormalsIgnoreADepthDiscontinuity) {
     // A fronto-parallel plane's normal is (0, 0, -1).
     EXPECT_LT(AngleDeg({e[0], e[1], e[2]}, {0, 0, -1}), 0.5) << "u = " << u << " p " << p.x();
   }
+}
+
+// The box-filter path of EstimateNormals (clean neighbourhoods) gives the per-pixel guarded fit:
+// a reference fit written out here, on a slanted, curved surface with holes, steps and borders.
+TEST(ImageOps, NormalsMatchTheGuardedFitEverywhere) {
+  const Camera camera = Camera::KinectV1();
+  cv::Mat depth(120, 160, CV_32F);
+  cv::RNG rng(3);
+  for (int v = 0; v < depth.rows; ++v)
+    for (int u = 0; u < depth.cols; ++u) {
+      float z = 800.0f + 0.8f * u + 0.3f * v + 0.004f * (u - 80) * (u - 80);
+      if (u > 100) z += 60.0f;                     // a step beyond the guard
+      if (v > 70 && v < 75) z += 12.0f;            // a ridge within the guard
+      z += static_cast<float>(rng.gaussian(0.5));  // sensor noise
+      if ((u * 7 + v * 13) % 53 == 0 || (u > 40 && u < 46 && v > 20 && v < 30)) z = 0;  // holes
+      depth.at<float>(v, u) = z;
+    }
+  NormalEstimationOptions options;
+  const cv::Mat normals = EstimateNormals(depth, camera, options);
+  const int r = options.radius;
+  int compared = 0;
+  for (int v = 0; v < depth.rows; ++v)
+    for (int u = 0; u < depth.cols; ++u) {
+      const float z0 = depth.at<float>(v, u);
+      const cv::Vec3f got = normals.at<cv::Vec3f>(v, u);
+      if (!(z0 > 0)) {
+        EXPECT_EQ(got, cv::Vec3f(0, 0, 0));
+        continue;
+      }
+      double n = 0, su = 0, sv = 0, sz = 0, suu = 0, svv = 0, suv = 0, suz = 0, svz = 0;
+      for (int y = std::max(0, v - r); y <= std::min(depth.rows - 1, v + r); ++y)
+        for (int x = std::max(0, u - r); x <= std::min(depth.cols - 1, u + r); ++x) {
+          const float z = depth.at<float>(y, x);
+          if (!(z > 0) || std::abs(z - z0) > options.max_depth_difference) continue;
+          const double du = x - u, dv = y - v, dz = z - z0;
+          n += 1, su += du, sv += dv, sz += dz, suu += du * du, svv += dv * dv, suv += du * dv;
+          suz += du * dz, svz += dv * dz;
+        }
+      if (n < options.min_valid) continue;
+      const double cuu = suu - su * su / n, cvv = svv - sv * sv / n, cuv = suv - su * sv / n;
+      const double cuz = suz - su * sz / n, cvz = svz - sv * sz / n;
+      const double det = cuu * cvv - cuv * cuv;
+      const double a = (cuz * cvv - cvz * cuv) / det, b = (cvz * cuu - cuz * cuv) / det;
+      const double z = z0 + (sz - a * su - b * sv) / n;
+      const double xu = u - camera.cx(), yv = v - camera.cy();
+      const Eigen::Vector3d tu((z + xu * a) / camera.fx(), yv * a / camera.fy(), a);
+      const Eigen::Vector3d tv(xu * b / camera.fx(), (z + yv * b) / camera.fy(), b);
+      Eigen::Vector3d expected = tu.cross(tv).normalized();
+      if (expected.dot(Eigen::Vector3d(xu / camera.fx(), yv / camera.fy(), 1)) > 0)
+        expected = -expected;
+      const Eigen::Vector3d g(got[0], got[1], got[2]);
+      ASSERT_GT(g.dot(expected), 1 - 1e-5) << "at " << u << "," << v;
+      ++compared;
+    }
+  EXPECT_GT(compared, 15000);
 }
 
 TEST(ImageOps, NormalQuantisationBins) {
@@ -233,7 +290,7 @@ TEST(ImageOps, ColorGradientsLeaveTheInputUntouched) {
 TEST(ImageOps, DepthEdgesAtStepsAndHoles) {
   cv::Mat depth(20, 20, CV_32F, cv::Scalar(500));
   depth(cv::Rect(10, 0, 10, 20)).setTo(540);  // a 40 mm step
-  depth.at<float>(15, 3) = 0;                  // a hole
+  depth.at<float>(15, 3) = 0;                 // a hole
   const cv::Mat edges30 = DepthEdges(depth, 30);
   const cv::Mat edges50 = DepthEdges(depth, 50);
   EXPECT_EQ(edges30.at<uint8_t>(5, 9), 255);
