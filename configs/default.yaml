@@ -48,6 +48,7 @@ hashing:                       # hashing/tables.h HashingOptions, vote.h VoteOpt
   seed: 1
   min_votes: 3                 # v (paper: 3)
   max_candidates: 20           # N (paper: 100; 20 with the full-pose DB, see docs/DECISIONS.md)
+  min_vote_ratio: 0.6          # candidates below this fraction of the window's most votes dropped (0 = off)
   entry_depth_margin: 3.0      # mm, multi-entry (training, stored in the DB): a template whose
                                # relative depth is this close to a depth-bin boundary is entered
                                # in both bins (0 = the paper's one bin per table)

@@ -9,6 +9,8 @@ namespace cascade {
 
 void VoteOptions::Check() const {
   CASCADE_INPUT_CHECK(min_votes >= 1, "hashing.min_votes must be >= 1 (got " << min_votes << ")");
+  CASCADE_INPUT_CHECK(min_vote_ratio >= 0 && min_vote_ratio <= 1,
+                      "hashing.min_vote_ratio must be in [0, 1] (got " << min_vote_ratio << ")");
   CASCADE_INPUT_CHECK(max_candidates >= 1,
                       "hashing.max_candidates must be >= 1 (got " << max_candidates << ")");
   CASCADE_INPUT_CHECK(depth_probe_margin >= 0, "hashing.depth_probe_margin must be >= 0 mm (got "
@@ -232,6 +234,14 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
         (!filtered || filter->object_allowed[filter->template_object[id]]))
       out.push_back({id, s.counts[id]});
     s.counts[id] = 0;
+  }
+  if (options.min_vote_ratio > 0 && !out.empty()) {
+    int most = 0;
+    for (const VoteCandidate& c : out) most = std::max(most, c.votes);
+    const double least = options.min_vote_ratio * most;
+    out.erase(std::remove_if(out.begin(), out.end(),
+                             [&](const VoteCandidate& c) { return c.votes < least; }),
+              out.end());
   }
   auto better = [](const VoteCandidate& a, const VoteCandidate& b) {
     return a.votes != b.votes ? a.votes > b.votes : a.template_id < b.template_id;

@@ -18,6 +18,9 @@ struct VoteOptions {
   // 20 here, see docs/DECISIONS.md).
   int min_votes = 3;
   int max_candidates = 20;
+  // Candidates with fewer votes than this fraction of the window's most voted template are
+  // dropped before verification (not in the paper; 0 = off).
+  double min_vote_ratio = 0.6;
   // Multi-probe voting (not in the paper): scene normals within normal_probe_margin (rad) of a
   // normal-bin boundary also probe the neighbouring bin (the scene's GridSample::alt_normal_bin),
   // relative depths within depth_probe_margin (mm) of a depth-bin boundary the neighbouring depth

@@ -134,6 +134,7 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   const ConfigSection hashing = config.Section("hashing");
   hashing.Get("min_votes", &o->vote.min_votes);
   hashing.Get("max_candidates", &o->vote.max_candidates);
+  hashing.Get("min_vote_ratio", &o->vote.min_vote_ratio);
   hashing.GetDegrees("normal_probe_margin_deg", &o->vote.normal_probe_margin);
   hashing.Get("depth_probe_margin", &o->vote.depth_probe_margin);
   hashing.Get("max_bin_fraction", &o->vote.max_bin_fraction);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <map>
 #include <opencv2/imgproc.hpp>
 
@@ -626,63 +627,82 @@ void Detector::Refine(const cv::Mat& hsv, const RefineScene& scene,
   Timer timer;
   const bool polish = options_.refine == RefineMode::kPsoCeres;
   const FinalScene final_scene{&scene, hsv};
-  const bool verify = options_.final_verify.enabled;
-  const double screen = verify ? options_.hypotheses.min_initial_score : 0.0;
-  for (Detection& d : *detections) {
-    const ObjectModel* model = Model(d.obj_id);
-    CASCADE_CHECK(model != nullptr, "no model for object " << d.obj_id);
-    const int index = RenderIndex(d.obj_id);
-    auto final_score = [&](const Rigid3d& pose, double verify_score, FinalScores* scores) {
-      *scores = FinalVerify(final_scene, *renderer_, index, *model, pose, options_.final_verify,
-                            options_.verify);
-      return scores->passed ? verify_score * scores->agreement : 0.0;
-    };
-    // The refinement budget: a hypothesis scoring below the screen at its initial pose is not
-    // refined (its initial scores stand for it).
-    auto screened_out = [&](const Rigid3d& initial, double verify_score, FinalScores* scores) {
-      if (screen <= 0) return false;
-      const bool out = final_score(initial, verify_score, scores) < screen;
-      stats->hypotheses_screened += out;
-      return out;
-    };
-    // The NMS winner first; an alternative replaces it when its final score is higher.
-    FinalScores best_scores;
-    double best = -1.0;
-    if (screened_out(d.initial_cam_from_model, d.verify_score, &best_scores)) {
-      d.final = best_scores;
-    } else {
-      RefineResult r = RefinePose(scene, *renderer_, index, *model, d.initial_cam_from_model,
-                                  options_.pso, polish);
-      d.cam_from_model = r.cam_from_model;
-      d.refine = std::move(r);
-      d.hypotheses_refined = 1;
-      if (d.alternatives.empty() || !verify) continue;
-      best = final_score(d.cam_from_model, d.verify_score, &best_scores);
-      d.final = best_scores;
-    }
-    for (size_t k = 0; k < d.alternatives.size() && best < options_.hypotheses.stop_score; ++k) {
-      const Hypothesis& h = d.alternatives[k];
-      FinalScores scores;
-      if (screened_out(h.initial_cam_from_model, h.verify_score, &scores)) continue;
-      RefineResult alt = RefinePose(scene, *renderer_, index, *model, h.initial_cam_from_model,
-                                    options_.pso, polish);
-      ++d.hypotheses_refined;
-      const double score = final_score(alt.cam_from_model, h.verify_score, &scores);
-      if (score <= best) continue;
-      best = score;
-      d.hypothesis = static_cast<int>(k) + 1;
-      d.template_id = h.template_id;
-      d.verify_score = h.verify_score;
-      d.window = h.window;
-      d.scale = h.window.scale;
-      d.initial_cam_from_model = h.initial_cam_from_model;
-      d.cam_from_model = alt.cam_from_model;
-      d.refine = std::move(alt);
-      d.final = scores;
+  const double screen = options_.final_verify.enabled ? options_.hypotheses.min_initial_score : 0.0;
+  // In parallel over the places, each refinement on one thread: a PSO generation is too little
+  // work to share between threads (their wake-ups would cost more than its renders).
+  for (const Detection& d : *detections)
+    CASCADE_CHECK(Model(d.obj_id) != nullptr, "no model for object " << d.obj_id);
+  std::vector<int> screened(detections->size(), 0);
+  std::exception_ptr error;
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int i = 0; i < static_cast<int>(detections->size()); ++i) {
+    try {
+      RefinePlace(final_scene, scene, polish, screen, &(*detections)[i], &screened[i]);
+    } catch (...) {
+#pragma omp critical(refine_error)
+      if (!error) error = std::current_exception();
     }
   }
+  if (error) std::rethrow_exception(error);
   for (const Detection& d : *detections) stats->hypotheses_refined += d.hypotheses_refined;
+  for (const int n : screened) stats->hypotheses_screened += n;
   stats->refine_ms = timer.ElapsedMs();
+}
+
+void Detector::RefinePlace(const FinalScene& final_scene, const RefineScene& scene, bool polish,
+                           double screen, Detection* detection, int* screened) const {
+  Detection& d = *detection;
+  const bool verify = options_.final_verify.enabled;
+  const ObjectModel* model = Model(d.obj_id);
+  const int index = RenderIndex(d.obj_id);
+  auto final_score = [&](const Rigid3d& pose, double verify_score, FinalScores* scores) {
+    *scores = FinalVerify(final_scene, *renderer_, index, *model, pose, options_.final_verify,
+                          options_.verify);
+    return scores->passed ? verify_score * scores->agreement : 0.0;
+  };
+  // The refinement budget: a hypothesis scoring below the screen at its initial pose is not
+  // refined (its initial scores stand for it).
+  auto screened_out = [&](const Rigid3d& initial, double verify_score, FinalScores* scores) {
+    if (screen <= 0) return false;
+    const bool out = final_score(initial, verify_score, scores) < screen;
+    *screened += out;
+    return out;
+  };
+  // The NMS winner first; an alternative replaces it when its final score is higher.
+  FinalScores best_scores;
+  double best = -1.0;
+  if (screened_out(d.initial_cam_from_model, d.verify_score, &best_scores)) {
+    d.final = best_scores;
+  } else {
+    RefineResult r = RefinePose(scene, *renderer_, index, *model, d.initial_cam_from_model,
+                                options_.pso, polish);
+    d.cam_from_model = r.cam_from_model;
+    d.refine = std::move(r);
+    d.hypotheses_refined = 1;
+    if (d.alternatives.empty() || !verify) return;
+    best = final_score(d.cam_from_model, d.verify_score, &best_scores);
+    d.final = best_scores;
+  }
+  for (size_t k = 0; k < d.alternatives.size() && best < options_.hypotheses.stop_score; ++k) {
+    const Hypothesis& h = d.alternatives[k];
+    FinalScores scores;
+    if (screened_out(h.initial_cam_from_model, h.verify_score, &scores)) continue;
+    RefineResult alt = RefinePose(scene, *renderer_, index, *model, h.initial_cam_from_model,
+                                  options_.pso, polish);
+    ++d.hypotheses_refined;
+    const double score = final_score(alt.cam_from_model, h.verify_score, &scores);
+    if (score <= best) continue;
+    best = score;
+    d.hypothesis = static_cast<int>(k) + 1;
+    d.template_id = h.template_id;
+    d.verify_score = h.verify_score;
+    d.window = h.window;
+    d.scale = h.window.scale;
+    d.initial_cam_from_model = h.initial_cam_from_model;
+    d.cam_from_model = alt.cam_from_model;
+    d.refine = std::move(alt);
+    d.final = scores;
+  }
 }
 
 void Detector::FinalVerification(const cv::Mat& hsv, const RefineScene& scene,

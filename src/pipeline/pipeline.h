@@ -224,6 +224,10 @@ class Detector {
   // score kept, `hsv` as for FinalVerification), else the NMS winner only.
   void Refine(const cv::Mat& hsv, const RefineScene& scene, std::vector<Detection>* detections,
               StageStats* stats) const;
+  // The hypotheses of one place (the NMS winner and its alternatives), screened, refined and
+  // compared; *screened counts those screened out.
+  void RefinePlace(const FinalScene& final_scene, const RefineScene& scene, bool polish,
+                   double screen, Detection* detection, int* screened) const;
   // Final scores, the final threshold and the NMS across objects on the final score.
   // `hsv`: the frame's colour, as the scene features hold it.
   void FinalVerification(const cv::Mat& hsv, const RefineScene& scene,

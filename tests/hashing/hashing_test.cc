@@ -27,6 +27,7 @@ class TrainedDb : public testing::TrainedDb {
     vote.votes_per_table = 0;
     vote.max_candidates = 1 << 20;
     vote.max_bin_fraction = 1.0;
+    vote.min_vote_ratio = 0;
     return vote;
   }
 };
@@ -63,6 +64,7 @@ TEST(Hashing, VoteOptionsCheckNamesTheKey) {
   const std::vector<std::pair<std::string, void (*)(VoteOptions&)>> bad = {
       {"hashing.min_votes", [](VoteOptions& o) { o.min_votes = 0; }},
       {"hashing.max_candidates", [](VoteOptions& o) { o.max_candidates = 0; }},
+      {"hashing.min_vote_ratio", [](VoteOptions& o) { o.min_vote_ratio = 1.5; }},
       {"hashing.depth_probe_margin", [](VoteOptions& o) { o.depth_probe_margin = -1; }},
       {"hashing.max_bin_fraction", [](VoteOptions& o) { o.max_bin_fraction = 0; }},
       {"hashing.max_bin_fraction", [](VoteOptions& o) { o.max_bin_fraction = 1.5; }},
@@ -437,6 +439,34 @@ TEST_F(TrainedDb, ObjectBinsVoteCountsTheAllowedObjectsOnly) {
   EXPECT_GT(compared, 100);
 }
 
+// hashing.min_vote_ratio: exactly the candidates of at least that fraction of the window's most
+// votes remain, in the same order.
+TEST_F(TrainedDb, CandidatesBelowTheVoteRatioAreDropped) {
+  VoteOptions all = EveryVote();
+  VoteOptions ratio = all;
+  ratio.min_vote_ratio = 0.6;
+  VoteScratch scratch;
+  int dropped = 0, kept = 0;
+  for (size_t i = 0; i < db_->templates.size(); i += 31) {
+    const std::vector<GridSample>& grid = db_->templates[i].grid;
+    const std::vector<VoteCandidate> full = Vote(db_->tables, grid, all, &scratch);
+    if (full.empty()) continue;
+    std::vector<VoteCandidate> expected;
+    for (const VoteCandidate& c : full)
+      if (c.votes >= 0.6 * full.front().votes) expected.push_back(c);
+    const std::vector<VoteCandidate> got = Vote(db_->tables, grid, ratio, &scratch);
+    ASSERT_EQ(got.size(), expected.size()) << "template " << i;
+    for (size_t k = 0; k < got.size(); ++k) {
+      EXPECT_EQ(got[k].template_id, expected[k].template_id);
+      EXPECT_EQ(got[k].votes, expected[k].votes);
+    }
+    dropped += static_cast<int>(full.size() - got.size());
+    kept += static_cast<int>(got.size());
+  }
+  EXPECT_GT(dropped, 0);
+  EXPECT_GT(kept, 0);
+}
+
 TEST_F(TrainedDb, VoteRespectsMinVotesAndMaxCandidates) {
   VoteOptions vote;
   vote.min_votes = 3;
@@ -484,6 +514,7 @@ TEST(Hashing, LargeBinsDoNotVote) {
   vote.depth_probe_margin = 0;
   vote.min_votes = 1;
   vote.max_candidates = 100;
+  vote.min_vote_ratio = 0;
   vote.min_capped_bin = kFloor;
   auto votes = [&](double fraction) {
     vote.max_bin_fraction = fraction;

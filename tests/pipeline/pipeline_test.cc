@@ -201,6 +201,7 @@ TEST_F(PipelineTest, EmptySceneHasNoDetections) {
   SynthOptions o = Scenes({kBracket}, 4, 21);
   Synthesizer synth(o);
   int clean = 0, frames = 0;
+  long long screened = 0, refined = 0;
   for (int scene_id = 0; scene_id < 4; ++scene_id) {
     SynthScene scene = synth.MakeScene(scene_id);
     // Remove the targets: plane and clutter only.
@@ -211,6 +212,8 @@ TEST_F(PipelineTest, EmptySceneHasNoDetections) {
       const SynthFrame f = synth.RenderFrame(scene, im);
       const DetectionOutput out = detector.Detect(ToFrame(f));
       ++frames;
+      screened += out.stats.hypotheses_screened;
+      refined += out.stats.hypotheses_refined;
       if (out.detections.empty()) ++clean;
       for (const Detection& d : out.detections)
         std::printf("scene %d image %d: false detection of object %d, score %.3f, %dx%d px\n",
@@ -218,6 +221,9 @@ TEST_F(PipelineTest, EmptySceneHasNoDetections) {
     }
   }
   EXPECT_GE(clean, 0.95 * frames) << clean << " of " << frames;
+  // The refinement budget: clutter hypotheses that score too low at the template's pose are not
+  // refined (hypotheses.min_initial_score; measured 1 screened, 2 refined).
+  EXPECT_GT(screened, 0) << screened << " screened, " << refined << " refined";
 }
 
 // Found: a detection of the right object whose initial pose puts the object's centre within
