@@ -548,6 +548,7 @@ std::vector<BatchSummary::LoadedObjects> RunLoadedObjectsStudy(const BatchOption
   }
   std::vector<BatchSummary::LoadedObjects> entries;
   std::string csv = "loaded_objects,templates,images,targets,recall,mean_detect_ms\n";
+  std::vector<ScalingPoint> points;
   for (int c : counts) {
     const std::vector<int> loaded(order.begin(), order.begin() + c);
     const LoadedObjectsRow row = RunLoadedObjects(options, setup, loaded, jobs, runner);
@@ -556,8 +557,10 @@ std::vector<BatchSummary::LoadedObjects> RunLoadedObjectsStudy(const BatchOption
     csv += std::to_string(c) + "," + std::to_string(row.templates) + "," +
            std::to_string(entry.images) + "," + std::to_string(row.targets) + "," +
            Fixed(100.0 * entry.recall, 2) + "," + Fixed(entry.mean_ms, 1) + "\n";
+    points.push_back({c, row.templates, entry.mean_ms, entry.recall});
   }
   WriteTextAtomic(options.out / "loaded_objects.csv", csv);
+  WriteImage(options.out / "scaling.png", DrawScalingPlot(points, options.eval.km_highlight));
   return entries;
 }
 
@@ -668,7 +671,9 @@ std::string ReportTail(const ReportInput& in, const BatchSummary& summary) {
     for (const auto& e : summary.loaded_objects)
       md += std::string("| ") + std::to_string(e.count) + " | " + std::to_string(e.images) + " | " +
             Percent(e.recall) + " | " + Fixed(e.mean_ms) + " |\n";
-    md += "\nSee [loaded_objects.csv](loaded_objects.csv).\n\n";
+    md +=
+        "\n![time and recall vs objects loaded](scaling.png)\n\nSee "
+        "[loaded_objects.csv](loaded_objects.csv).\n\n";
   }
   md += "## Files\n\n";
   md += std::string("- [") + summary.results_csv.filename().string() + "](" +

@@ -296,6 +296,18 @@ std::vector<PrecisionRecallPoint> PrecisionRecall(std::vector<ScoredDetection> d
 // The curve as a PNG: recall on x, precision on y, the detector's threshold `threshold` marked.
 cv::Mat DrawPrecisionRecallPlot(const std::vector<PrecisionRecallPoint>& curve, double threshold);
 
+// One count of a loaded-objects study: time per frame and recall with `objects` objects'
+// templates loaded.
+struct ScalingPoint {
+  int objects = 0;
+  size_t templates = 0;
+  double mean_ms = 0.0;
+  double recall = 0.0;  // [0, 1]
+};
+// scaling.png: time per frame (left axis, ms) and recall (right axis, %) against the number of
+// objects loaded, with the time relative to the fewest objects' at each point.
+cv::Mat DrawScalingPlot(const std::vector<ScalingPoint>& points, double km);
+
 // recognition.csv: obj_id (0 = average of objects, -1 = pooled), targets, one column per k_m (rate
 // in %).
 void WriteRecognitionCsv(const std::filesystem::path& path, const RecognitionTable& table);

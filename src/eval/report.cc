@@ -241,4 +241,84 @@ cv::Mat DrawPrecisionRecallPlot(const std::vector<PrecisionRecallPoint>& curve, 
   return img;
 }
 
+cv::Mat DrawScalingPlot(const std::vector<ScalingPoint>& points, double km) {
+  const int width = 760, height = 560, left = 80, right = 80, top = 60, bottom = 70;
+  cv::Mat img(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
+  const int pw = width - left - right, ph = height - top - bottom;
+  const cv::Scalar black(0, 0, 0), grey(215, 215, 215), blue(180, 119, 31), red(40, 39, 214);
+  const int font = cv::FONT_HERSHEY_SIMPLEX;
+  int max_objects = 1;
+  double max_ms = 1.0;
+  for (const ScalingPoint& p : points) {
+    max_objects = std::max(max_objects, p.objects);
+    max_ms = std::max(max_ms, p.mean_ms);
+  }
+  // Round the time axis up to a multiple of a power of ten's 1, 2 or 5.
+  double step = std::pow(10.0, std::floor(std::log10(max_ms / 5)));
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (max_ms / (step * m) <= 6) {
+      step *= m;
+      break;
+    }
+  const double ms_top = step * std::ceil(max_ms / step);
+  const auto px = [&](double objects, double fraction) {
+    return cv::Point2d(left + objects / max_objects * pw, top + (1.0 - fraction) * ph);
+  };
+  for (double v = 0; v <= ms_top + 1e-9; v += step) {
+    const double f = v / ms_top;
+    cv::line(img, px(0, f), px(max_objects, f), grey, 1, cv::LINE_AA);
+    char label[32];
+    std::snprintf(label, sizeof(label), "%.0f", v);
+    int base = 0;
+    const cv::Size s = cv::getTextSize(label, font, 0.45, 1, &base);
+    cv::putText(img, label, cv::Point(left - 8 - s.width, static_cast<int>(px(0, f).y) + 5), font,
+                0.45, blue, 1, cv::LINE_AA);
+  }
+  for (int i = 0; i <= 10; i += 2) {
+    const std::string label = std::to_string(i * 10);
+    cv::putText(img, label, cv::Point(left + pw + 8, static_cast<int>(px(0, i / 10.0).y) + 5), font,
+                0.45, red, 1, cv::LINE_AA);
+  }
+  for (const ScalingPoint& p : points) {
+    const std::string label = std::to_string(p.objects);
+    int base = 0;
+    const cv::Size s = cv::getTextSize(label, font, 0.45, 1, &base);
+    cv::line(img, px(p.objects, 0), px(p.objects, 1), grey, 1, cv::LINE_AA);
+    cv::putText(img, label,
+                cv::Point(static_cast<int>(px(p.objects, 0).x) - s.width / 2, top + ph + 20), font,
+                0.45, black, 1, cv::LINE_AA);
+  }
+  cv::rectangle(img, cv::Point(left, top), cv::Point(left + pw, top + ph), black, 1);
+  cv::putText(img, "objects loaded", cv::Point(left + pw / 2 - 60, height - 22), font, 0.55, black,
+              1, cv::LINE_AA);
+  cv::putText(img, "time per frame [ms]", cv::Point(8, top - 14), font, 0.5, blue, 1, cv::LINE_AA);
+  char recall_label[64];
+  std::snprintf(recall_label, sizeof(recall_label), "recall at k_m %.2f [%%]", km);
+  cv::putText(img, recall_label, cv::Point(width - 230, top - 14), font, 0.5, red, 1, cv::LINE_AA);
+  cv::putText(img, "Time and recall vs objects loaded", cv::Point(left + 130, 28), font, 0.7, black,
+              2, cv::LINE_AA);
+  for (size_t i = 0; i < points.size(); ++i) {
+    const ScalingPoint& p = points[i];
+    const cv::Point2d t = px(p.objects, p.mean_ms / ms_top), r = px(p.objects, p.recall);
+    if (i + 1 < points.size()) {
+      const ScalingPoint& q = points[i + 1];
+      cv::line(img, t, px(q.objects, q.mean_ms / ms_top), blue, 2, cv::LINE_AA);
+      cv::line(img, r, px(q.objects, q.recall), red, 2, cv::LINE_AA);
+    }
+    cv::circle(img, t, 5, blue, cv::FILLED, cv::LINE_AA);
+    cv::circle(img, r, 5, red, cv::FILLED, cv::LINE_AA);
+    char label[48];
+    std::snprintf(label, sizeof(label), "%.0f ms (%.2fx)", p.mean_ms,
+                  points.front().mean_ms > 0 ? p.mean_ms / points.front().mean_ms : 0.0);
+    int base = 0;
+    const cv::Size s = cv::getTextSize(label, font, 0.42, 1, &base);
+    // Right of the point, or left of it near the right edge.
+    const int x = t.x + 8 + s.width > left + pw ? static_cast<int>(t.x) - 8 - s.width
+                                                : static_cast<int>(t.x) + 8;
+    cv::putText(img, label, cv::Point(x, static_cast<int>(t.y) - 8), font, 0.42, blue, 1,
+                cv::LINE_AA);
+  }
+  return img;
+}
+
 }  // namespace cascade

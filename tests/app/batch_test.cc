@@ -92,9 +92,10 @@ TEST(EvalBatch, CommandWritesEveryOutputWithPlausibleRecall) {
                               " --loaded-objects 1,2 --loaded-objects-images 2");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("recognition rate at k_m = 0.10"), std::string::npos) << r.output;
-  for (const char* name : {"cascade_dataset-test.csv", "errors.csv", "recognition.csv",
-                           "recognition.md", "recognition_vs_km.png", "timing.csv", "report.md",
-                           "loaded_objects.csv", "detections.csv", "precision_recall.png"})
+  for (const char* name :
+       {"cascade_dataset-test.csv", "errors.csv", "recognition.csv", "recognition.md",
+        "recognition_vs_km.png", "timing.csv", "report.md", "loaded_objects.csv", "scaling.png",
+        "detections.csv", "precision_recall.png"})
     EXPECT_TRUE(fs::exists(out / name)) << name;
 
   // The results read back through the project's BOP reader, with one time per image.

@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/core.hpp>
 #include <random>
 
 #include "core/errors.h"
@@ -259,6 +260,15 @@ TEST(Matching, ImageWithTwoInstancesAndFalseDetections) {
   EXPECT_DOUBLE_EQ(pr[3].threshold, 0.85);
   const cv::Mat plot = DrawPrecisionRecallPlot(pr, 0.85);
   EXPECT_FALSE(plot.empty());
+  // The scaling plot draws both series (blue time, red recall) at every point.
+  const cv::Mat scaling =
+      DrawScalingPlot({{1, 100, 200.0, 0.7}, {8, 800, 700.0, 0.8}, {30, 3000, 1900.0, 0.75}}, 0.1);
+  ASSERT_EQ(scaling.type(), CV_8UC3);
+  cv::Mat blue, red;
+  cv::inRange(scaling, cv::Scalar(180, 119, 31), cv::Scalar(180, 119, 31), blue);
+  cv::inRange(scaling, cv::Scalar(40, 39, 214), cv::Scalar(40, 39, 214), red);
+  EXPECT_GT(cv::countNonZero(blue), 200);
+  EXPECT_GT(cv::countNonZero(red), 200);
   // Round trip through detections.csv.
   const fs::path csv =
       fs::temp_directory_path() / ("cascade_scored_" + std::to_string(getpid()) + ".csv");
