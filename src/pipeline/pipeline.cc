@@ -232,6 +232,9 @@ std::string StageStats::Summary(double frames) const {
     row("refine", count(after_nms).c_str(), refine_ms,
         "(" + count(hypotheses_refined) + " hypotheses refined" +
             (hypotheses_screened > 0 ? ", " + count(hypotheses_screened) + " screened out" : "") +
+            (hypotheses_refined > 0 ? note("; %.1f ms of the stage per refined one",
+                                           refine_ms / static_cast<double>(hypotheses_refined))
+                                    : std::string()) +
             ")");
   if (final_ms > 0) row("final", count(after_final).c_str(), final_ms, "(final verification)");
   row("total", "", total_ms, "");
