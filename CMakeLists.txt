@@ -18,6 +18,16 @@ set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O3 -g -DNDEBUG")
 
 option(CASCADE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CASCADE_BUILD_BENCH "Build the benchmarks under bench/" ON)
+# AddressSanitizer and UndefinedBehaviorSanitizer on every target (make test-sanitize): -O1 with
+# frame pointers for readable reports; any finding aborts the test that hit it.
+option(CASCADE_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(CASCADE_SANITIZE)
+  set(CASCADE_SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined
+      -fno-omit-frame-pointer -g)
+  add_compile_options(${CASCADE_SANITIZE_FLAGS})
+  add_link_options(-fsanitize=address,undefined)
+  set(CMAKE_CXX_FLAGS_RELEASE "-O1 -DNDEBUG")
+endif()
 
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d rgbd surface_matching)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

@@ -109,6 +109,14 @@ void RunDetect(const DetectFlags& f) {
   if (f.max_detections >= 0) options.max_detections = f.max_detections;
   options.pso.swarm.seed = f.common.seed;
 
+  // The frame first: a bad frame folder is reported before the (slow) DB load. Every candidate
+  // generator (hashing, the pyramid, exhaustive LINE2D) needs depth.
+  RgbdFrame frame = ReadFrameFolder(f.rgbd);
+  CASCADE_INPUT_CHECK(frame.HasDepth(), (fs::path(f.rgbd) / "depth.png").string()
+                                            << ": missing; --candidates "
+                                            << ToString(options.candidates)
+                                            << " needs a depth image");
+
   Timer load;
   auto db = std::make_shared<TemplateDb>(LoadTemplateDb(f.templates, /*with_masks=*/false));
   std::vector<ObjectModel> models;
@@ -133,7 +141,6 @@ void RunDetect(const DetectFlags& f) {
   }
   const double load_ms = load.ElapsedMs();
 
-  RgbdFrame frame = ReadFrameFolder(f.rgbd);
   const DetectionOutput out = detector.Detect(frame);
   for (const std::string& w : out.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
 

@@ -121,6 +121,13 @@ void RunEval(const EvalFlags& f) {
   }
 
   const BatchSummary s = RunBatchEvaluation(batch, db, std::move(models), options);
+  // A run in which no image could be evaluated is an error of its input, quiet or not (the
+  // outputs stay written: errors.csv holds each image's failure).
+  CASCADE_INPUT_CHECK(
+      s.images == 0 || s.images_failed < s.images,
+      "eval " << f.dataset << ": every one of the " << s.images << " images failed, e.g. "
+              << (s.first_failure.empty() ? std::string("(no message)") : s.first_failure)
+              << " (see " << s.errors_csv.string() << ")");
   if (f.common.quiet) return;
   const RecognitionTable& t = s.recognition;
   const int h = t.KmIndex(batch.eval.km_highlight);

@@ -432,6 +432,11 @@ Aggregates AggregateOutputs(const EvalOptions& eval, BatchSummary* summary) {
   if (fs::exists(summary->timing_csv, ec)) images = ReadTimingCsv(summary->timing_csv);
   if (fs::exists(summary->detections_csv, ec)) a.scored = ReadScoredCsv(summary->detections_csv);
   summary->images = static_cast<int>(images.size());
+  for (const TargetRecord& r : a.rows)
+    if (!r.failure.empty()) {
+      summary->first_failure = r.failure;
+      break;
+    }
   summary->recognition = ComputeRecognition(a.rows, eval.km);
   summary->bop = ComputeBopScores(a.rows, eval);
   ImageRecord& sum = a.total;

@@ -51,6 +51,7 @@ struct BatchSummary {
   int images_run = 0;      // detected in this run
   int images_skipped = 0;  // already present (--resume)
   int images_failed = 0;
+  std::string first_failure;  // errors.csv's first failure, empty when none
   RecognitionTable recognition;
   BopScores bop;
   int detections = 0, true_positives = 0, false_positives = 0;

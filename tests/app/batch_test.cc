@@ -143,6 +143,27 @@ TEST(EvalBatch, BadInputExitsWithTwoAndNamesIt) {
   EXPECT_NE(r.output.find("--scenes"), std::string::npos) << r.output;
 }
 
+// A split whose images all fail (no depth images) is an error of the input, with --quiet too:
+// exit 2 and the first image's failure, the outputs still written.
+TEST(EvalBatch, EveryImageFailingExitsWithTwoAndSaysWhy) {
+  const fs::path dir = TempDir("all_failed");
+  const TinySet set = MakeTinySet(dir, 1, 2);
+  int removed = 0;
+  for (const auto& e : fs::recursive_directory_iterator(set.dataset / "test"))
+    if (e.path().parent_path().filename() == "depth") {
+      fs::remove(e.path());
+      ++removed;
+    }
+  ASSERT_EQ(removed, 2);
+  const fs::path out = dir / "out";
+  const Result r = RunCascade("eval --dataset " + set.dataset.string() + " --templates " +
+                              set.db_path.string() + " --out " + out.string() + " --quiet");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("every one of the 2 images failed"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("depth"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(out / "errors.csv"));
+}
+
 TEST(EvalBatch, ResumeAfterInterruptionGivesExactlyTheRowsOfOneRun) {
   const fs::path dir = TempDir("resume");
   const TinySet set = MakeTinySet(dir, 1, 4);

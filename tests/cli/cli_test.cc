@@ -17,9 +17,7 @@ using Result = cascade::test::CommandResult;
 
 fs::path TempDir(const std::string& name) { return cascade::test::FreshDir("cli", name); }
 
-void WriteFile(const fs::path& path, const std::string& text) {
-  std::ofstream(path) << text;
-}
+void WriteFile(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
 
 fs::path GoodFrame(const std::string& name) {
   const fs::path dir = TempDir(name);
@@ -78,6 +76,18 @@ TEST(Cli, SizeMismatchIsReported) {
   const Result r = RunCascade("info --rgbd " + dir.string());
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("32x24"), std::string::npos) << r.output;
+}
+
+// Every candidate generator needs depth: a frame folder without depth.png is an error of the
+// frame (exit 2, naming the file), reported before the template DB is read.
+TEST(Cli, DetectWithoutDepthNamesTheMissingFile) {
+  const fs::path dir = GoodFrame("no_depth");
+  fs::remove(dir / "depth.png");
+  const Result r =
+      RunCascade("detect --rgbd " + dir.string() + " --templates " + (dir / "absent.tdb").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("depth.png: missing"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("absent.tdb"), std::string::npos) << r.output;
 }
 
 TEST(Cli, MalformedJsonNamesTheFile) {
