@@ -45,6 +45,12 @@ struct Camera {
   // Throws InputError naming `where` unless K is a valid intrinsic matrix (positive focal
   // lengths, zero skew, last row 0 0 1), the size is positive and depth_scale > 0.
   void Check(const std::string& where = "camera") const;
+  // Check() and the limits of a sensor image read from a file: at most kMaxImageSide px per side,
+  // the principal point inside the image, depth_scale in [kMinDepthScale, kMaxDepthScale] (mm per
+  // unit of the 16-bit depth image).
+  void CheckSensor(const std::string& where) const;
+  static constexpr int kMaxImageSide = 4096;
+  static constexpr double kMinDepthScale = 1e-4, kMaxDepthScale = 100.0;
 };
 
 }  // namespace cascade

@@ -259,7 +259,7 @@ SceneData BopDataset::ReadScene(int scene_id) const {
         camera.height = image.rows;
       }
     }
-    camera.Check(where);
+    camera.CheckSensor(where);
     scene.cameras[im_id] = camera;
   }
 

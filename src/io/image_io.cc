@@ -92,7 +92,7 @@ RgbdFrame ReadFrameFolder(const fs::path& dir) {
     frame.camera.width = frame.rgb.cols;
     frame.camera.height = frame.rgb.rows;
   }
-  frame.camera.Check(camera_path.string());
+  frame.camera.CheckSensor(camera_path.string());
   CASCADE_INPUT_CHECK(frame.rgb.cols == frame.camera.width && frame.rgb.rows == frame.camera.height,
                       rgb_path.string() << ": image is " << frame.rgb.cols << "x" << frame.rgb.rows
                                         << " but camera.json says " << frame.camera.width << "x"

@@ -90,6 +90,23 @@ TEST(Cli, DetectWithoutDepthNamesTheMissingFile) {
   EXPECT_EQ(r.output.find("absent.tdb"), std::string::npos) << r.output;
 }
 
+// The limits of a sensor camera: depth_scale in [1e-4, 100] mm per unit, the principal point
+// inside the image.
+TEST(Cli, CameraLimitsNameTheField) {
+  const fs::path dir = GoodFrame("camera_limits");
+  WriteFile(dir / "camera.json",
+            R"({"cam_K": [50, 0, 32, 0, 50, 24, 0, 0, 1], "depth_scale": 1e30})");
+  Result r = RunCascade("info --rgbd " + dir.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("depth_scale must be in"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("camera.json"), std::string::npos) << r.output;
+  WriteFile(dir / "camera.json",
+            R"({"cam_K": [50, 0, 3200, 0, 50, 24, 0, 0, 1], "depth_scale": 1.0})");
+  r = RunCascade("info --rgbd " + dir.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("principal point"), std::string::npos) << r.output;
+}
+
 TEST(Cli, MalformedJsonNamesTheFile) {
   const fs::path dir = GoodFrame("bad_json");
   WriteFile(dir / "camera.json", R"({"cam_K": [50, 0, 32,)");
