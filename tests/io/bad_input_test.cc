@@ -188,9 +188,11 @@ TEST(BadInputTest, EmptyMesh) {
 
 TEST(BadInputTest, UnreadableMesh) {
   const fs::path dir = TestDir("unreadable_mesh");
-  WriteFile(dir / "garbage.ply", std::string("\x01\x02\x03 not a mesh \xff\xfe", 19));
+  const char ply_garbage[] = "\x01\x02\x03 not a mesh \xff\xfe";
+  WriteFile(dir / "garbage.ply", std::string(ply_garbage, sizeof(ply_garbage) - 1));
   EXPECT_INPUT_ERROR(LoadMesh(dir / "garbage.ply"), "garbage.ply", "not a PLY");
-  WriteFile(dir / "garbage.stl", std::string("\x01\x02 not a mesh", 14));
+  const char stl_garbage[] = "\x01\x02 not a mesh";
+  WriteFile(dir / "garbage.stl", std::string(stl_garbage, sizeof(stl_garbage) - 1));
   EXPECT_INPUT_ERROR(LoadMesh(dir / "garbage.stl"), "garbage.stl", "assimp");
   // A binary STL whose facet count promises more than the file holds.
   std::string stl(80, '\0');
