@@ -74,10 +74,6 @@ void DetectorOptions::Check() const {
   nms.Check();
   pso.Check();
   final_verify.Check();
-  CASCADE_INPUT_CHECK(hypotheses.min_initial_score <= final_verify.min_score,
-                      "hypotheses.min_initial_score (" << hypotheses.min_initial_score
-                                                       << ") must not exceed final.min_score ("
-                                                       << final_verify.min_score << ")");
   // The DB's entry margins are checked against the probe margins by the Detector.
   vote.Check();
   CASCADE_INPUT_CHECK(pyramid_levels >= 1 && pyramid_levels <= 10,
@@ -630,7 +626,11 @@ void Detector::Refine(const cv::Mat& hsv, const RefineScene& scene,
   Timer timer;
   const bool polish = options_.refine == RefineMode::kPsoCeres;
   const FinalScene final_scene{&scene, hsv};
-  const double screen = options_.final_verify.enabled ? options_.hypotheses.min_initial_score : 0.0;
+  // A screen above the final threshold would drop hypotheses the threshold keeps.
+  const double screen =
+      options_.final_verify.enabled
+          ? std::min(options_.hypotheses.min_initial_score, options_.final_verify.min_score)
+          : 0.0;
   // In parallel over the places, each refinement on one thread: a PSO generation is too little
   // work to share between threads (their wake-ups would cost more than its renders).
   for (const Detection& d : *detections)

@@ -49,7 +49,7 @@ struct HypothesisOptions {
   int per_place = 3;                      // 1 = the NMS winner only (the paper)
   double min_rotation = 30 * M_PI / 180;  // rad
   double stop_score = 0.75;               // final score (m / 4 x agreement) that ends the search
-  double min_initial_score = 0.2;         // at most final.min_score; 0 = every hypothesis refined
+  double min_initial_score = 0.2;  // final.min_score when lower; 0 = every hypothesis refined
 
   void Check() const;
 };
