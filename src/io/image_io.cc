@@ -45,8 +45,11 @@ cv::Mat ReadImage(const fs::path& path, int channels, int cv_depth) {
     throw InputError(name + ": cannot decode image (" + e.what() + ")");
   }
   CASCADE_INPUT_CHECK(!image.empty(), name << ": cannot decode image (corrupt or not a PNG/JPG)");
-  // An RGBA colour image is accepted as colour; its alpha channel is dropped.
+  // An RGBA colour image is accepted as colour; its alpha channel is dropped. An 8-bit greyscale
+  // image is accepted as colour with three equal channels (BOP's ITODD is greyscale).
   if (channels == 3 && image.channels() == 4) cv::cvtColor(image, image, cv::COLOR_BGRA2BGR);
+  if (channels == 3 && image.channels() == 1 && image.depth() == CV_8U)
+    cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
   CASCADE_INPUT_CHECK(image.channels() == channels, name << ": expected " << channels
                                                          << " channel(s), the image has "
                                                          << image.channels());

@@ -1,7 +1,9 @@
 // Bad input: every case throws InputError whose message names the file (and the field).
 #include <gtest/gtest.h>
 
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <vector>
 
 #include "core/errors.h"
 #include "io/io.h"
@@ -63,9 +65,20 @@ TEST(BadInputTest, CorruptPng) {
   EXPECT_INPUT_ERROR(ReadFrameFolder(frame), "rgb.png", "cannot decode");
 }
 
+// An 8-bit greyscale rgb.png (BOP's ITODD) is read as colour with three equal channels; a
+// 16-bit greyscale one is still refused.
 TEST(BadInputTest, GrayRgbImage) {
   const fs::path frame = GoodFrameFolder("gray_rgb");
-  cv::imwrite((frame / "rgb.png").string(), cv::Mat(60, 80, CV_8U, cv::Scalar(7)));
+  cv::Mat gray(60, 80, CV_8U);
+  for (int v = 0; v < gray.rows; ++v)
+    for (int u = 0; u < gray.cols; ++u) gray.at<uint8_t>(v, u) = static_cast<uint8_t>(u + v);
+  cv::imwrite((frame / "rgb.png").string(), gray);
+  const RgbdFrame f = ReadFrameFolder(frame);
+  ASSERT_EQ(f.rgb.type(), CV_8UC3);
+  std::vector<cv::Mat> channels;
+  cv::split(f.rgb, channels);
+  for (const cv::Mat& c : channels) EXPECT_EQ(cv::norm(c, gray, cv::NORM_INF), 0.0);
+  cv::imwrite((frame / "rgb.png").string(), cv::Mat(60, 80, CV_16U, cv::Scalar(7)));
   EXPECT_INPUT_ERROR(ReadFrameFolder(frame), "rgb.png", "3 channel", "has 1");
 }
 
