@@ -103,6 +103,14 @@ std::string ImageWhere(const fs::path& path, int im_id) {
   return path.string() + ": image " + std::to_string(im_id);
 }
 
+// A scene's colour images: rgb/, or gray/ where a set is greyscale only (BOP's ITODD).
+fs::path ColorFolder(const fs::path& scene_dir) {
+  std::error_code ec;
+  if (!fs::is_directory(scene_dir / "rgb", ec) && fs::is_directory(scene_dir / "gray", ec))
+    return scene_dir / "gray";
+  return scene_dir / "rgb";
+}
+
 fs::path ImagePath(const fs::path& folder, int im_id) {
   std::error_code ec;
   const fs::path png = folder / (Pad6(im_id) + ".png");
@@ -253,7 +261,7 @@ SceneData BopDataset::ReadScene(int scene_id) const {
         camera.width = dataset_camera->width;
         camera.height = dataset_camera->height;
       } else {
-        const fs::path rgb = ImagePath(dir / "rgb", im_id);
+        const fs::path rgb = ImagePath(ColorFolder(dir), im_id);
         const cv::Mat image = ReadImage(rgb, 3, CV_8U);
         camera.width = image.cols;
         camera.height = image.rows;
@@ -326,7 +334,7 @@ RgbdFrame BopDataset::LoadFrame(int scene_id, int im_id, const SceneData& scene)
   RgbdFrame frame;
   frame.camera = cam_it->second;
   frame.name = split_ + "/" + Pad6(scene_id) + "/" + Pad6(im_id);
-  const fs::path rgb_path = ImagePath(dir / "rgb", im_id);
+  const fs::path rgb_path = ImagePath(ColorFolder(dir), im_id);
   frame.rgb = ReadImage(rgb_path, 3, CV_8U);
   CASCADE_INPUT_CHECK(frame.rgb.cols == frame.camera.width && frame.rgb.rows == frame.camera.height,
                       rgb_path.string() << ": image is " << frame.rgb.cols << "x" << frame.rgb.rows

@@ -285,5 +285,21 @@ TEST_F(SyntheticBopTest, SizeFromImagesWhenCamerasHaveNone) {
   EXPECT_INPUT_ERROR(dataset.LoadFrame(7, 3, scene2), "000003.png", "160x120", "320x240");
 }
 
+// A greyscale-only set (BOP's ITODD): the images are in gray/, 8-bit single channel, and are read
+// as colour with three equal channels.
+TEST_F(SyntheticBopTest, GrayFolderOfAGreyscaleSet) {
+  fs::remove_all(scene_dir_ / "rgb");
+  fs::create_directories(scene_dir_ / "gray");
+  cv::Mat gray(120, 160, CV_8U, cv::Scalar(42));
+  gray.at<uint8_t>(7, 9) = 200;
+  WriteImage(scene_dir_ / "gray" / "000003.png", gray);
+  const BopDataset dataset(root_);
+  const SceneData scene = dataset.ReadScene(7);
+  const RgbdFrame frame = dataset.LoadFrame(7, 3, scene);
+  ASSERT_EQ(frame.rgb.type(), CV_8UC3);
+  EXPECT_EQ(frame.rgb.at<cv::Vec3b>(7, 9), cv::Vec3b(200, 200, 200));
+  EXPECT_EQ(frame.rgb.at<cv::Vec3b>(0, 0), cv::Vec3b(42, 42, 42));
+}
+
 }  // namespace
 }  // namespace cascade
