@@ -28,6 +28,18 @@ if(CASCADE_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
   set(CMAKE_CXX_FLAGS_RELEASE "-O1 -DNDEBUG")
 endif()
+# libFuzzer targets under ASan and UBSan (make fuzz): clang only; every library is instrumented
+# for coverage, the fuzz/ targets link the fuzzer's main.
+option(CASCADE_FUZZ "Build the libFuzzer targets of fuzz/ (clang)" OFF)
+if(CASCADE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "CASCADE_FUZZ needs clang++ (-DCMAKE_CXX_COMPILER=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+  set(CMAKE_CXX_FLAGS_RELEASE "-O1 -DNDEBUG")
+endif()
 
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d rgbd surface_matching)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -72,6 +84,9 @@ if(CASCADE_BUILD_TESTS)
       PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
   endfunction()
   add_subdirectory(tests)
+endif()
+if(CASCADE_BUILD_TESTS OR CASCADE_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 if(CASCADE_BUILD_BENCH)

@@ -6,8 +6,10 @@ JOBS ?= $(shell nproc)
 DEMO_OUT ?= demo_out
 
 SANITIZE_DIR ?= build-sanitize
+FUZZ_DIR ?= build-fuzz
+FUZZ_SECONDS ?= 60
 
-.PHONY: all deps configure build test test-sanitize demo bench clean
+.PHONY: all deps configure build test test-sanitize fuzz demo bench clean
 
 all: build
 
@@ -34,10 +36,19 @@ test-sanitize: deps
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	  ctest --output-on-failure -j $(JOBS)
 
+# The readers' libFuzzer targets (fuzz/) under ASan and UBSan, built with clang in a folder of
+# their own, each run for FUZZ_SECONDS; non-zero when one of them finds something.
+fuzz:
+	bash scripts/install-deps.sh --fuzz
+	cmake -S . -B $(FUZZ_DIR) -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=clang++ \
+	  -DCASCADE_FUZZ=ON -DCASCADE_BUILD_TESTS=OFF -DCASCADE_BUILD_BENCH=OFF
+	cmake --build $(FUZZ_DIR) -j $(JOBS) --target fuzz_all
+	bash fuzz/run.sh $(FUZZ_DIR) $(FUZZ_SECONDS)
+
 # The demo needs only the command-line binary, not the tests and benchmarks.
 demo: configure
 	cmake --build $(BUILD_DIR) -j $(JOBS) --target cascade
 	$(BUILD_DIR)/bin/cascade demo --out $(DEMO_OUT)
 
 clean:
-	rm -rf $(BUILD_DIR) $(SANITIZE_DIR) $(DEMO_OUT)
+	rm -rf $(BUILD_DIR) $(SANITIZE_DIR) $(FUZZ_DIR) $(DEMO_OUT)

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs, from Debian 12 packages, everything the build, the tests and the demo need.
 # Idempotent and non-interactive: runs `apt-get update` and `apt-get install` only when a
-# package is missing.
+# package is missing. With --fuzz also the clang toolchain of `make fuzz` (libFuzzer, the
+# sanitizer runtimes, clang's OpenMP).
 set -euo pipefail
 
 packages=(
@@ -16,6 +17,9 @@ packages=(
   libcli11-dev
   libyaml-cpp-dev
 )
+if [ "${1:-}" = "--fuzz" ]; then
+  packages+=(clang libclang-rt-14-dev libfuzzer-14-dev libomp-14-dev)
+fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -32,6 +32,10 @@ namespace fs = std::filesystem;
 // vertex. STL stores three vertices per facet, so an STL mesh has 3 x facets vertices.)
 Mesh LoadMesh(const fs::path& path);
 
+// The largest mesh LoadMesh reads (a few GB in memory with assimp's copy, within 24 GB).
+inline constexpr long long kMaxMeshVertices = 50'000'000;
+inline constexpr long long kMaxMeshFaces = 100'000'000;
+
 // Writes a binary little-endian PLY with vertex normals (when present), vertex colours as
 // uchar red/green/blue (when present) and triangle faces. Written to a temporary file and
 // renamed.

@@ -34,7 +34,7 @@ Json ParseJsonFile(const fs::path& path) {
   const std::string text = ReadTextFile(path);
   try {
     return Json::parse(text);
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {  // parse errors, and numbers out of double's range
     throw InputError(path.string() + ": malformed JSON (" + e.what() + ")");
   }
 }

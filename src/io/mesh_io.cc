@@ -9,7 +9,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <fstream>
 #include <string>
+#include <string_view>
 #include <system_error>
 
 #include "core/errors.h"
@@ -28,8 +30,41 @@ std::string LowerExtension(const fs::path& path) {
 }
 
 // Final checks shared by every format.
+// An STL file is binary when its size is that of the facet count in its header (84 + 50 n
+// bytes), else ASCII, which starts with "solid". Refuses anything else before assimp sees it.
+void CheckStlFile(const fs::path& path) {
+  const std::string name = path.string();
+  std::error_code ec;
+  const uintmax_t size = fs::file_size(path, ec);
+  CASCADE_INPUT_CHECK(!ec, name << ": cannot read the file size");
+  std::ifstream in(path, std::ios::binary);
+  char head[84] = {};
+  in.read(head, sizeof(head));
+  uint32_t facets = 0;
+  std::memcpy(&facets, head + 80, 4);
+  if (size >= 84 && size == 84 + 50ull * facets) {
+    CASCADE_INPUT_CHECK(facets > 0, name << ": binary STL has no facets");
+    CASCADE_INPUT_CHECK(facets <= kMaxMeshFaces, name << ": STL of " << facets
+                                                      << " facets exceeds the limit of "
+                                                      << kMaxMeshFaces);
+    return;
+  }
+  size_t i = 0;
+  while (i < sizeof(head) && std::isspace(static_cast<unsigned char>(head[i]))) ++i;
+  CASCADE_INPUT_CHECK(std::string_view(head + i, std::min<size_t>(5, sizeof(head) - i)) == "solid",
+                      name << ": not an STL file (neither ASCII 'solid' nor a binary file of 84 + "
+                              "50 x facets bytes)");
+  CASCADE_INPUT_CHECK(size / 50 <= static_cast<uintmax_t>(kMaxMeshFaces),
+                      name << ": STL file exceeds the mesh size limit");
+}
+
 void FinishMesh(Mesh& mesh, const std::string& name) {
   CASCADE_INPUT_CHECK(!mesh.vertices.empty(), name << ": mesh has no vertices");
+  CASCADE_INPUT_CHECK(static_cast<long long>(mesh.vertices.size()) <= kMaxMeshVertices &&
+                          static_cast<long long>(mesh.triangles.size()) <= kMaxMeshFaces,
+                      name << ": mesh of " << mesh.vertices.size() << " vertices and "
+                           << mesh.triangles.size() << " triangles exceeds the limits ("
+                           << kMaxMeshVertices << " vertices, " << kMaxMeshFaces << " faces)");
   CASCADE_INPUT_CHECK(!mesh.triangles.empty(), name << ": mesh has no triangles");
   for (const Eigen::Vector3f& v : mesh.vertices)
     CASCADE_INPUT_CHECK(v.allFinite(), name << ": mesh has non-finite vertex coordinates");
@@ -50,6 +85,7 @@ Mesh LoadMesh(const fs::path& path) {
     return mesh;
   }
   if (LowerExtension(path) == ".ply") io_internal::CheckPlyFile(path);
+  if (LowerExtension(path) == ".stl") CheckStlFile(path);
 
   Assimp::Importer importer;
   // Drop points and lines (they are not surfaces); keep the vertices exactly as stored.

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "io/io.h"
 #include "io/io_internal.h"
 
 namespace cascade::io_internal {
@@ -91,8 +92,9 @@ class Body {
   // The next value of the given type; throws when the file ends.
   double Next(int size, bool is_float, bool is_signed, const std::string& what) {
     if (format_ == Format::kAscii) {
-      while (pos_ < text_.size() && std::isspace(static_cast<unsigned char>(text_[pos_]))) ++pos_;
-      CASCADE_INPUT_CHECK(pos_ < text_.size(),
+      // One record per line: values are separated by blanks, not by line breaks.
+      SkipBlanks();
+      CASCADE_INPUT_CHECK(pos_ < text_.size() && text_[pos_] != '\n',
                           name_ << ": PLY file is truncated (ends in " << what << ")");
       const char* begin = text_.c_str() + pos_;
       char* end = nullptr;
@@ -102,17 +104,39 @@ class Body {
           end != begin && (*end == '\0' || std::isspace(static_cast<unsigned char>(*end))),
           name_ << ": bad number in " << what);
       pos_ += static_cast<size_t>(end - begin);
-      return v;
+      return Checked(v, is_float, what);
     }
     CASCADE_INPUT_CHECK(pos_ + size <= text_.size(),
                         name_ << ": PLY file is truncated (ends in " << what << ")");
     const double v = ReadBinary(reinterpret_cast<const unsigned char*>(text_.data()) + pos_, size,
                                 is_float, is_signed, format_ == Format::kBinaryBig);
     pos_ += size;
-    return v;
+    return Checked(v, is_float, what);
+  }
+
+  // The end of one element's record: in ASCII the end of its line.
+  void EndRecord(const std::string& what) {
+    if (format_ != Format::kAscii) return;
+    SkipBlanks();
+    CASCADE_INPUT_CHECK(
+        pos_ >= text_.size() || text_[pos_] == '\n',
+        name_ << ": PLY line of " << what << " has more values than its properties");
+    if (pos_ < text_.size()) ++pos_;
   }
 
  private:
+  void SkipBlanks() {
+    while (pos_ < text_.size() &&
+           (text_[pos_] == ' ' || text_[pos_] == '\t' || text_[pos_] == '\r'))
+      ++pos_;
+  }
+  double Checked(double v, bool is_float, const std::string& what) const {
+    CASCADE_INPUT_CHECK(std::isfinite(v), name_ << ": " << what << " is not finite (" << v << ")");
+    CASCADE_INPUT_CHECK(is_float || v == std::floor(v),
+                        name_ << ": " << what << " must be an integer (got " << v << ")");
+    return v;
+  }
+
   const std::string& text_;
   size_t pos_;
   Format format_;
@@ -127,10 +151,21 @@ void CheckPlyFile(const fs::path& path) {
   CASCADE_INPUT_CHECK(text.rfind("ply\n", 0) == 0 || text.rfind("ply\r\n", 0) == 0,
                       name << ": not a PLY file (the first line is not 'ply')");
   // Header.
-  const size_t header_end = text.find("end_header");
-  CASCADE_INPUT_CHECK(header_end != std::string::npos, name << ": PLY header has no end_header");
+  const size_t end_line = text.find("\nend_header");
+  CASCADE_INPUT_CHECK(end_line != std::string::npos, name << ": PLY header has no end_header");
+  const size_t header_end = end_line + 1;
   size_t body = text.find('\n', header_end);
   CASCADE_INPUT_CHECK(body != std::string::npos, name << ": PLY file ends after the header");
+  // The header is printable ASCII, and end_header stands alone on its line (assimp's reader
+  // does not stop on anything else).
+  for (size_t i = 0; i < body; ++i) {
+    const unsigned char c = text[i];
+    CASCADE_INPUT_CHECK(c == '\n' || c == '\r' || c == '\t' || (c >= 32 && c < 127),
+                        name << ": PLY header holds a non-ASCII byte at offset " << i);
+  }
+  for (size_t i = header_end + 10; i < body; ++i)
+    CASCADE_INPUT_CHECK(text[i] == ' ' || text[i] == '\r' || text[i] == '\t',
+                        name << ": PLY header: end_header is followed by other text on its line");
   ++body;
   std::istringstream header(text.substr(0, header_end));
   std::string line;
@@ -198,6 +233,10 @@ void CheckPlyFile(const fs::path& path) {
   }
   CASCADE_INPUT_CHECK(vertex && vertex->count > 0, name << ": mesh has no vertices");
   CASCADE_INPUT_CHECK(face && face->count > 0, name << ": mesh has no faces");
+  CASCADE_INPUT_CHECK(vertex->count <= kMaxMeshVertices && face->count <= kMaxMeshFaces,
+                      name << ": mesh of " << vertex->count << " vertices and " << face->count
+                           << " faces exceeds the limits (" << kMaxMeshVertices << " vertices, "
+                           << kMaxMeshFaces << " faces)");
   int xyz = 0;
   for (const Property& p : vertex->properties)
     xyz += !p.is_list && (p.name == "x" || p.name == "y" || p.name == "z");
@@ -234,6 +273,7 @@ void CheckPlyFile(const fs::path& path) {
                    << vertex->count << ")");
         }
       }
+      reader.EndRecord("element '" + e.name + "' " + std::to_string(i));
     }
   }
 }

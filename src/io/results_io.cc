@@ -193,7 +193,7 @@ FrameDetections ReadDetectionsJson(const fs::path& path) {
   OrderedJson json;
   try {
     json = OrderedJson::parse(io_internal::ReadTextFile(path));
-  } catch (const OrderedJson::parse_error& e) {
+  } catch (const OrderedJson::exception& e) {  // parse errors, numbers out of range
     throw InputError(file + ": malformed JSON (" + e.what() + ")");
   }
   CASCADE_INPUT_CHECK(json.is_object(), file << ": expected a JSON object");

@@ -2,8 +2,10 @@
 #include <sys/mman.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <limits>
+#include <set>
 
 #include "core/binary_io.h"
 #include "core/errors.h"
@@ -260,6 +262,103 @@ void ReadTemplate(Reader& r, Template& t, bool with_masks, MaskStorage& storage,
   }
 }
 
+// Bytes a stored template takes at least (its fixed fields), which bounds the count a payload
+// can declare before anything is allocated for it.
+constexpr size_t kMinTemplateBytes = 200;
+constexpr int kMaxGridSize = 64;
+
+bool Finite(double v) { return std::isfinite(v); }
+
+// What the consumers of a loaded DB index with, checked so that a corrupted file (one with a
+// valid checksum but inconsistent content) is refused rather than read out of bounds later.
+void CheckOptions(const Reader& r, const TemplateDb& db) {
+  try {
+    db.training.Check();
+    db.hashing.Check();
+    db.camera.Check();
+  } catch (const InputError& e) {
+    r.Fail(std::string("stored options: ") + e.what());
+  }
+  if (!Finite(db.theta_e) || db.theta_e < 0) r.Fail("depth-edge threshold out of range");
+  if (db.training.grid_size > kMaxGridSize) r.Fail("grid size out of range");
+  if (db.training.template_size > 4096) r.Fail("template size out of range");
+}
+
+void CheckTemplates(const Reader& r, const TemplateDb& db) {
+  std::set<int> ids;
+  uint64_t next = 0;
+  for (const ObjectEntry& o : db.objects) {
+    if (!ids.insert(o.obj_id).second) r.Fail("object " + std::to_string(o.obj_id) + " twice");
+    if (!(Finite(o.diameter) && o.diameter > 0 && Finite(o.z_t) && o.z_t > 0 &&
+          Finite(o.bounding_radius) && o.bounding_radius >= 0 && o.center.allFinite()))
+      r.Fail("object " + std::to_string(o.obj_id) + ": geometry out of range");
+    if (o.first_template != next ||
+        uint64_t{o.first_template} + o.num_templates > db.templates.size())
+      r.Fail("object " + std::to_string(o.obj_id) + ": template range out of range");
+    next = uint64_t{o.first_template} + o.num_templates;
+    for (const Eigen::Matrix3d& m : o.symmetries_discrete)
+      if (!m.allFinite()) r.Fail("symmetry not finite");
+    for (const Eigen::Vector3d& a : o.symmetry_axes)
+      if (!a.allFinite() || a.norm() < 1e-9) r.Fail("symmetry axis out of range");
+  }
+  if (next != db.templates.size()) r.Fail("templates not covered by the objects");
+  const int cells = db.training.grid_size * db.training.grid_size;
+  for (const ObjectEntry& o : db.objects) {
+    for (uint32_t i = o.first_template; i < o.first_template + o.num_templates; ++i) {
+      const Template& t = db.templates[i];
+      const std::string which = "template " + std::to_string(i);
+      if (t.obj_id != o.obj_id) r.Fail(which + ": object id differs from its object's");
+      if (!(Finite(t.z_t) && t.z_t > 0 && t.cam_from_model.rotation.allFinite() &&
+            t.cam_from_model.translation.allFinite() && t.view.rotation.allFinite() &&
+            Finite(t.center.x) && Finite(t.center.y) && Finite(t.median_depth)))
+        r.Fail(which + ": pose out of range");
+      if (t.size.width <= 0 || t.size.height <= 0) r.Fail(which + ": empty template");
+      const cv::Rect inside(0, 0, t.size.width, t.size.height);
+      if (t.mask_box.width < 0 || t.mask_box.height < 0 || (t.mask_box & inside) != t.mask_box)
+        r.Fail(which + ": mask box outside the template");
+      if (t.area < 0 || t.area > t.size.area()) r.Fail(which + ": mask area out of range");
+      auto check_point = [&](const FeaturePoint& f, bool normal) {
+        if (f.x < 0 || f.y < 0 || f.x >= t.size.width || f.y >= t.size.height)
+          r.Fail(which + ": feature outside the template");
+        if (f.bin >= (normal ? kHashNormalBins : 8)) r.Fail(which + ": feature bin out of range");
+      };
+      for (const NormalFeature& f : t.normal_features) {
+        check_point(f, true);
+        if (!Finite(f.depth)) r.Fail(which + ": feature depth not finite");
+      }
+      for (const FeaturePoint& f : t.gradient_features) check_point(f, false);
+      if (static_cast<int>(t.grid.size()) != cells) r.Fail(which + ": grid size differs");
+      for (const GridSample& g : t.grid) {
+        if (!Finite(g.depth)) r.Fail(which + ": grid depth not finite");
+        if (g.valid && g.normal_bin >= kHashNormalBins) r.Fail(which + ": grid bin out of range");
+      }
+    }
+  }
+}
+
+void CheckTables(const Reader& r, const TemplateDb& db, int grid_size, int depth_bins,
+                 uint32_t table_templates, const std::vector<HashTable>& tables) {
+  if (grid_size != db.training.grid_size) r.Fail("table grid size differs from the training's");
+  if (table_templates != db.templates.size()) r.Fail("table template count differs");
+  for (const HashTable& h : tables) {
+    for (const std::vector<float>* bounds : {&h.spec.bounds2, &h.spec.bounds3}) {
+      if (static_cast<int>(bounds->size()) != depth_bins - 1)
+        r.Fail("depth bin bounds inconsistent");
+      for (size_t k = 0; k < bounds->size(); ++k)
+        if (!Finite((*bounds)[k]) || (k > 0 && (*bounds)[k] < (*bounds)[k - 1]))
+          r.Fail("depth bin bounds not ascending");
+    }
+    if (h.offsets.front() != 0) r.Fail("hash table offsets inconsistent");
+    for (size_t k = 0; k + 1 < h.offsets.size(); ++k) {
+      if (h.offsets[k + 1] < h.offsets[k]) r.Fail("hash table offsets not ascending");
+      for (uint32_t i = h.offsets[k]; i < h.offsets[k + 1]; ++i) {
+        if (h.ids[i] >= table_templates) r.Fail("template id out of range in a hash table");
+        if (i > h.offsets[k] && h.ids[i - 1] >= h.ids[i]) r.Fail("hash table bin not sorted");
+      }
+    }
+  }
+}
+
 }  // namespace
 
 int TemplateDb::MinDepthEdgeCount() const {
@@ -344,6 +443,7 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
   db.hashing = ReadHashingOptions(r);
   db.camera = ReadCamera(r);
   db.theta_e = r.Pod<double>();
+  CheckOptions(r, db);
   const uint32_t num_objects = r.Pod<uint32_t>();
   if (num_objects > 100000) r.Fail("object count out of range");
   db.objects.resize(num_objects);
@@ -367,7 +467,7 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
     o.min_depth_edge_count = r.Pod<int32_t>();
   }
   const uint64_t num_templates = r.Pod<uint64_t>();
-  if (num_templates > payload_size) r.Fail("template count out of range");
+  if (num_templates > payload_size / kMinTemplateBytes) r.Fail("template count out of range");
   db.templates.resize(num_templates);
   const int mask_size = db.training.template_size;
   MaskStorage storage(with_masks ? num_templates : 0, mask_size, mask_size);
@@ -377,8 +477,10 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
   const int grid_size = r.Pod<int32_t>(), depth_bins = r.Pod<int32_t>();
   const uint32_t table_templates = r.Pod<uint32_t>();
   const uint32_t num_tables = r.Pod<uint32_t>();
-  if (num_tables > 100000 || depth_bins < 1 || depth_bins > kMaxDepthBins)
+  if (num_tables > 100000 || depth_bins < 1 || depth_bins > kMaxDepthBins || grid_size < 1 ||
+      grid_size > kMaxGridSize)
     r.Fail("bad table header");
+  CheckTemplates(r, db);
   std::vector<HashTable> tables(num_tables);
   const uint32_t num_bins = depth_bins * depth_bins * kNormalTriples;
   for (HashTable& h : tables) {
@@ -395,6 +497,7 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
     }
   }
   if (!r.AtEnd()) r.Fail("unread bytes at the end of the payload");
+  CheckTables(r, db, grid_size, depth_bins, table_templates, tables);
   db.tables = HashTables(grid_size, depth_bins, std::move(tables), table_templates);
   return db;
 }
