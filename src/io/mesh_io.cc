@@ -51,9 +51,11 @@ void CheckStlFile(const fs::path& path) {
   }
   size_t i = 0;
   while (i < sizeof(head) && std::isspace(static_cast<unsigned char>(head[i]))) ++i;
-  CASCADE_INPUT_CHECK(std::string_view(head + i, std::min<size_t>(5, sizeof(head) - i)) == "solid",
-                      name << ": not an STL file (neither ASCII 'solid' nor a binary file of 84 + "
-                              "50 x facets bytes)");
+  CASCADE_INPUT_CHECK(
+      std::string_view(head + i, std::min<size_t>(5, sizeof(head) - i)) == "solid",
+      name << ": not an STL file: not ASCII (no 'solid') and not binary (its header declares "
+           << facets << " facets, " << 84 + 50ull * facets << " bytes; the file has " << size
+           << ")");
   CASCADE_INPUT_CHECK(size / 50 <= static_cast<uintmax_t>(kMaxMeshFaces),
                       name << ": STL file exceeds the mesh size limit");
 }

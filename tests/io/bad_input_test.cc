@@ -206,12 +206,12 @@ TEST(BadInputTest, UnreadableMesh) {
   EXPECT_INPUT_ERROR(LoadMesh(dir / "garbage.ply"), "garbage.ply", "not a PLY");
   const char stl_garbage[] = "\x01\x02 not a mesh";
   WriteFile(dir / "garbage.stl", std::string(stl_garbage, sizeof(stl_garbage) - 1));
-  EXPECT_INPUT_ERROR(LoadMesh(dir / "garbage.stl"), "garbage.stl", "assimp");
+  EXPECT_INPUT_ERROR(LoadMesh(dir / "garbage.stl"), "garbage.stl", "not an STL file");
   // A binary STL whose facet count promises more than the file holds.
   std::string stl(80, '\0');
   stl += std::string("\x05\0\0\0", 4) + std::string(50, '\0');
   WriteFile(dir / "truncated.stl", stl);
-  EXPECT_INPUT_ERROR(LoadMesh(dir / "truncated.stl"), "truncated.stl", "assimp");
+  EXPECT_INPUT_ERROR(LoadMesh(dir / "truncated.stl"), "truncated.stl", "declares 5 facets");
   // A binary PLY cut short (assimp itself would read past the end).
   WriteFile(dir / "truncated.ply",
             "ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\n"
