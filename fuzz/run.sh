@@ -20,6 +20,7 @@ rm -rf "$build/seeds"
 "$build/fuzz/fuzz_seeds" "$build/seeds" || exit 1
 
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:allocator_may_return_null=1
+export LSAN_OPTIONS=suppressions=$here/lsan.supp:print_suppressions=0
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 export OMP_NUM_THREADS=1
 failed=0

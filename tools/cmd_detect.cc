@@ -119,6 +119,13 @@ void RunDetect(const DetectFlags& f) {
 
   Timer load;
   auto db = std::make_shared<TemplateDb>(LoadTemplateDb(f.templates, /*with_masks=*/false));
+  for (int id : options.objects) {
+    if (db->FindObject(id)) continue;
+    std::ostringstream has;
+    for (size_t k = 0; k < db->objects.size(); ++k) has << (k ? "," : "") << db->objects[k].obj_id;
+    throw InputError("--objects: object " + std::to_string(id) + " is not in the template DB " +
+                     f.templates + " (it has " + has.str() + ")");
+  }
   std::vector<ObjectModel> models;
   if (!f.models.empty()) {
     std::vector<int> ids;

@@ -77,8 +77,12 @@ CASCADE_REGISTER_COMMAND(synth, 40) {
   sub->add_option("--models", flags->models,
                   "BOP models folder of the target objects (default: the embedded parts)");
   sub->add_option("--objects", flags->objects, "comma-separated target object ids (default: all)");
-  sub->add_option("--scenes", flags->scenes, "number of scenes")->capture_default_str();
-  sub->add_option("--frames", flags->frames, "frames per scene")->capture_default_str();
+  sub->add_option("--scenes", flags->scenes, "number of scenes")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 999999));
+  sub->add_option("--frames", flags->frames, "frames per scene")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 999999));
   sub->add_option("--occlusion", flags->occlusion,
                   "maximum occluded fraction of each target, in [0, 1]")
       ->capture_default_str();

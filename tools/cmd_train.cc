@@ -162,7 +162,8 @@ CASCADE_REGISTER_COMMAND(train, 10) {
                   "one angular step (deg), default 10. sphere: between neighbouring "
                   "directions and between in-plane rotations (8 deg: 33.5 K views per "
                   "object, 12 deg: 9.9 K); grid: the azimuth, elevation and in-plane steps; "
-                  "icosphere: the in-plane step only (the subdivision sets the directions)");
+                  "icosphere: the in-plane step only (the subdivision sets the directions)")
+      ->check(CLI::Range(1.0, 90.0));
   AddCommonFlags(sub, &flags->common);
   sub->get_option("--config")
       ->description(

@@ -243,7 +243,8 @@ ObjectChoice ChooseObjects(const BatchOptions& options, const TemplateDb& db,
   c.objects = options.objects.empty() ? c.db_ids : options.objects;
   for (int id : c.objects)
     CASCADE_INPUT_CHECK(std::find(c.db_ids.begin(), c.db_ids.end(), id) != c.db_ids.end(),
-                        "--objects: object " << id << " is not in the template DB (it has "
+                        "--objects: object " << id << " is not in the template DB "
+                                             << options.templates_name << " (it has "
                                              << JoinIds(c.db_ids) << ")");
   for (int id : c.objects) {
     bool found = false;
@@ -311,6 +312,12 @@ std::set<ImageKey> PrepareOutputs(const BatchOptions& options, BatchSummary* sum
   summary->report_md = options.out / "report.md";
   summary->detections_csv = options.out / "detections.csv";
   summary->precision_recall_png = options.out / "precision_recall.png";
+
+  // Temporaries of whole-file writes that an earlier run was killed in (never under a final
+  // name) are removed.
+  for (const fs::directory_entry& e : fs::directory_iterator(options.out, ec))
+    if (e.is_regular_file(ec) && e.path().filename().string().find(".tmp.") != std::string::npos)
+      fs::remove(e.path(), ec);
 
   std::set<ImageKey> done;
   const fs::path* files[] = {&summary->results_csv, &summary->errors_csv, &summary->timing_csv,
@@ -608,10 +615,11 @@ std::string ReportHead(const ReportInput& in, const BatchSummary& summary) {
         std::to_string(in.db.templates.size()) + " templates of " +
         std::to_string(in.db.objects.size()) + " objects); evaluated objects " +
         JoinIds(in.objects) + "; refinement `" + ToString(in.detector_options.refine) + "`\n";
+  // How many images an interrupted run had done is left to the console: a resumed run's report
+  // is the uninterrupted run's.
   md += std::string("- images: ") + std::to_string(summary.images) + " (" +
-        std::to_string(summary.images_failed) + " failed; " +
-        std::to_string(summary.images_skipped) + " resumed from an earlier run), target " +
-        "instances: " + std::to_string(in.aggregates.rows.size()) + "\n\n";
+        std::to_string(summary.images_failed) +
+        " failed), target instances: " + std::to_string(in.aggregates.rows.size()) + "\n\n";
   md += std::string("## Recognition rate (paper Table I: k_m = ") + Fixed(km, 2) + ")\n\n" +
         in.table_md + "\n![recognition rate vs k_m](recognition_vs_km.png)\n\n";
   md += std::string(

@@ -1,6 +1,7 @@
 // One RGB-D observation.
 #pragma once
 
+#include <cstdint>
 #include <opencv2/core.hpp>
 #include <string>
 
@@ -19,10 +20,14 @@ struct RgbdFrame {
   void Check() const;
 };
 
-// Converts a 16-bit depth image (CV_16U) to millimetres as CV_32F (0 stays 0).
+// The 16-bit code sensors write where the depth saturates or has no return: no measurement.
+inline constexpr uint16_t kSaturatedDepth = 65535;
+
+// Converts a 16-bit depth image (CV_16U) to millimetres as CV_32F (0 and kSaturatedDepth give
+// 0: no measurement).
 cv::Mat DepthToMillimetres(const cv::Mat& depth_u16, double depth_scale);
 // Converts millimetres back to a 16-bit image: round(mm / depth_scale), 0 where unknown;
-// values beyond the 16-bit range are stored as 0 (unknown).
+// values from kSaturatedDepth up are stored as 0 (unknown).
 cv::Mat DepthFromMillimetres(const cv::Mat& depth_mm, double depth_scale);
 
 }  // namespace cascade

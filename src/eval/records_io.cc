@@ -56,7 +56,8 @@ void AppendText(const fs::path& path, const std::string& header, const std::stri
   if (fresh) out << header << "\n";
   out << rows;
   out.flush();
-  CASCADE_INPUT_CHECK(out.good(), path.string() << ": write failed");
+  CASCADE_INPUT_CHECK(out.good(), path.string()
+                                      << ": write failed (" << std::strerror(errno) << ")");
 }
 
 std::vector<std::string> SplitCsv(const std::string& line) {
@@ -263,7 +264,7 @@ std::vector<ImageRecord> ReadTimingCsv(const fs::path& path) {
   return out;
 }
 
-constexpr const char* kScoredHeader = "scene_id,im_id,obj_id,score,true_positive\n";
+constexpr const char* kScoredHeader = "scene_id,im_id,obj_id,score,true_positive";
 
 void AppendScoredCsv(const fs::path& path, const std::vector<ScoredDetection>& rows) {
   std::string text;

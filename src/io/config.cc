@@ -44,7 +44,8 @@ std::string Join(const std::string& prefix, const std::string& key) {
 void CollectLeaves(const YAML::Node& node, const std::string& prefix,
                    std::vector<std::string>* out) {
   if (node.IsMap()) {
-    for (const auto& kv : node) CollectLeaves(kv.second, Join(prefix, kv.first.as<std::string>()), out);
+    for (const auto& kv : node)
+      CollectLeaves(kv.second, Join(prefix, kv.first.as<std::string>()), out);
   } else if (!prefix.empty()) {
     out->push_back(prefix);
   }
@@ -72,8 +73,8 @@ Config::Config(Config&&) noexcept = default;
 Config& Config::operator=(Config&&) noexcept = default;
 
 Config Config::Load(const std::filesystem::path& path) {
-  CASCADE_INPUT_CHECK(std::filesystem::is_regular_file(path),
-                      path.string() << ": config file not found");
+  CASCADE_INPUT_CHECK(std::filesystem::is_regular_file(path), path.string()
+                                                                  << ": config file not found");
   Config config;
   config.impl_->name = path.string();
   try {
@@ -81,9 +82,9 @@ Config Config::Load(const std::filesystem::path& path) {
   } catch (const YAML::Exception& e) {
     throw InputError(path.string() + ": malformed YAML: " + e.what());
   }
-  CASCADE_INPUT_CHECK(!config.impl_->root || config.impl_->root.IsNull() ||
-                          config.impl_->root.IsMap(),
-                      path.string() << ": expected a mapping of sections at the top level");
+  CASCADE_INPUT_CHECK(
+      !config.impl_->root || config.impl_->root.IsNull() || config.impl_->root.IsMap(),
+      path.string() << ": expected a mapping of sections at the top level");
   return config;
 }
 
@@ -95,9 +96,9 @@ Config Config::FromString(const std::string& yaml, const std::string& name) {
   } catch (const YAML::Exception& e) {
     throw InputError(name + ": malformed YAML: " + e.what());
   }
-  CASCADE_INPUT_CHECK(!config.impl_->root || config.impl_->root.IsNull() ||
-                          config.impl_->root.IsMap(),
-                      name << ": expected a mapping of sections at the top level");
+  CASCADE_INPUT_CHECK(
+      !config.impl_->root || config.impl_->root.IsNull() || config.impl_->root.IsMap(),
+      name << ": expected a mapping of sections at the top level");
   return config;
 }
 
@@ -140,13 +141,13 @@ ConfigSection ConfigSection::Section(const std::string& name) const {
   return ConfigSection(impl_, Path(name));
 }
 
-#define CASCADE_CONFIG_GET(Type, expected)                                              \
-  void ConfigSection::Get(const std::string& key, Type* value) const {                  \
-    const std::string path = Path(key);                                                 \
-    const YAML::Node node = impl_->Find(path);                                          \
-    if (!node || node.IsNull()) return;                                                 \
-    impl_->used.insert(path);                                                           \
-    *value = Convert<Type>(node, impl_->name, path, expected);                          \
+#define CASCADE_CONFIG_GET(Type, expected)                             \
+  void ConfigSection::Get(const std::string& key, Type* value) const { \
+    const std::string path = Path(key);                                \
+    const YAML::Node node = impl_->Find(path);                         \
+    if (!node || node.IsNull()) return;                                \
+    impl_->used.insert(path);                                          \
+    *value = Convert<Type>(node, impl_->name, path, expected);         \
   }
 
 CASCADE_CONFIG_GET(int, "an integer")
@@ -161,8 +162,8 @@ void ConfigSection::Get(const std::string& key, unsigned* value) const {
   if (!node || node.IsNull()) return;
   impl_->used.insert(path);
   v = Convert<long long>(node, impl_->name, path, "a non-negative integer");
-  CASCADE_INPUT_CHECK(v >= 0, impl_->name << ": key '" << path
-                                          << "': expected a non-negative integer, got " << v);
+  CASCADE_INPUT_CHECK(
+      v >= 0, impl_->name << ": key '" << path << "': expected a non-negative integer, got " << v);
   *value = static_cast<unsigned>(v);
 }
 

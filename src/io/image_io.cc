@@ -1,4 +1,5 @@
 // Images (PNG/JPG through OpenCV) and frame folders.
+#include <cstdio>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <system_error>
@@ -108,6 +109,11 @@ RgbdFrame ReadFrameFolder(const fs::path& dir) {
                                             << " but camera.json says " << frame.camera.width << "x"
                                             << frame.camera.height);
     frame.depth = DepthToMillimetres(raw, frame.camera.depth_scale);
+    if (cv::countNonZero(frame.depth) == 0)
+      std::fprintf(stderr,
+                   "warning: %s: no valid depth pixel (every pixel is 0 or %d); nothing "
+                   "can be detected in this frame\n",
+                   depth_path.string().c_str(), kSaturatedDepth);
   }
   frame.Check();
   return frame;

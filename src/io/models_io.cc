@@ -151,6 +151,13 @@ std::vector<ObjectModel> LoadObjectModels(const fs::path& models_dir, const std:
     if (e) std::rethrow_exception(e);
   for (size_t i = 0; i < models.size(); ++i) {
     const double declared = info.at(wanted[i]).diameter;
+    // Beyond 10 % the mesh and its entry do not describe the same object (another file, or
+    // other units); a smaller difference is a diameter computed another way.
+    CASCADE_INPUT_CHECK(std::abs(models[i].diameter - declared) <= 0.1 * declared,
+                        info_path.string() << ": object " << wanted[i] << ": 'diameter' "
+                                           << declared << " mm disagrees with its mesh "
+                                           << ModelFileName(wanted[i]) << " (" << models[i].diameter
+                                           << " mm across): another mesh, or other units than mm?");
     if (std::abs(models[i].diameter - declared) > 1.0) {
       std::fprintf(stderr,
                    "warning: %s: object %d: mesh diameter %.3f mm differs from the declared "

@@ -104,7 +104,8 @@ void AppendResultsCsv(const fs::path& path, const std::vector<PoseEstimate>& est
   if (fresh) out << kCsvHeader << "\n";
   out << CsvRows(estimates);
   out.flush();
-  CASCADE_INPUT_CHECK(out.good(), path.string() << ": write failed");
+  CASCADE_INPUT_CHECK(out.good(), path.string()
+                                      << ": write failed (" << std::strerror(errno) << ")");
 }
 
 std::vector<PoseEstimate> ReadResultsCsv(const fs::path& path) {

@@ -111,7 +111,9 @@ TemplatePyramid LoadTemplatePyramid(const fs::path& path) {
   p.obj_name = r.String();
   for (int i = 0; i < 3; ++i) p.model_center[i] = r.Pod<double>();
   const uint64_t n = r.Pod<uint64_t>();
-  if (n > 100000000) r.Fail("template count out of range");
+  // A stored template takes at least 160 bytes (grid index, angles, pose, feature count, box),
+  // which bounds the count before anything is allocated for it.
+  if (n > 100000000 || n > payload.size() / 160) r.Fail("template count out of range");
   p.templates.resize(n);
   for (uint64_t id = 0; id < n; ++id) {
     PyramidTemplate& t = p.templates[id];

@@ -349,8 +349,9 @@ void CheckTables(const Reader& r, const TemplateDb& db, int grid_size, int depth
           r.Fail("depth bin bounds not ascending");
     }
     if (h.offsets.front() != 0) r.Fail("hash table offsets inconsistent");
-    for (size_t k = 0; k + 1 < h.offsets.size(); ++k) {
+    for (size_t k = 0; k + 1 < h.offsets.size(); ++k)
       if (h.offsets[k + 1] < h.offsets[k]) r.Fail("hash table offsets not ascending");
+    for (size_t k = 0; k + 1 < h.offsets.size(); ++k) {
       for (uint32_t i = h.offsets[k]; i < h.offsets[k + 1]; ++i) {
         if (h.ids[i] >= table_templates) r.Fail("template id out of range in a hash table");
         if (i > h.offsets[k] && h.ids[i - 1] >= h.ids[i]) r.Fail("hash table bin not sorted");
@@ -467,7 +468,8 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
     o.min_depth_edge_count = r.Pod<int32_t>();
   }
   const uint64_t num_templates = r.Pod<uint64_t>();
-  if (num_templates > payload_size / kMinTemplateBytes) r.Fail("template count out of range");
+  if (num_templates > payload_size / kMinTemplateBytes || num_templates > kMaxTemplates)
+    r.Fail("template count out of range");
   db.templates.resize(num_templates);
   const int mask_size = db.training.template_size;
   MaskStorage storage(with_masks ? num_templates : 0, mask_size, mask_size);

@@ -27,6 +27,9 @@ namespace cascade {
 // Version 4: the viewpoint options' view_step and use_symmetries, the hashing options'
 // reachability settings, the objects' symmetries.
 constexpr uint32_t kTemplateDbVersion = 4;
+// The most templates one DB holds (T-LESS's 30 objects at the default sphere: 0.5 M); training
+// and loading refuse more.
+constexpr size_t kMaxTemplates = 1'000'000;
 
 struct ObjectEntry {
   int obj_id = 0;

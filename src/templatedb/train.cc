@@ -18,6 +18,11 @@ TemplateDb TrainTemplateDb(const std::vector<ObjectModel>& models, const Camera&
   hashing.Check();
   camera.Check("training camera");
   CASCADE_INPUT_CHECK(!models.empty(), "train: no object models given");
+  const size_t views = CountTrainingViews(models, camera, training);
+  CASCADE_INPUT_CHECK(views <= kMaxTemplates,
+                      "train: " << views << " templates exceed the limit of " << kMaxTemplates
+                                << " (about 12 GB while training); take a larger step "
+                                   "(--step-deg, training.viewpoints) or fewer objects");
   TemplateDb db;
   db.training = training;
   db.hashing = hashing;

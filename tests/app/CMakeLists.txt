@@ -3,3 +3,6 @@ cascade_add_test(app_batch_test SOURCES batch_test.cc
        cascade_io)
 target_compile_definitions(app_batch_test PRIVATE CASCADE_BINARY="$<TARGET_FILE:cascade>")
 add_dependencies(app_batch_test cascade)
+cascade_add_test(app_resume_kill_test SOURCES resume_kill_test.cc DEPS cascade_io)
+target_compile_definitions(app_resume_kill_test PRIVATE CASCADE_BINARY="$<TARGET_FILE:cascade>")
+add_dependencies(app_resume_kill_test cascade)

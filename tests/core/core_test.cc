@@ -184,12 +184,19 @@ TEST(Frame, DepthConversionRoundTrip) {
   cv::Mat raw(2, 3, CV_16U);
   raw.at<uint16_t>(0, 0) = 0;
   raw.at<uint16_t>(0, 1) = 12345;
-  raw.at<uint16_t>(1, 2) = 65535;
+  raw.at<uint16_t>(1, 1) = 65534;
+  raw.at<uint16_t>(1, 2) = 65535;  // saturated: no measurement
   const cv::Mat mm = DepthToMillimetres(raw, 0.1);
   EXPECT_FLOAT_EQ(mm.at<float>(0, 1), 1234.5f);
   EXPECT_FLOAT_EQ(mm.at<float>(0, 0), 0.f);
+  EXPECT_FLOAT_EQ(mm.at<float>(1, 2), 0.f);
   const cv::Mat back = DepthFromMillimetres(mm, 0.1);
-  EXPECT_EQ(cv::norm(back, raw, cv::NORM_INF), 0.0);
+  cv::Mat expected = raw.clone();
+  expected.at<uint16_t>(1, 2) = 0;
+  EXPECT_EQ(cv::norm(back, expected, cv::NORM_INF), 0.0);
+  // Depth beyond the 16-bit range is stored as unknown, never as the saturated code.
+  EXPECT_EQ(DepthFromMillimetres(cv::Mat(1, 1, CV_32F, cv::Scalar(6553.5)), 0.1).at<uint16_t>(0, 0),
+            0);
 }
 
 TEST(Frame, CheckNamesTheProblem) {

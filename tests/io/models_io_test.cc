@@ -102,10 +102,20 @@ TEST(LoadObjectModelsTest, WarnsWhenDeclaredDiameterDiffers) {
   info[3].id = 3;
   info[3].diameter = 20.0 * std::sqrt(3.0) + 0.5;  // within 1 mm: silent
   info[4].id = 4;
-  info[4].diameter = 50.0;  // 15 mm off
+  info[4].diameter = 36.0;  // 1.4 mm (4 %) off: a warning
+  info[5].id = 5;
+  info[5].diameter = 50.0;  // 44 % off: another mesh, refused
+  WritePly(dir / ModelFileName(5), cube);
   WriteModelsInfo(dir / "models_info.json", info);
+  try {
+    LoadObjectModels(dir, {5});
+    ADD_FAILURE() << "a diameter 44 % off was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("'diameter' 50"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(ModelFileName(5)), std::string::npos) << e.what();
+  }
   ::testing::internal::CaptureStderr();
-  const std::vector<ObjectModel> models = LoadObjectModels(dir);
+  const std::vector<ObjectModel> models = LoadObjectModels(dir, {3, 4});
   const std::string err = ::testing::internal::GetCapturedStderr();
   ASSERT_EQ(models.size(), 2u);
   EXPECT_NEAR(models[0].diameter, 20.0 * std::sqrt(3.0), 1e-4);  // computed, not declared
