@@ -8,6 +8,8 @@ DEMO_OUT ?= demo_out
 SANITIZE_DIR ?= build-sanitize
 FUZZ_DIR ?= build-fuzz
 FUZZ_SECONDS ?= 60
+FUZZ_RUNS ?=
+FUZZ_PARALLEL ?= 1
 
 .PHONY: all deps configure build test test-sanitize fuzz demo bench clean
 
@@ -37,13 +39,14 @@ test-sanitize: deps
 	  ctest --output-on-failure -j $(JOBS)
 
 # The readers' libFuzzer targets (fuzz/) under ASan and UBSan, built with clang in a folder of
-# their own, each run for FUZZ_SECONDS; non-zero when one of them finds something.
+# their own, each run for FUZZ_SECONDS (or FUZZ_RUNS executions), FUZZ_PARALLEL at a time;
+# non-zero when one of them finds something.
 fuzz:
 	bash scripts/install-deps.sh --fuzz
 	cmake -S . -B $(FUZZ_DIR) -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=clang++ \
 	  -DCASCADE_FUZZ=ON -DCASCADE_BUILD_TESTS=OFF -DCASCADE_BUILD_BENCH=OFF
 	cmake --build $(FUZZ_DIR) -j $(JOBS) --target fuzz_all
-	bash fuzz/run.sh $(FUZZ_DIR) $(FUZZ_SECONDS)
+	FUZZ_RUNS=$(FUZZ_RUNS) FUZZ_PARALLEL=$(FUZZ_PARALLEL) bash fuzz/run.sh $(FUZZ_DIR) $(FUZZ_SECONDS)
 
 # The demo needs only the command-line binary, not the tests and benchmarks.
 demo: configure

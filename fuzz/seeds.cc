@@ -216,11 +216,31 @@ void DatabaseSeeds(SeedWriter& w) {
                                             pfile.size() - cascade::kBinaryHeaderSize - 8));
 }
 
+// Each YAML file of configs/ whole, and each top-level section of it on its own (small inputs
+// fuzz faster and reach every section's keys).
 void ConfigSeeds(SeedWriter& w, const fs::path& configs) {
   std::error_code ec;
-  for (const auto& e : fs::directory_iterator(configs, ec))
-    if (e.path().extension() == ".yaml")
-      w.Add("config", e.path().filename().string(), ReadAll(e.path()));
+  for (const auto& e : fs::directory_iterator(configs, ec)) {
+    if (e.path().extension() != ".yaml") continue;
+    const std::string text = ReadAll(e.path());
+    const std::string stem = e.path().stem().string();
+    w.Add("config", stem + ".yaml", text);
+    std::istringstream in(text);
+    std::string line, section, name;
+    auto flush = [&] {
+      if (!name.empty()) w.Add("config", stem + "_" + name, section);
+      section.clear();
+    };
+    while (std::getline(in, line)) {
+      if (!line.empty() && line[0] != ' ' && line[0] != '#' &&
+          line.find(':') != std::string::npos) {
+        flush();
+        name = line.substr(0, line.find(':'));
+      }
+      section += line + "\n";
+    }
+    flush();
+  }
   w.Add("config", "small", "training:\n  views: sphere\n  step_deg: 12\npso:\n  seed: 3\n");
 }
 

@@ -504,6 +504,25 @@ TEST_F(BadInput, TrainObjectsNotInTheModels) {
                 {"99", "models_info.json"}, d / "t.tdb");
 }
 
+TEST_F(BadInput, TrainOverTheTemplateLimit) {
+  const fs::path d = Dir("train_template_limit");
+  // The whole sphere at 1 deg: millions of templates, refused before anything is rendered.
+  ExpectRefused(RunCascade("train --models " + Models().string() + " --step-deg 1 --out " +
+                           (d / "t.tdb").string()),
+                {"exceed the limit of 1000000", "--step-deg"}, d / "t.tdb");
+}
+
+TEST_F(BadInput, PlyOverTheMeshLimit) {
+  const fs::path m = CopyModels("ply_limit");
+  WriteFile(m / "obj_000001.ply",
+            "ply\nformat binary_little_endian 1.0\nelement vertex 60000000\nproperty float x\n"
+            "property float y\nproperty float z\nelement face 1\n"
+            "property list uchar int vertex_indices\nend_header\n");
+  const fs::path out = m.parent_path() / "t.tdb";
+  ExpectRefused(RunCascade("train --models " + m.string() + " --objects 1 --out " + out.string()),
+                {"obj_000001.ply", "60000000 vertices", "exceeds the limits"}, out);
+}
+
 TEST_F(BadInput, TrainCameraWithBadMatrix) {
   const fs::path d = Dir("train_camera");
   WriteFile(d / "camera.json", R"({"cam_K": [500, 0, 320, 0, -500, 240, 0, 0, 1]})");
@@ -637,6 +656,21 @@ TEST_F(BadInput, SynthCameraWithBadMatrix) {
   ExpectRefused(RunCascade("synth --scenes 1 --frames 1 --camera " + (d / "camera.json").string() +
                            " --out " + (d / "out").string()),
                 {"camera.json", "cam_K"});
+}
+
+// Images written whole or not at all: on a full disk no PNG is left half-written.
+TEST_F(BadInput, SynthOnAFullDisk) {
+  const fs::path d = Dir("synth_full_disk");
+  const fs::path out = d / "out";
+  const CommandResult r =
+      RunWithFileLimit("synth --scenes 1 --frames 2 --quiet --out " + out.string(), 16);
+  ExpectRefused(r, {"write"});
+  std::error_code ec;
+  for (const auto& e : fs::recursive_directory_iterator(out, ec)) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
+    if (e.path().extension() == ".png")
+      EXPECT_FALSE(cv::imread(e.path().string(), cv::IMREAD_UNCHANGED).empty()) << e.path();
+  }
 }
 
 TEST_F(BadInput, InfoTruncatedDb) {
