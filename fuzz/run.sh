@@ -14,7 +14,7 @@ shift 2
 here=$(cd "$(dirname "$0")" && pwd)
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-  targets=(frame_folder mesh models_info bop_scene template_db pyramid_db config results_csv)
+  targets=(template_db config mesh bop_scene frame_folder results_csv models_info pyramid_db)
 fi
 
 rm -rf "$build/seeds"

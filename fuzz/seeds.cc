@@ -174,13 +174,14 @@ void DatabaseSeeds(SeedWriter& w) {
   const cascade::ObjectModel blob = cascade::testing::MakeTestObject(1);
   cascade::TrainingOptions training;
   training.viewpoints = cascade::ViewpointOptions::Hemisphere();
-  training.viewpoints.azimuth_step = training.viewpoints.elevation_step = 60 * kDeg;
-  training.viewpoints.inplane_step = 60 * kDeg;
+  training.viewpoints.azimuth_step = 120 * kDeg;
+  training.viewpoints.elevation_step = 60 * kDeg;
+  training.viewpoints.inplane_step = 80 * kDeg;
   training.template_size = 48;
   training.num_normal_features = training.num_gradient_features = 16;
   cascade::HashingOptions hashing;
   hashing.num_tables = 4;
-  hashing.depth_bins = 2;
+  hashing.depth_bins = 1;
   hashing.num_candidates = 200;
   hashing.min_tables_per_template = 2;
   hashing.max_coverage_tables = 2;

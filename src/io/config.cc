@@ -41,11 +41,16 @@ std::string Join(const std::string& prefix, const std::string& key) {
   return prefix.empty() ? key : prefix + "." + key;
 }
 
-void CollectLeaves(const YAML::Node& node, const std::string& prefix,
+void CollectLeaves(const YAML::Node& node, const std::string& prefix, const std::string& file,
                    std::vector<std::string>* out) {
   if (node.IsMap()) {
-    for (const auto& kv : node)
-      CollectLeaves(kv.second, Join(prefix, kv.first.as<std::string>()), out);
+    for (const auto& kv : node) {
+      // A key must be a plain name (YAML also allows lists and maps as keys: "? [a, b]").
+      CASCADE_INPUT_CHECK(kv.first.IsScalar(), file << ": a key under '"
+                                                    << (prefix.empty() ? "<top>" : prefix)
+                                                    << "' is not a plain name");
+      CollectLeaves(kv.second, Join(prefix, kv.first.Scalar()), file, out);
+    }
   } else if (!prefix.empty()) {
     out->push_back(prefix);
   }
@@ -113,7 +118,7 @@ ConfigSection Config::Section(const std::string& name) const {
 
 void Config::CheckAllKeysUsed() const {
   std::vector<std::string> leaves;
-  if (impl_->root && impl_->root.IsMap()) CollectLeaves(impl_->root, "", &leaves);
+  if (impl_->root && impl_->root.IsMap()) CollectLeaves(impl_->root, "", impl_->name, &leaves);
   std::vector<std::string> unknown;
   for (const std::string& leaf : leaves)
     if (!impl_->used.count(leaf)) unknown.push_back(leaf);
