@@ -123,14 +123,16 @@ struct CsvTable {
     char* end = nullptr;
     errno = 0;
     const double v = std::strtod(begin, &end);
-    CASCADE_INPUT_CHECK(end != begin && *end == '\0' && errno != ERANGE,
-                        Where(row, column) << ": expected a number, got '" << text << "'");
+    CASCADE_INPUT_CHECK(end != begin && *end == '\0' && errno != ERANGE && std::isfinite(v),
+                        Where(row, column) << ": expected a finite number, got '" << text << "'");
     return v;
   }
+  // Ids and counts: integers within int's range.
   long long Int(size_t row, const std::string& column) const {
     const double v = Double(row, column);
-    CASCADE_INPUT_CHECK(v == std::floor(v), Where(row, column) << ": expected an integer, got '"
-                                                               << Text(row, column) << "'");
+    CASCADE_INPUT_CHECK(v == std::floor(v) && std::abs(v) <= 2147483647.0,
+                        Where(row, column) << ": expected an integer of at most 10 digits, got '"
+                                           << Text(row, column) << "'");
     return static_cast<long long>(v);
   }
 };

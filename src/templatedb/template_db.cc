@@ -306,31 +306,32 @@ void CheckTemplates(const Reader& r, const TemplateDb& db) {
   for (const ObjectEntry& o : db.objects) {
     for (uint32_t i = o.first_template; i < o.first_template + o.num_templates; ++i) {
       const Template& t = db.templates[i];
-      const std::string which = "template " + std::to_string(i);
-      if (t.obj_id != o.obj_id) r.Fail(which + ": object id differs from its object's");
+      auto fail = [&](const char* what) { r.Fail("template " + std::to_string(i) + ": " + what); };
+      if (t.obj_id != o.obj_id) fail("object id differs from its object's");
       if (!(Finite(t.z_t) && t.z_t > 0 && t.cam_from_model.rotation.allFinite() &&
             t.cam_from_model.translation.allFinite() && t.view.rotation.allFinite() &&
             Finite(t.center.x) && Finite(t.center.y) && Finite(t.median_depth)))
-        r.Fail(which + ": pose out of range");
-      if (t.size.width <= 0 || t.size.height <= 0) r.Fail(which + ": empty template");
+        fail("pose out of range");
+      if (t.size.width <= 0 || t.size.height <= 0) fail("empty template");
       const cv::Rect inside(0, 0, t.size.width, t.size.height);
-      if (t.mask_box.width < 0 || t.mask_box.height < 0 || (t.mask_box & inside) != t.mask_box)
-        r.Fail(which + ": mask box outside the template");
-      if (t.area < 0 || t.area > t.size.area()) r.Fail(which + ": mask area out of range");
+      if (t.mask_box.width < 0 || t.mask_box.height < 0 ||
+          (t.mask_box.area() > 0 && (t.mask_box & inside) != t.mask_box))
+        fail("mask box outside the template");
+      if (t.area < 0 || t.area > t.size.area()) fail("mask area out of range");
       auto check_point = [&](const FeaturePoint& f, bool normal) {
         if (f.x < 0 || f.y < 0 || f.x >= t.size.width || f.y >= t.size.height)
-          r.Fail(which + ": feature outside the template");
-        if (f.bin >= (normal ? kHashNormalBins : 8)) r.Fail(which + ": feature bin out of range");
+          fail("feature outside the template");
+        if (f.bin >= (normal ? kHashNormalBins : 8)) fail("feature bin out of range");
       };
       for (const NormalFeature& f : t.normal_features) {
         check_point(f, true);
-        if (!Finite(f.depth)) r.Fail(which + ": feature depth not finite");
+        if (!Finite(f.depth)) fail("feature depth not finite");
       }
       for (const FeaturePoint& f : t.gradient_features) check_point(f, false);
-      if (static_cast<int>(t.grid.size()) != cells) r.Fail(which + ": grid size differs");
+      if (static_cast<int>(t.grid.size()) != cells) fail("grid size differs");
       for (const GridSample& g : t.grid) {
-        if (!Finite(g.depth)) r.Fail(which + ": grid depth not finite");
-        if (g.valid && g.normal_bin >= kHashNormalBins) r.Fail(which + ": grid bin out of range");
+        if (!Finite(g.depth)) fail("grid depth not finite");
+        if (g.valid && g.normal_bin >= kHashNormalBins) fail("grid bin out of range");
       }
     }
   }
