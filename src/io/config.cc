@@ -41,15 +41,22 @@ std::string Join(const std::string& prefix, const std::string& key) {
   return prefix.empty() ? key : prefix + "." + key;
 }
 
+// A configuration has a few hundred keys; YAML aliases can repeat a subtree exponentially often
+// ("a1: {x: *a0, y: *a0}", ...), so the walk stops at this many.
+constexpr size_t kMaxConfigKeys = 100000;
+
 void CollectLeaves(const YAML::Node& node, const std::string& prefix, const std::string& file,
-                   std::vector<std::string>* out) {
+                   std::vector<std::string>* out, size_t* visited) {
+  CASCADE_INPUT_CHECK(
+      ++*visited <= kMaxConfigKeys,
+      file << ": more than " << kMaxConfigKeys << " keys (aliases that repeat a subtree?)");
   if (node.IsMap()) {
     for (const auto& kv : node) {
       // A key must be a plain name (YAML also allows lists and maps as keys: "? [a, b]").
       CASCADE_INPUT_CHECK(kv.first.IsScalar(), file << ": a key under '"
                                                     << (prefix.empty() ? "<top>" : prefix)
                                                     << "' is not a plain name");
-      CollectLeaves(kv.second, Join(prefix, kv.first.Scalar()), file, out);
+      CollectLeaves(kv.second, Join(prefix, kv.first.Scalar()), file, out, visited);
     }
   } else if (!prefix.empty()) {
     out->push_back(prefix);
@@ -118,7 +125,10 @@ ConfigSection Config::Section(const std::string& name) const {
 
 void Config::CheckAllKeysUsed() const {
   std::vector<std::string> leaves;
-  if (impl_->root && impl_->root.IsMap()) CollectLeaves(impl_->root, "", impl_->name, &leaves);
+  if (impl_->root && impl_->root.IsMap()) {
+    size_t visited = 0;
+    CollectLeaves(impl_->root, "", impl_->name, &leaves, &visited);
+  }
   std::vector<std::string> unknown;
   for (const std::string& leaf : leaves)
     if (!impl_->used.count(leaf)) unknown.push_back(leaf);
