@@ -69,6 +69,7 @@ void RunTrain(const TrainFlags& f) {
   const std::vector<ObjectModel> models =
       LoadObjectModels(f.models, ParseIdList(f.objects, "--objects"));
   CASCADE_INPUT_CHECK(!models.empty(), f.models << ": no objects to train");
+  CheckTrainingSize(models, camera, training);
   const size_t total_views = CountTrainingViews(models, camera, training);
   if (!f.common.quiet) {
     std::printf(

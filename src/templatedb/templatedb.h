@@ -88,6 +88,11 @@ struct TrainReport {
 size_t CountTrainingViews(const std::vector<ObjectModel>& models, const Camera& camera,
                           const TrainingOptions& training);
 
+// Throws InputError when the models' templates would exceed kMaxTemplates (cheaply: the count
+// before the symmetries first). TrainTemplateDb calls it.
+void CheckTrainingSize(const std::vector<ObjectModel>& models, const Camera& camera,
+                       const TrainingOptions& training);
+
 // Trains templates of every model (rendered for `camera`) and builds the hash tables over
 // all of them. theta_e = training.depth_edge_fraction * smallest diameter. `progress` gets
 // the number of templates finished (total: CountTrainingViews).

@@ -11,6 +11,24 @@
 
 namespace cascade {
 
+void CheckTrainingSize(const std::vector<ObjectModel>& models, const Camera& camera,
+                       const TrainingOptions& training) {
+  auto refuse = [&](size_t views, const char* what) {
+    throw InputError("train: " + std::to_string(views) + " templates" + what +
+                     " exceed the limit of " + std::to_string(kMaxTemplates) +
+                     " (about 12 GB while training); take a larger step (--step-deg, "
+                     "training.viewpoints) or fewer objects");
+  };
+  // Before the symmetries cut them (counted without sampling a single view): far beyond the
+  // limit, the exact count is not worth sampling millions of views for.
+  const size_t raw = models.size() * static_cast<size_t>(NumViewDirections(training.viewpoints)) *
+                     static_cast<size_t>(NumInplaneRotations(training.viewpoints));
+  if (raw > 16 * kMaxTemplates) refuse(raw, " (before symmetries)");
+  if (raw <= kMaxTemplates) return;
+  const size_t views = CountTrainingViews(models, camera, training);
+  if (views > kMaxTemplates) refuse(views, "");
+}
+
 TemplateDb TrainTemplateDb(const std::vector<ObjectModel>& models, const Camera& camera,
                            const TrainingOptions& training, const HashingOptions& hashing,
                            const std::function<void(size_t)>& progress, TrainReport* report) {
@@ -18,11 +36,7 @@ TemplateDb TrainTemplateDb(const std::vector<ObjectModel>& models, const Camera&
   hashing.Check();
   camera.Check("training camera");
   CASCADE_INPUT_CHECK(!models.empty(), "train: no object models given");
-  const size_t views = CountTrainingViews(models, camera, training);
-  CASCADE_INPUT_CHECK(views <= kMaxTemplates,
-                      "train: " << views << " templates exceed the limit of " << kMaxTemplates
-                                << " (about 12 GB while training); take a larger step "
-                                   "(--step-deg, training.viewpoints) or fewer objects");
+  CheckTrainingSize(models, camera, training);
   TemplateDb db;
   db.training = training;
   db.hashing = hashing;
