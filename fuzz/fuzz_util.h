@@ -37,17 +37,27 @@ void Expect(F&& read) {
   }
 }
 
-// A folder of this process's own under /dev/shm (or the temp folder), made once.
+inline void RemoveScratchDir();
+
+// A folder of this process's own under /dev/shm (or the temp folder), made once and removed
+// when the process exits.
 inline const fs::path& ScratchDir() {
-  static const fs::path dir = [] {
+  // Never destroyed, so that the exit handler can still read it.
+  static const fs::path* const dir = [] {
     std::error_code ec;
     fs::path base =
         fs::is_directory("/dev/shm", ec) ? fs::path("/dev/shm") : fs::temp_directory_path();
-    fs::path d = base / ("cascade_fuzz_" + std::to_string(::getpid()));
-    fs::create_directories(d, ec);
+    auto* d = new fs::path(base / ("cascade_fuzz_" + std::to_string(::getpid())));
+    fs::create_directories(*d, ec);
+    std::atexit(RemoveScratchDir);
     return d;
   }();
-  return dir;
+  return *dir;
+}
+
+inline void RemoveScratchDir() {
+  std::error_code ec;
+  fs::remove_all(ScratchDir(), ec);
 }
 
 inline void WriteBytes(const fs::path& path, std::string_view bytes) {
