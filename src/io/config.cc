@@ -44,19 +44,25 @@ std::string Join(const std::string& prefix, const std::string& key) {
 // A configuration has a few hundred keys; YAML aliases can repeat a subtree exponentially often
 // ("a1: {x: *a0, y: *a0}", ...), so the walk stops at this many.
 constexpr size_t kMaxConfigKeys = 100000;
+// The configuration's sections nest three levels deep; an alias can make a node its own
+// descendant, which would nest without end.
+constexpr int kMaxConfigDepth = 32;
 
 void CollectLeaves(const YAML::Node& node, const std::string& prefix, const std::string& file,
-                   std::vector<std::string>* out, size_t* visited) {
+                   std::vector<std::string>* out, size_t* visited, int depth = 0) {
   CASCADE_INPUT_CHECK(
       ++*visited <= kMaxConfigKeys,
       file << ": more than " << kMaxConfigKeys << " keys (aliases that repeat a subtree?)");
+  CASCADE_INPUT_CHECK(depth <= kMaxConfigDepth,
+                      file << ": keys nested deeper than " << kMaxConfigDepth << " levels under '"
+                           << prefix.substr(0, 80) << "...' (an alias inside itself?)");
   if (node.IsMap()) {
     for (const auto& kv : node) {
       // A key must be a plain name (YAML also allows lists and maps as keys: "? [a, b]").
       CASCADE_INPUT_CHECK(kv.first.IsScalar(), file << ": a key under '"
                                                     << (prefix.empty() ? "<top>" : prefix)
                                                     << "' is not a plain name");
-      CollectLeaves(kv.second, Join(prefix, kv.first.Scalar()), file, out, visited);
+      CollectLeaves(kv.second, Join(prefix, kv.first.Scalar()), file, out, visited, depth + 1);
     }
   } else if (!prefix.empty()) {
     out->push_back(prefix);
