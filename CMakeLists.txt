@@ -63,7 +63,7 @@ function(cascade_add_library name)
   set_target_properties(cascade_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endfunction()
 
-set(CASCADE_MODULES core io render synth templates scene prefilter hashing templatedb pyramid verify pso final pipeline eval app options)
+set(CASCADE_MODULES core io render synth templates scene prefilter hashing templatedb pyramid verify pso final chamfer pipeline eval app options)
 add_subdirectory(src)
 add_subdirectory(tools)
 

@@ -316,4 +316,18 @@ class Synthesizer {
 // Writes one frame's images into a BOP scene folder (rgb/, depth/, mask_visib/).
 void WriteSynthFrame(const fs::path& scene_dir, const SynthFrame& frame);
 
+// ---------------------------------------------------------------------------------------
+// Inspection images (cascade inspect, bench_inspect)
+
+// Lighting set-ups of an inspection image, as the paper's two (§3): a ring light about the lens
+// alone, or with a halogen spot from the side.
+enum class InspectionLighting { kRing, kRingAndSpot };
+
+// One part at `cam_from_model` over a cluttered, textured background (smooth value noise in a
+// random colour, covered with random filled rectangles, ellipses and lines), shaded by
+// `lighting`, with sensor blur and noise. BGR of the camera's size; the same seed gives the same
+// image.
+cv::Mat RenderInspectionImage(const Renderer& renderer, int model, const Rigid3d& cam_from_model,
+                              const Camera& camera, InspectionLighting lighting, uint64_t seed);
+
 }  // namespace cascade
