@@ -1,5 +1,5 @@
 file(GLOB tool_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_executable(cascade ${tool_sources})
 target_include_directories(cascade PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cascade PRIVATE ${CASCADE_ALL_LIBS} CLI11::CLI11 OpenMP::OpenMP_CXX)
+target_link_libraries(cascade PRIVATE ${CASCADE_ALL_LIBS} CLI11::CLI11 nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 set_target_properties(cascade PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

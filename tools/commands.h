@@ -31,6 +31,12 @@ struct CommandRegistration {
 };
 std::vector<CommandRegistration>& CommandRegistry();
 
+// Thrown by a subcommand that ran to the end but reports its outcome in the exit code
+// (cascade inspect --strict); main() returns `code`.
+struct CommandExit {
+  int code = 0;
+};
+
 struct CommandRegistrar {
   CommandRegistrar(int order, CommandSetup setup) {
     CommandRegistry().push_back({order, std::move(setup)});

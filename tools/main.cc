@@ -49,6 +49,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;
+  } catch (const cascade::tools::CommandExit& e) {
+    return e.code;
   } catch (const cascade::InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 2;

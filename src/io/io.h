@@ -142,6 +142,10 @@ void WriteTargets(const fs::path& path, const std::vector<Target>& targets);
 Camera ReadCameraJson(const fs::path& path);
 void WriteCameraJson(const fs::path& path, const Camera& camera);
 
+// A pose file (cascade inspect --reference): {"R": [9 values, row-major], "t": [3 values, mm]},
+// cam_from_model. R must be a rotation to 0.02 (Frobenius norm of R^T R - I; BOP files carry 8 digits, LM-O about 3e-3 off) (it is then projected onto the nearest one).
+Rigid3d ReadPoseJson(const fs::path& path);
+
 // ---------------------------------------------------------------------------------------
 // Frame folders (detect --rgbd DIR): rgb.png, depth.png, camera.json.
 

@@ -1,0 +1,1 @@
+cascade_add_test(chamfer_test SOURCES chamfer_test.cc DEPS cascade_chamfer cascade_synth cascade_io)
