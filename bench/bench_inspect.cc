@@ -97,8 +97,7 @@ SynthRow RunSynthObject(const ObjectModel& model, const std::string& name, int c
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const Camera camera = Camera::KinectV1();
   Rigid3d reference;
-  reference.rotation =
-      LookAtRotation(2 * M_PI * unit(rng), (40 + 20 * unit(rng)) * kDeg, 0.0);
+  reference.rotation = LookAtRotation(2 * M_PI * unit(rng), (40 + 20 * unit(rng)) * kDeg, 0.0);
   reference.translation = Eigen::Vector3d(-40 + 80 * unit(rng), -30 + 60 * unit(rng), 500);
   const PoseRanges ranges;
   ChamferTreeSummary ts;
@@ -134,8 +133,8 @@ SynthRow RunSynthObject(const ObjectModel& model, const std::string& name, int c
         DrawPoseContour(out, renderer, id, res.cam_from_model, camera, {0, 255, 0},
                         ToString(res.verdict));
         fs::create_directories(overlays);
-        WriteImage(fs::path(overlays) / ("synth_" + name + "_l" + std::to_string(lighting) + ".png"),
-                   out);
+        WriteImage(
+            fs::path(overlays) / ("synth_" + name + "_l" + std::to_string(lighting) + ".png"), out);
       }
     }
   return row;
@@ -152,8 +151,9 @@ int main(int argc, char** argv) {
   app.add_option("--part", part, "synth, real, speed or all")
       ->check(CLI::IsMember({"synth", "real", "speed", "all"}));
   app.add_option("--lmo", lmo_dir, "LM-O dataset folder (default ../shared/data/lmo)");
-  app.add_option("--cases", cases, "scenes per object, lighting and class (synth); frames per "
-                                   "object (real)")
+  app.add_option("--cases", cases,
+                 "scenes per object, lighting and class (synth); frames per "
+                 "object (real)")
       ->check(CLI::PositiveNumber);
   app.add_option("--objects", max_objects, "at most this many objects per model set")
       ->check(CLI::PositiveNumber);
@@ -170,9 +170,10 @@ int main(int argc, char** argv) {
     std::printf("threads %d, OMP_WAIT_POLICY=%s\n", omp_get_max_threads(),
                 std::getenv("OMP_WAIT_POLICY") ? std::getenv("OMP_WAIT_POLICY") : "(unset)");
     if (part == "synth" || part == "all") {
-      std::printf("\n== synthetic inspection scenes: default ranges (+-12 deg, step 2: 2,197 "
-                  "templates), %d ok + %d fault scenes per lighting ==\n",
-                  cases, cases);
+      std::printf(
+          "\n== synthetic inspection scenes: default ranges (+-12 deg, step 2: 2,197 "
+          "templates), %d ok + %d fault scenes per lighting ==\n",
+          cases, cases);
       std::printf("%-22s %5s %4s | %-11s | %-11s | %-11s | %6s | %6s\n", "object", "cases", "nf",
                   "rho med p95", "eps med p95", "lam med p95", "ROC", "ms");
       std::vector<std::pair<std::string, ObjectModel>> objects;
@@ -191,9 +192,11 @@ int main(int argc, char** argv) {
             RunSynthObject(objects[i].second, objects[i].first, cases, options, 100 + i, overlays);
         PrintSynthRow(r);
         std::fflush(stdout);
-        for (int a = 0; a < 3; ++a) all.err[a].insert(all.err[a].end(), r.err[a].begin(), r.err[a].end());
+        for (int a = 0; a < 3; ++a)
+          all.err[a].insert(all.err[a].end(), r.err[a].begin(), r.err[a].end());
         all.ok_scores.insert(all.ok_scores.end(), r.ok_scores.begin(), r.ok_scores.end());
-        all.fault_scores.insert(all.fault_scores.end(), r.fault_scores.begin(), r.fault_scores.end());
+        all.fault_scores.insert(all.fault_scores.end(), r.fault_scores.begin(),
+                                r.fault_scores.end());
         all.cases += r.cases;
         all.not_found += r.not_found;
         all.ms += r.ms;
@@ -202,11 +205,12 @@ int main(int argc, char** argv) {
       std::printf("targets: median <= 0.5 deg and p95 <= 1 deg per angle; ROC area >= 0.98\n");
     }
     if ((part == "real" || part == "all") && !lmo_dir.empty()) {
-      std::printf("\n== real LM-O RGB frames: reference = GT turned 3-10 deg, shifted <= 10 mm, "
-                  "distance off <= 3 %%; objects >= 70 %% visible, up to %d frames each ==\n",
-                  cases);
-      std::printf("%-8s %6s %8s %8s %8s %8s\n", "object", "cases", "med deg", "p90 deg",
-                  "t med mm", "ms");
+      std::printf(
+          "\n== real LM-O RGB frames: reference = GT turned 3-10 deg, shifted <= 10 mm, "
+          "distance off <= 3 %%; objects >= 70 %% visible, up to %d frames each ==\n",
+          cases);
+      std::printf("%-8s %6s %8s %8s %8s %8s\n", "object", "cases", "med deg", "p90 deg", "t med mm",
+                  "ms");
       BopDataset data(lmo_dir);
       const int scene_id = data.SceneIds().at(0);
       const SceneData scene = data.ReadScene(scene_id);
@@ -242,14 +246,12 @@ int main(int argc, char** argv) {
             ms.push_back(res.time_ms);
             if (!overlays.empty()) {
               cv::Mat out = frame.rgb.clone();
-              DrawPoseContour(out, renderer, id, gt, frame.camera,
-                              {255, 0, 0}, "", 1);
+              DrawPoseContour(out, renderer, id, gt, frame.camera, {255, 0, 0}, "", 1);
               DrawPoseContour(out, renderer, id, res.cam_from_model, frame.camera, {0, 255, 0},
                               std::to_string(model.id));
               fs::create_directories(overlays);
-              WriteImage(fs::path(overlays) /
-                             ("real_obj" + std::to_string(model.id) + "_im" +
-                              std::to_string(im_id) + ".png"),
+              WriteImage(fs::path(overlays) / ("real_obj" + std::to_string(model.id) + "_im" +
+                                               std::to_string(im_id) + ".png"),
                          out);
             }
           }
@@ -265,21 +267,23 @@ int main(int argc, char** argv) {
       std::printf("targets: median <= 2 deg, 90th percentile <= 5 deg per object\n");
     }
     if (part == "speed" || part == "all") {
-      std::printf("\n== speed: Table 1 hierarchy 1 (abs rho 0-180/2, eps 18-72/6, lambda "
-                  "-12-12/6), synthetic images, tree against flat in the same run ==\n");
+      std::printf(
+          "\n== speed: Table 1 hierarchy 1 (abs rho 0-180/2, eps 18-72/6, lambda "
+          "-12-12/6), synthetic images, tree against flat in the same run ==\n");
       const PoseRanges ranges =
           ParsePoseRanges("abs,rho:0:180:2,eps:18:72:6,lambda:-12:12:6", "hierarchy 1");
       std::vector<ObjectModel> objects = {DefaultParts().at(0)};
-      if (!lmo_dir.empty()) objects.push_back(LoadObjectModels(fs::path(lmo_dir) / "models", {1})[0]);
-      std::printf("%-10s %9s %7s %9s %9s %9s %9s %8s %8s %7s\n", "object", "templates",
-                  "levels", "build s", "tree ms", "flat ms", "speed-up", "matched", "flat",
-                  "same");
+      if (!lmo_dir.empty())
+        objects.push_back(LoadObjectModels(fs::path(lmo_dir) / "models", {1})[0]);
+      std::printf("%-10s %9s %7s %9s %9s %9s %9s %8s %8s %7s\n", "object", "templates", "levels",
+                  "build s", "tree ms", "flat ms", "speed-up", "matched", "flat", "same");
       for (const ObjectModel& model : objects) {
         const Camera camera = Camera::KinectV1();
         Rigid3d reference(LookAtRotation(40 * kDeg, 48 * kDeg, 0.0), Eigen::Vector3d(0, 0, 500));
         Timer build;
         ChamferTreeSummary ts;
-        const ChamferTree tree = BuildInspectionTree(model, camera, reference, ranges, options, &ts);
+        const ChamferTree tree =
+            BuildInspectionTree(model, camera, reference, ranges, options, &ts);
         const double build_s = build.ElapsedMs() / 1000;
         Renderer renderer;
         const int id = renderer.AddModel(model);
@@ -293,15 +297,15 @@ int main(int argc, char** argv) {
                                       (-6 + 12 * unit(rng)) * kDeg),
                        reference.translation);
           for (int a = 0; a < 3; ++a) pose.translation[a] += -5.0 + 10.0 * unit(rng);
-          const cv::Mat image = RenderInspectionImage(renderer, id, pose, camera,
-                                                      InspectionLighting::kRing, rng());
+          const cv::Mat image =
+              RenderInspectionImage(renderer, id, pose, camera, InspectionLighting::kRing, rng());
           const InspectionResult t = Inspect(tree, image, options, false);
           const InspectionResult f = Inspect(tree, image, options, true);
           tree_ms.push_back(t.time_ms);
           flat_ms.push_back(f.time_ms);
           matched.push_back(t.match.templates_matched);
-          same += !t.best.empty() && !f.best.empty() &&
-                  t.best[0].template_id == f.best[0].template_id;
+          same +=
+              !t.best.empty() && !f.best.empty() && t.best[0].template_id == f.best[0].template_id;
         }
         const double tm = Percentile(tree_ms, 0.5), fm = Percentile(flat_ms, 0.5);
         std::printf("%-10d %9zu %7d %9.1f %9.1f %9.1f %8.1fx %8.0f %8zu %4d/%d\n", model.id,

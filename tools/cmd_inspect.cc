@@ -68,8 +68,9 @@ void RunInspect(const InspectFlags& f) {
                       f.rgb << ": " << image.cols << "x" << image.rows << " px, but " << f.camera
                             << " says " << camera.width << "x" << camera.height);
   const Rigid3d reference = ReadPoseJson(f.reference);
-  CASCADE_INPUT_CHECK(reference.translation.z() > 0,
-                      f.reference << ": key 't' must place the part in front of the camera (z > 0)");
+  CASCADE_INPUT_CHECK(
+      reference.translation.z() > 0,
+      f.reference << ": key 't' must place the part in front of the camera (z > 0)");
   const Eigen::Vector2d at = camera.Project(reference.translation);
   CASCADE_INPUT_CHECK(camera.Contains(at.x(), at.y()),
                       f.reference << ": the reference pose puts the part's origin at (" << at.x()
@@ -88,8 +89,9 @@ void RunInspect(const InspectFlags& f) {
     tree = ReadChamferTree(f.tree, &stored);
     have = stored == key;
     if (!have && !f.common.quiet)
-      std::fprintf(stderr, "%s: built for other inputs (mesh, camera, reference, ranges or "
-                           "options); building it again\n",
+      std::fprintf(stderr,
+                   "%s: built for other inputs (mesh, camera, reference, ranges or "
+                   "options); building it again\n",
                    f.tree.c_str());
   }
   double build_ms = 0;
@@ -138,7 +140,7 @@ void RunInspect(const InspectFlags& f) {
     DrawPoseContour(out, renderer, id, reference, camera, {255, 128, 0}, "", 1);
     const cv::Scalar colour = res.verdict == InspectionVerdict::kOk      ? cv::Scalar(0, 220, 0)
                               : res.verdict == InspectionVerdict::kFault ? cv::Scalar(0, 0, 255)
-                                                                          : cv::Scalar(0, 200, 255);
+                                                                         : cv::Scalar(0, 200, 255);
     if (res.verdict != InspectionVerdict::kNotFound)
       DrawPoseContour(out, renderer, id, pose, camera, colour,
                       std::to_string(f.object) + " " + ToString(res.verdict));
@@ -149,10 +151,9 @@ void RunInspect(const InspectFlags& f) {
     std::printf(
         "object %d: %s  (drho %+.2f, deps %+.2f, dlambda %+.2f deg; rotation %.2f deg; "
         "x %+.2f, y %+.2f, z %+.2f mm; distance %.2f px; %.0f ms; %d of %zu templates matched)\n",
-        f.object, ToString(res.verdict).c_str(), a.x(), a.y(), a.z(),
-        res.rotation_deviation / kDeg, res.translation_deviation.x(),
-        res.translation_deviation.y(), res.translation_deviation.z(), res.distance, res.time_ms,
-        res.match.templates_matched, tree.templates.size());
+        f.object, ToString(res.verdict).c_str(), a.x(), a.y(), a.z(), res.rotation_deviation / kDeg,
+        res.translation_deviation.x(), res.translation_deviation.y(), res.translation_deviation.z(),
+        res.distance, res.time_ms, res.match.templates_matched, tree.templates.size());
   }
   std::fflush(stdout);
   if (f.strict && res.verdict == InspectionVerdict::kFault) throw CommandExit{3};
@@ -173,8 +174,9 @@ CASCADE_REGISTER_COMMAND(inspect, 25) {
       ->required();
   sub->add_option("--models", flags->models, "BOP models folder (obj_NNNNNN.ply, models_info.json)")
       ->required();
-  sub->add_option("--object", flags->object, "object id of the part")->required()->check(
-      CLI::PositiveNumber);
+  sub->add_option("--object", flags->object, "object id of the part")
+      ->required()
+      ->check(CLI::PositiveNumber);
   sub->add_option("--reference", flags->reference,
                   "reference pose JSON: {\"R\": [9 values, row-major], \"t\": [3 values, mm]}, "
                   "cam_from_model of the correctly assembled part")

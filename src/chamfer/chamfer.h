@@ -51,9 +51,9 @@ struct AngleRange {
 
 struct PoseRanges {
   // The paper's rho (rotation), eps (elevation) and lambda (latitude), Table 1.
-  AngleRange rho{-12.0* kChamferDegree, 12.0* kChamferDegree, 2.0* kChamferDegree};
-  AngleRange eps{-12.0* kChamferDegree, 12.0* kChamferDegree, 2.0* kChamferDegree};
-  AngleRange lambda{-12.0* kChamferDegree, 12.0* kChamferDegree, 2.0* kChamferDegree};
+  AngleRange rho{-12.0 * kChamferDegree, 12.0 * kChamferDegree, 2.0 * kChamferDegree};
+  AngleRange eps{-12.0 * kChamferDegree, 12.0 * kChamferDegree, 2.0 * kChamferDegree};
+  AngleRange lambda{-12.0 * kChamferDegree, 12.0 * kChamferDegree, 2.0 * kChamferDegree};
   // false: offsets from the reference pose; true: absolute angles (see the header comment).
   bool absolute = false;
 
@@ -102,8 +102,8 @@ struct ChamferTemplate {
   Eigen::Vector3d angles = Eigen::Vector3d::Zero();  // (rho, eps, lambda) in the ranges' convention
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // cam_from_model at the reference spot
   std::vector<EdgePoint> points;
-  cv::Rect extent;  // bounding box of the points, relative to the anchor
-  double radius = 0.0;  // px, mean distance of the points from the anchor
+  cv::Rect extent;          // bounding box of the points, relative to the anchor
+  double radius = 0.0;      // px, mean distance of the points from the anchor
   int grid[3] = {0, 0, 0};  // index of the angles in the ranges' grid
 };
 
@@ -116,8 +116,7 @@ std::vector<EdgePoint> ExtractTemplateEdges(const Rendering& rendering, const cv
 // (`reference.translation`) and returns them in grid order (lambda fastest). The anchor is the
 // projection of the model origin at the reference.
 std::vector<ChamferTemplate> RenderChamferTemplates(const Renderer& renderer, int model,
-                                                    const Camera& camera,
-                                                    const Rigid3d& reference,
+                                                    const Camera& camera, const Rigid3d& reference,
                                                     const PoseRanges& ranges,
                                                     const ChamferTemplateOptions& options);
 
@@ -140,9 +139,9 @@ struct ChamferTreeOptions {
 };
 
 struct ChamferNode {
-  int prototype = -1;  // template index
+  int prototype = -1;         // template index
   std::vector<int> children;  // node indices at the level below (empty for leaves)
-  std::vector<int> leaves;  // template indices under this node
+  std::vector<int> leaves;    // template indices under this node
   // The distance parameter: the largest oriented chamfer distance from the prototype's points to
   // a template under this node (px).
   double distance = 0.0;
@@ -231,15 +230,15 @@ struct ChamferMatchOptions {
 
 struct ChamferSolution {
   int template_id = -1;
-  cv::Point2d position;  // anchor in the image (px)
-  double scale = 1.0;    // image scale relative to the reference distance
-  double distance = 0.0; // oriented chamfer distance (px)
+  cv::Point2d position;   // anchor in the image (px)
+  double scale = 1.0;     // image scale relative to the reference distance
+  double distance = 0.0;  // oriented chamfer distance (px)
 };
 
 struct ChamferMatchSummary {
-  long long evaluations = 0;        // (template, position, scale) distances computed
-  long long flat_evaluations = 0;   // what the flat search over the same grid would compute
-  int templates_matched = 0;        // distinct templates evaluated at least once
+  long long evaluations = 0;       // (template, position, scale) distances computed
+  long long flat_evaluations = 0;  // what the flat search over the same grid would compute
+  int templates_matched = 0;       // distinct templates evaluated at least once
   int leaves_reached = 0;
   double edges_ms = 0.0;
   double match_ms = 0.0;
@@ -273,12 +272,12 @@ struct InspectOptions {
 struct InspectionResult {
   InspectionVerdict verdict = InspectionVerdict::kNotFound;
   Rigid3d cam_from_model;
-  double score = 0.0;      // 1 - best distance / truncation, in [0, 1]
-  double distance = 0.0;   // px, the best solution's
-  Eigen::Vector3d angles_deviation = Eigen::Vector3d::Zero();  // rad, (Δrho, Δeps, Δlambda)
-  double rotation_deviation = 0.0;  // rad, the angle of R_ref^T R
+  double score = 0.0;     // 1 - best distance / truncation, in [0, 1]
+  double distance = 0.0;  // px, the best solution's
+  Eigen::Vector3d angles_deviation = Eigen::Vector3d::Zero();       // rad, (Δrho, Δeps, Δlambda)
+  double rotation_deviation = 0.0;                                  // rad, the angle of R_ref^T R
   Eigen::Vector3d translation_deviation = Eigen::Vector3d::Zero();  // mm, camera frame
-  std::vector<ChamferSolution> best;  // the n_b best, best first
+  std::vector<ChamferSolution> best;                                // the n_b best, best first
   ChamferMatchSummary match;
   double time_ms = 0.0;
 };

@@ -71,10 +71,9 @@ OrientedDistance ComputeOrientedDistance(const cv::Mat& bgr, const cv::Rect& roi
   const cv::Rect image(0, 0, bgr.cols, bgr.rows);
   const int margin = 4 + static_cast<int>(std::ceil(3 * options.blur_sigma));
   const cv::Rect inner = roi & image;
-  const cv::Rect padded =
-      cv::Rect(inner.x - margin, inner.y - margin, inner.width + 2 * margin,
-               inner.height + 2 * margin) &
-      image;
+  const cv::Rect padded = cv::Rect(inner.x - margin, inner.y - margin, inner.width + 2 * margin,
+                                   inner.height + 2 * margin) &
+                          image;
   std::vector<cv::Mat> bins(kChamferOrientations);
   for (auto& b : bins) b = cv::Mat(roi.size(), CV_8U, cv::Scalar(255));
   out.edges = cv::Mat(roi.size(), CV_8U, cv::Scalar(0));
@@ -127,10 +126,10 @@ namespace {
 
 // The search space of one image: positions (shifts of the anchor) and scales.
 struct SearchSpace {
-  int radius = 0;                // px, |dx|, |dy| <= radius
-  std::vector<double> scales;    // image scales, the middle one 1
-  int unit_scale = 0;            // index of scale 1
-  double tolerance = 0;          // relative scale slack of a unit-scale evaluation
+  int radius = 0;              // px, |dx|, |dy| <= radius
+  std::vector<double> scales;  // image scales, the middle one 1
+  int unit_scale = 0;          // index of scale 1
+  double tolerance = 0;        // relative scale slack of a unit-scale evaluation
 };
 
 SearchSpace MakeSearchSpace(const ChamferTree& tree, const ChamferMatchOptions& options) {
@@ -229,8 +228,9 @@ class BestList {
     const bool listed = b.template_id >= 0 && b.distance <= Threshold();
     b = s;
     if (!listed && s.distance > Threshold()) return;
-    auto it = std::find_if(top_.begin(), top_.end(),
-                           [&](const ChamferSolution& x) { return x.template_id == s.template_id; });
+    auto it = std::find_if(top_.begin(), top_.end(), [&](const ChamferSolution& x) {
+      return x.template_id == s.template_id;
+    });
     if (it != top_.end()) top_.erase(it);
     top_.insert(std::upper_bound(top_.begin(), top_.end(), s,
                                  [](const ChamferSolution& a, const ChamferSolution& c) {
@@ -372,8 +372,9 @@ std::vector<ChamferSolution> MatchChamferTree(const ChamferTree& tree, const cv:
           for (int ox = -step; ox <= step; ox += step) {
             if (!ox && !oy) continue;
             auto it = cost.find(key_of(job.node, job.dx + ox, job.dy + oy));
-            if (it != cost.end() && (it->second < job.solution.distance ||
-                                     (it->second == job.solution.distance && (oy < 0 || (oy == 0 && ox < 0))))) {
+            if (it != cost.end() &&
+                (it->second < job.solution.distance ||
+                 (it->second == job.solution.distance && (oy < 0 || (oy == 0 && ox < 0))))) {
               minimum = false;
               break;
             }
@@ -429,7 +430,8 @@ ChamferTree BuildInspectionTree(const ObjectModel& model, const Camera& camera,
   tree.camera = camera;
   const Eigen::Vector2d a = camera.Project(reference.translation);
   tree.anchor_subpixel = a;
-  tree.anchor = cv::Point(static_cast<int>(std::lround(a.x())), static_cast<int>(std::lround(a.y())));
+  tree.anchor =
+      cv::Point(static_cast<int>(std::lround(a.x())), static_cast<int>(std::lround(a.y())));
   return tree;
 }
 
@@ -480,10 +482,10 @@ InspectionResult Inspect(const ChamferTree& tree, const cv::Mat& bgr, const Insp
   result.angles_deviation = RelativePoseAngles(result.cam_from_model.rotation, ref.rotation);
   result.rotation_deviation = RotationAngleBetween(result.cam_from_model.rotation, ref.rotation);
   result.translation_deviation = t - ref.translation;
-  result.verdict = first.distance > options.match.max_distance
-                       ? InspectionVerdict::kNotFound
-                       : JudgeDeviation(result.angles_deviation, result.translation_deviation,
-                                        options);
+  result.verdict =
+      first.distance > options.match.max_distance
+          ? InspectionVerdict::kNotFound
+          : JudgeDeviation(result.angles_deviation, result.translation_deviation, options);
   result.time_ms = timer.ElapsedMs();
   return result;
 }

@@ -1,4 +1,6 @@
 // Pose angles, their ranges, and the oriented edge templates rendered over them.
+#include "templates/templates.h"
+
 #include <omp.h>
 
 #include <Eigen/Geometry>
@@ -9,7 +11,6 @@
 
 #include "chamfer/chamfer.h"
 #include "core/errors.h"
-#include "templates/templates.h"
 
 namespace cascade {
 
@@ -35,8 +36,9 @@ void PoseRanges::Check() const {
                                    std::abs(lambda.from) < 80 * kChamferDegree &&
                                    std::abs(lambda.to) < 80 * kChamferDegree),
                       "ranges: relative eps and lambda offsets must lie within +-80 deg");
-  CASCADE_INPUT_CHECK(NumTemplates() <= 200000,
-                      "ranges: " << NumTemplates() << " templates; at most 200000 (use larger steps)");
+  CASCADE_INPUT_CHECK(
+      NumTemplates() <= 200000,
+      "ranges: " << NumTemplates() << " templates; at most 200000 (use larger steps)");
 }
 
 PoseRanges ParsePoseRanges(const std::string& text, const std::string& where) {
@@ -59,8 +61,8 @@ PoseRanges ParsePoseRanges(const std::string& text, const std::string& where) {
     CASCADE_INPUT_CHECK(parts.size() == 4,
                         where << ": '" << item << "' is not NAME:FROM:TO:STEP (degrees)");
     int k = parts[0] == "rho" ? 0 : parts[0] == "eps" ? 1 : parts[0] == "lambda" ? 2 : -1;
-    CASCADE_INPUT_CHECK(k >= 0, where << ": unknown angle '" << parts[0]
-                                      << "' (expected rho, eps or lambda)");
+    CASCADE_INPUT_CHECK(
+        k >= 0, where << ": unknown angle '" << parts[0] << "' (expected rho, eps or lambda)");
     CASCADE_INPUT_CHECK(!seen[k], where << ": " << parts[0] << " given twice");
     seen[k] = true;
     double v[3];
@@ -71,9 +73,9 @@ PoseRanges ParsePoseRanges(const std::string& text, const std::string& where) {
       } catch (const std::exception&) {
         used = 0;
       }
-      CASCADE_INPUT_CHECK(used == parts[i + 1].size() && used > 0 && std::isfinite(v[i]),
-                          where << ": '" << parts[i + 1] << "' in '" << item
-                                << "' is not a number (degrees)");
+      CASCADE_INPUT_CHECK(
+          used == parts[i + 1].size() && used > 0 && std::isfinite(v[i]),
+          where << ": '" << parts[i + 1] << "' in '" << item << "' is not a number (degrees)");
     }
     AngleRange& a = k == 0 ? r.rho : k == 1 ? r.eps : r.lambda;
     a = {v[0] * kChamferDegree, v[1] * kChamferDegree, v[2] * kChamferDegree};
@@ -173,8 +175,7 @@ std::vector<EdgePoint> ExtractTemplateEdges(const Rendering& rendering, const cv
         const cv::Point nb[2] = {{x + 1, y}, {x, y + 1}};
         for (const cv::Point& q : nb) {
           const cv::Vec3f nq = normals.at<cv::Vec3f>(q);
-          if (n.dot(nq) < cos_crease ||
-              std::abs(depth.at<float>(q) - z) > options.depth_jump)
+          if (n.dot(nq) < cos_crease || std::abs(depth.at<float>(q) - z) > options.depth_jump)
             on = true;
         }
       }
@@ -232,8 +233,7 @@ std::vector<EdgePoint> ExtractTemplateEdges(const Rendering& rendering, const cv
 }
 
 std::vector<ChamferTemplate> RenderChamferTemplates(const Renderer& renderer, int model,
-                                                    const Camera& camera,
-                                                    const Rigid3d& reference,
+                                                    const Camera& camera, const Rigid3d& reference,
                                                     const PoseRanges& ranges,
                                                     const ChamferTemplateOptions& options) {
   ranges.Check();
@@ -241,7 +241,8 @@ std::vector<ChamferTemplate> RenderChamferTemplates(const Renderer& renderer, in
   CASCADE_INPUT_CHECK(reference.translation.z() > 0,
                       "reference pose: t must place the part in front of the camera (z > 0)");
   const Eigen::Vector2d a = camera.Project(reference.translation);
-  const cv::Point anchor(static_cast<int>(std::lround(a.x())), static_cast<int>(std::lround(a.y())));
+  const cv::Point anchor(static_cast<int>(std::lround(a.x())),
+                         static_cast<int>(std::lround(a.y())));
   const int nr = ranges.rho.Count(), ne = ranges.eps.Count(), nl = ranges.lambda.Count();
   const int n = nr * ne * nl;
   std::vector<ChamferTemplate> out(n);
@@ -266,9 +267,9 @@ std::vector<ChamferTemplate> RenderChamferTemplates(const Renderer& renderer, in
                    cv::Rect(0, 0, camera.width, camera.height);
       r = renderer.Render(model, Rigid3d(t.rotation, reference.translation), camera, region, ro);
       cv::Rect box = cv::boundingRect(r.mask);
-      const bool touches = box.area() > 0 &&
-                           (box.x == 0 || box.y == 0 || box.br().x == r.mask.cols ||
-                            box.br().y == r.mask.rows);
+      const bool touches =
+          box.area() > 0 &&
+          (box.x == 0 || box.y == 0 || box.br().x == r.mask.cols || box.br().y == r.mask.rows);
       const bool at_image = region.roi.width < 2 * half + 1 || region.roi.height < 2 * half + 1;
       if (!touches || at_image || half >= 2048) break;
       half *= 2;
@@ -290,10 +291,10 @@ std::vector<ChamferTemplate> RenderChamferTemplates(const Renderer& renderer, in
   int too_few = 0;
   for (const ChamferTemplate& t : out)
     if (static_cast<int>(t.points.size()) < options.min_points) ++too_few;
-  CASCADE_INPUT_CHECK(too_few == 0,
-                      "reference pose: the part shows fewer than "
-                          << options.min_points << " edge pixels in " << too_few << " of " << n
-                          << " views of the ranges (is it in the image, and at the right distance?)");
+  CASCADE_INPUT_CHECK(
+      too_few == 0, "reference pose: the part shows fewer than "
+                        << options.min_points << " edge pixels in " << too_few << " of " << n
+                        << " views of the ranges (is it in the image, and at the right distance?)");
   return out;
 }
 

@@ -36,8 +36,7 @@ struct TemplateDistance {
 TemplateDistance MakeTemplateDistance(const ChamferTemplate& t, double truncation) {
   TemplateDistance d;
   const int m = static_cast<int>(std::ceil(truncation)) + 1;
-  d.box = cv::Rect(t.extent.x - m, t.extent.y - m, t.extent.width + 2 * m,
-                   t.extent.height + 2 * m);
+  d.box = cv::Rect(t.extent.x - m, t.extent.y - m, t.extent.width + 2 * m, t.extent.height + 2 * m);
   d.truncation = truncation;
   std::vector<cv::Mat> bins(kChamferOrientations);
   for (auto& b : bins) b = cv::Mat(d.box.size(), CV_8U, cv::Scalar(255));
@@ -152,7 +151,8 @@ ChamferTree BuildChamferTree(std::vector<ChamferTemplate> templates,
       std::unordered_map<long long, std::vector<int>> by_cluster_block;
       for (int i = 0; i < m; ++i) {
         const auto& b = cluster_block[cluster[i]];
-        by_cluster_block[(static_cast<long long>(b[0]) * 100003 + b[1]) * 100003 + b[2]].push_back(i);
+        by_cluster_block[(static_cast<long long>(b[0]) * 100003 + b[1]) * 100003 + b[2]].push_back(
+            i);
       }
       for (int i = 0; i < m; ++i) {
         const auto b = cluster_block[cluster[i]];
@@ -173,7 +173,8 @@ ChamferTree BuildChamferTree(std::vector<ChamferTemplate> templates,
     std::vector<std::unordered_map<int, float>> dist(m);  // dist[j][i] = D(i -> j)
 #pragma omp parallel for schedule(dynamic, 8)
     for (int j = 0; j < m; ++j) {
-      const TemplateDistance dj = MakeTemplateDistance(tree.templates[level[j].prototype], truncation);
+      const TemplateDistance dj =
+          MakeTemplateDistance(tree.templates[level[j].prototype], truncation);
       for (int i : neighbours[j])
         dist[j][i] = static_cast<float>(DistanceTo(tree.templates[level[i].prototype], dj));
       dist[j][j] = static_cast<float>(DistanceTo(tree.templates[level[j].prototype], dj));
@@ -266,7 +267,8 @@ ChamferTree BuildChamferTree(std::vector<ChamferTemplate> templates,
   for (int t = 0; t < n; ++t) {
     if (ancestors[t].empty()) continue;
     const TemplateDistance dt = MakeTemplateDistance(tree.templates[t], truncation);
-    for (int k : ancestors[t]) found[t].push_back(DistanceTo(tree.templates[tree.nodes[k].prototype], dt));
+    for (int k : ancestors[t])
+      found[t].push_back(DistanceTo(tree.templates[tree.nodes[k].prototype], dt));
   }
   double sum = 0;
   int internal = 0;
@@ -291,8 +293,7 @@ ChamferTree BuildChamferTree(std::vector<ChamferTemplate> templates,
 
 namespace {
 
-const BinaryFormat kTreeFormat{"CSCHTREE", 1, "inspection tree",
-                               "`cascade inspect --tree`",
+const BinaryFormat kTreeFormat{"CSCHTREE", 1, "inspection tree", "`cascade inspect --tree`",
                                "delete it; `cascade inspect --tree` builds it again"};
 
 constexpr uint64_t kMaxTreeTemplates = 200000;

@@ -1,6 +1,8 @@
 // The chamfer inspection stage: pose angles and ranges, edge templates, the tree and its file,
 // matching against the flat search, inspection of synthetic scenes with known poses, and a real
 // LM-O frame.
+#include "chamfer/chamfer.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -8,7 +10,6 @@
 #include <fstream>
 #include <random>
 
-#include "chamfer/chamfer.h"
 #include "core/errors.h"
 #include "io/io.h"
 #include "render/render.h"
@@ -39,9 +40,13 @@ TEST(PoseAngles, RelativeAnglesInvertTheirRotation) {
   }
   // Each angle turns about its own camera axis.
   const Eigen::Matrix3d rz = PoseAnglesRotation({0.2, 0, 0}, false, Eigen::Matrix3d::Identity());
-  EXPECT_NEAR(RotationAngleBetween(rz, Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()).toRotationMatrix()), 0, 1e-12);
+  EXPECT_NEAR(
+      RotationAngleBetween(rz, Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()).toRotationMatrix()),
+      0, 1e-12);
   const Eigen::Matrix3d rx = PoseAnglesRotation({0, 0.2, 0}, false, Eigen::Matrix3d::Identity());
-  EXPECT_NEAR(RotationAngleBetween(rx, Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitX()).toRotationMatrix()), 0, 1e-12);
+  EXPECT_NEAR(
+      RotationAngleBetween(rx, Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitX()).toRotationMatrix()),
+      0, 1e-12);
   // Absolute angles are the look-at convention.
   EXPECT_NEAR(RotationAngleBetween(PoseAnglesRotation({0.4, 0.6, 0.1}, true, ref),
                                    LookAtRotation(0.4, 0.6, 0.1)),
@@ -62,13 +67,12 @@ TEST(PoseRanges, ParsesTheDefaultAndTable1) {
 }
 
 TEST(PoseRanges, RefusesBadText) {
-  for (const char* bad : {"rho:-12:12:2,eps:-12:12:2", "rho:-12:12:2,eps:-12:12:2,phi:0:1:1",
-                          "rho:-12:12,eps:-12:12:2,lambda:-12:12:2",
-                          "rho:12:-12:2,eps:-12:12:2,lambda:-12:12:2",
-                          "rho:-12:12:0,eps:-12:12:2,lambda:-12:12:2",
-                          "rho:-12:12:x,eps:-12:12:2,lambda:-12:12:2",
-                          "rho:-12:12:2,rho:-12:12:2,lambda:-12:12:2",
-                          "rho:0:360:0.05,eps:-12:12:0.05,lambda:-12:12:0.05"}) {
+  for (const char* bad :
+       {"rho:-12:12:2,eps:-12:12:2", "rho:-12:12:2,eps:-12:12:2,phi:0:1:1",
+        "rho:-12:12,eps:-12:12:2,lambda:-12:12:2", "rho:12:-12:2,eps:-12:12:2,lambda:-12:12:2",
+        "rho:-12:12:0,eps:-12:12:2,lambda:-12:12:2", "rho:-12:12:x,eps:-12:12:2,lambda:-12:12:2",
+        "rho:-12:12:2,rho:-12:12:2,lambda:-12:12:2",
+        "rho:0:360:0.05,eps:-12:12:0.05,lambda:-12:12:0.05"}) {
     try {
       ParsePoseRanges(bad, "--ranges");
       ADD_FAILURE() << bad << " was accepted";
@@ -116,8 +120,8 @@ class ChamferTreeTest : public ::testing::Test {
     camera_ = Camera::KinectV1();
     reference_ = Rigid3d(LookAtRotation(0.7, 50 * kDeg, 0.0), Eigen::Vector3d(20, -10, 500));
     ranges_ = ParsePoseRanges("rho:-6:6:2,eps:-6:6:2,lambda:-6:6:2", "test");
-    tree_ = new ChamferTree(BuildInspectionTree(*model_, camera_, reference_, ranges_,
-                                                InspectOptions(), &summary_));
+    tree_ = new ChamferTree(
+        BuildInspectionTree(*model_, camera_, reference_, ranges_, InspectOptions(), &summary_));
   }
   static void TearDownTestSuite() {
     delete tree_;
@@ -226,8 +230,8 @@ TEST_F(ChamferTreeTest, TreeFindsWhatTheFlatSearchFinds) {
 }
 
 // The paper's experiment in small: the part at its reference (jittered within a 1 cm cube) is
-// measured to within 2 deg per angle (bench_inspect gives the distribution), and the fault (0, 2.5, -3.5) deg is measured and judged a fault,
-// under both lightings.
+// measured to within 2 deg per angle (bench_inspect gives the distribution), and the fault (0, 2.5,
+// -3.5) deg is measured and judged a fault, under both lightings.
 TEST_F(ChamferTreeTest, MeasuresTheReferenceAndTheFault) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(-5.0, 5.0);

@@ -45,15 +45,16 @@ constexpr char kRanges[] = "rho:-6:6:2,eps:-6:6:2,lambda:-6:6:2";
 class InspectCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    root_ = new fs::path(cascade::test::FreshDir("inspect_cli", "fixture_" + std::to_string(::getpid())));
+    root_ = new fs::path(
+        cascade::test::FreshDir("inspect_cli", "fixture_" + std::to_string(::getpid())));
     std::vector<cascade::ObjectModel> parts = cascade::DefaultParts();
     cascade::WriteModelsFolder(*root_ / "models", parts);
     const cascade::ObjectModel& part = parts.at(8);  // the L-bracket
     object_ = part.id;
     const cascade::Camera camera = cascade::Camera::KinectV1();
     cascade::WriteCameraJson(*root_ / "camera.json", camera);
-    reference_ = cascade::Rigid3d(cascade::LookAtRotation(0.5, 0.9, 0.0),
-                                  Eigen::Vector3d(10, 5, 450));
+    reference_ =
+        cascade::Rigid3d(cascade::LookAtRotation(0.5, 0.9, 0.0), Eigen::Vector3d(10, 5, 450));
     WriteFile(*root_ / "reference.json", PoseJson(reference_));
     cascade::Renderer renderer;
     const int id = renderer.AddModel(part);
@@ -66,9 +67,9 @@ class InspectCli : public ::testing::Test {
         cascade::PoseAnglesRotation({0, 5 * cascade::kChamferDegree, -5 * cascade::kChamferDegree},
                                     false, reference_.rotation),
         reference_.translation);
-    cascade::WriteImage(*root_ / "fault.png",
-                        cascade::RenderInspectionImage(renderer, id, faulty, camera,
-                                                       cascade::InspectionLighting::kRingAndSpot, 4));
+    cascade::WriteImage(*root_ / "fault.png", cascade::RenderInspectionImage(
+                                                  renderer, id, faulty, camera,
+                                                  cascade::InspectionLighting::kRingAndSpot, 4));
   }
   static void TearDownTestSuite() {
     std::error_code ec;
@@ -82,8 +83,8 @@ class InspectCli : public ::testing::Test {
     return "inspect --rgb " + (*root_ / image).string() + " --camera " +
            (*root_ / "camera.json").string() + " --models " + (*root_ / "models").string() +
            " --object " + std::to_string(object_) + " --reference " +
-           (*root_ / "reference.json").string() + " --ranges " + ranges +
-           " --tolerance-deg 2.5 " + more;
+           (*root_ / "reference.json").string() + " --ranges " + ranges + " --tolerance-deg 2.5 " +
+           more;
   }
   static fs::path Out(const std::string& name) {
     return cascade::test::FreshDir("inspect_cli", name);
@@ -105,9 +106,9 @@ class InspectCli : public ::testing::Test {
 TEST_F(InspectCli, OkImageGivesOkAndTheResultJsonAndReusesTheTree) {
   const fs::path dir = Out("ok");
   const fs::path tree = dir / "part.tree", out = dir / "result.json";
-  const CommandResult first = RunCascade(Args("ok.png", "--tree " + tree.string() + " --out " +
-                                                            out.string() + " --overlay " +
-                                                            (dir / "overlay.png").string()));
+  const CommandResult first =
+      RunCascade(Args("ok.png", "--tree " + tree.string() + " --out " + out.string() +
+                                    " --overlay " + (dir / "overlay.png").string()));
   ASSERT_EQ(first.code, 0) << first.output;
   EXPECT_NE(first.output.find("building the template tree"), std::string::npos) << first.output;
   EXPECT_NE(first.output.find(": ok"), std::string::npos) << first.output;
@@ -132,8 +133,8 @@ TEST_F(InspectCli, OkImageGivesOkAndTheResultJsonAndReusesTheTree) {
   EXPECT_EQ(second.output.find("building"), std::string::npos) << second.output;
   EXPECT_EQ(nlohmann::json::parse(ReadFile(out))["R"], j["R"]);
   // Other ranges: the cached tree no longer fits and is built again.
-  const CommandResult third = RunCascade(
-      Args("ok.png", "--tree " + tree.string(), "rho:-4:4:2,eps:-4:4:2,lambda:-4:4:2"));
+  const CommandResult third =
+      RunCascade(Args("ok.png", "--tree " + tree.string(), "rho:-4:4:2,eps:-4:4:2,lambda:-4:4:2"));
   ASSERT_EQ(third.code, 0) << third.output;
   EXPECT_NE(third.output.find("building it again"), std::string::npos) << third.output;
 }
@@ -154,11 +155,11 @@ TEST_F(InspectCli, MissingPartIsNotFoundAndStrictExitsFour) {
   const fs::path dir = Out("missing");
   cv::Mat empty(480, 640, CV_8UC3, cv::Scalar(100, 110, 120));
   cascade::WriteImage(dir / "empty.png", empty);
-  const std::string args =
-      "inspect --rgb " + (dir / "empty.png").string() + " --camera " +
-      (*root_ / "camera.json").string() + " --models " + (*root_ / "models").string() +
-      " --object " + std::to_string(object_) + " --reference " +
-      (*root_ / "reference.json").string() + " --ranges " + kRanges;
+  const std::string args = "inspect --rgb " + (dir / "empty.png").string() + " --camera " +
+                           (*root_ / "camera.json").string() + " --models " +
+                           (*root_ / "models").string() + " --object " + std::to_string(object_) +
+                           " --reference " + (*root_ / "reference.json").string() + " --ranges " +
+                           kRanges;
   const CommandResult r = RunCascade(args + " --out " + (dir / "r.json").string());
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(nlohmann::json::parse(ReadFile(dir / "r.json"))["verdict"].get<std::string>(),
@@ -189,13 +190,13 @@ TEST_F(InspectCli, BadInputsAreRefusedByName) {
   ExpectRefused(RunCascade(with_reference("outside.json")), {"outside.json", "outside"}, out);
   ExpectRefused(RunCascade(with_reference("broken.json")), {"broken.json"}, out);
   // Ranges, object, image and camera.
-  ExpectRefused(RunCascade(Args("ok.png", o, "rho:-6:6:2,eps:-6:6:2")),
-                {"--ranges", "all three"}, out);
-  ExpectRefused(RunCascade("inspect --rgb " + (*root_ / "ok.png").string() + " --camera " +
-                           (*root_ / "camera.json").string() + " --models " +
-                           (*root_ / "models").string() + " --object 99 --reference " +
-                           (*root_ / "reference.json").string() + o),
-                {"99"}, out);
+  ExpectRefused(RunCascade(Args("ok.png", o, "rho:-6:6:2,eps:-6:6:2")), {"--ranges", "all three"},
+                out);
+  ExpectRefused(
+      RunCascade("inspect --rgb " + (*root_ / "ok.png").string() + " --camera " +
+                 (*root_ / "camera.json").string() + " --models " + (*root_ / "models").string() +
+                 " --object 99 --reference " + (*root_ / "reference.json").string() + o),
+      {"99"}, out);
   cascade::WriteImage(dir / "small.png", cv::Mat(240, 320, CV_8UC3, cv::Scalar(0)));
   ExpectRefused(RunCascade("inspect --rgb " + (dir / "small.png").string() + " --camera " +
                            (*root_ / "camera.json").string() + " --models " +
