@@ -20,6 +20,8 @@
 #include "fuzz_util.h"
 #include "io/io.h"
 #include "pyramid/pyramid.h"
+#include "chamfer/chamfer.h"
+#include "templates/templates.h"
 #include "render/render.h"
 #include "templatedb/templatedb.h"
 #include "templates/test_object.h"
@@ -215,6 +217,22 @@ void DatabaseSeeds(SeedWriter& w) {
   w.Add("pyramid_db", "payload",
         std::string(1, '\0') + pfile.substr(cascade::kBinaryHeaderSize,
                                             pfile.size() - cascade::kBinaryHeaderSize - 8));
+
+  // An inspection tree (cascade inspect --tree) of 27 templates.
+  const cascade::Rigid3d reference(cascade::LookAtRotation(0.3, 0.9, 0.0),
+                                   Eigen::Vector3d(0, 0, 500));
+  cascade::InspectOptions io;
+  io.tree.max_top_nodes = 2;
+  const cascade::ChamferTree tree = cascade::BuildInspectionTree(
+      blob, cascade::Camera::KinectV1(), reference,
+      cascade::ParsePoseRanges("rho:-4:4:4,eps:-4:4:4,lambda:-4:4:4", "seeds"), io);
+  const fs::path tree_path = w.Temp("part.tree");
+  cascade::WriteChamferTree(tree_path, tree, 7);
+  const std::string tfile = ReadAll(tree_path);
+  w.Add("inspection_tree", "file", std::string(1, '\1') + tfile);
+  w.Add("inspection_tree", "payload",
+        std::string(1, '\0') + tfile.substr(cascade::kBinaryHeaderSize,
+                                            tfile.size() - cascade::kBinaryHeaderSize - 8));
 }
 
 // Each YAML file of configs/ whole, and each top-level section of it on its own (small inputs
