@@ -145,7 +145,8 @@ SynthRow RunSynthObject(const ObjectModel& model, const std::string& name, int c
 int main(int argc, char** argv) {
   std::string part = "all", models_dir, lmo_dir, overlays;
   int cases = 6, max_objects = 100;
-  double weight_power = -1, prune = -1;
+  double weight_power = -1, prune = -1, truncation = -1, crease_deg = -1, canny_low = -1;
+  int max_points = -1;
   CLI::App app{"bench_inspect: hierarchical chamfer inspection, accuracy, ROC and speed"};
   bench::ShowDefaults(&app);
   app.add_option("--part", part, "synth, real, speed or all")
@@ -161,12 +162,25 @@ int main(int argc, char** argv) {
   app.add_option("--weight-power", weight_power,
                  "interpolation weights 1/d^P (default: the option's)");
   app.add_option("--prune", prune, "pruning factor of the node thresholds (default: the option's)");
+  app.add_option("--truncation", truncation, "distance truncation, px (default: the option's)");
+  app.add_option("--crease-deg", crease_deg,
+                 "crease angle of the templates (default: the option's)");
+  app.add_option("--max-points", max_points, "edge points per template (default: the option's)");
+  app.add_option("--canny-low", canny_low,
+                 "lower Canny threshold; the upper is 2.25x (default: the option's)");
   if (int rc = bench::ParseFlags(&app, argc, argv); rc >= 0) return rc;
   if (lmo_dir.empty()) lmo_dir = FirstExisting({"../shared/data/lmo", "../../shared/data/lmo"});
   try {
     InspectOptions options;
     if (weight_power >= 0) options.match.weight_power = weight_power;
     if (prune >= 0) options.match.prune_factor = prune;
+    if (truncation > 0) options.match.truncation = truncation;
+    if (crease_deg > 0) options.templates.crease_angle = crease_deg * kDeg;
+    if (max_points > 0) options.templates.max_points = max_points;
+    if (canny_low > 0) {
+      options.match.edges.canny_low = canny_low;
+      options.match.edges.canny_high = 2.25 * canny_low;
+    }
     std::printf("threads %d, OMP_WAIT_POLICY=%s\n", omp_get_max_threads(),
                 std::getenv("OMP_WAIT_POLICY") ? std::getenv("OMP_WAIT_POLICY") : "(unset)");
     if (part == "synth" || part == "all") {
@@ -241,7 +255,12 @@ int main(int argc, char** argv) {
             const ChamferTree tree =
                 BuildInspectionTree(model, frame.camera, reference, PoseRanges(), options);
             const InspectionResult res = Inspect(tree, frame.rgb, options);
-            err.push_back(RotationAngleBetween(res.cam_from_model.rotation, gt.rotation) / kDeg);
+            // Modulo the object's symmetries (eggbox and glue).
+            double e = 1e9;
+            for (const Rigid3d& sym : model.symmetries)
+              e = std::min(
+                  e, RotationAngleBetween(res.cam_from_model.rotation * sym.rotation, gt.rotation));
+            err.push_back(e / kDeg);
             terr.push_back((res.cam_from_model.translation - gt.translation).head<2>().norm());
             ms.push_back(res.time_ms);
             if (!overlays.empty()) {

@@ -158,6 +158,9 @@ struct ChamferTree {
   Rigid3d reference;
   PoseRanges ranges;
   Camera camera;
+  // The part's symmetries (model_from_model, the identity first): a measured pose is reported as
+  // its symmetric equivalent nearest the reference.
+  std::vector<Rigid3d> symmetries;
 };
 
 // Directed oriented chamfer distance from the points of `a` to the points of `b` (both

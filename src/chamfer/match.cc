@@ -428,6 +428,8 @@ ChamferTree BuildInspectionTree(const ObjectModel& model, const Camera& camera,
   tree.reference = reference;
   tree.ranges = ranges;
   tree.camera = camera;
+  tree.symmetries = model.symmetries;
+  if (tree.symmetries.empty()) tree.symmetries = {Rigid3d::Identity()};
   const Eigen::Vector2d a = camera.Project(reference.translation);
   tree.anchor_subpixel = a;
   tree.anchor =
@@ -479,9 +481,19 @@ InspectionResult Inspect(const ChamferTree& tree, const cv::Mat& bgr, const Insp
       Eigen::Quaterniond::FromTwoVectors(ref.translation.normalized(), t.normalized())
           .toRotationMatrix();
   result.cam_from_model = Rigid3d(NearestRotation(q * r_template), t);
+  // A symmetric part looks the same under its symmetries: report the equivalent pose nearest the
+  // reference, so that a turn about a symmetry axis is neither a deviation nor a fault.
+  double nearest = 1e9;
+  Rigid3d equivalent = result.cam_from_model;
+  for (const Rigid3d& s : tree.symmetries) {
+    const Rigid3d candidate = result.cam_from_model * s;
+    const double angle = RotationAngleBetween(candidate.rotation, ref.rotation);
+    if (angle < nearest) nearest = angle, equivalent = candidate;
+  }
+  result.cam_from_model = equivalent;
   result.angles_deviation = RelativePoseAngles(result.cam_from_model.rotation, ref.rotation);
   result.rotation_deviation = RotationAngleBetween(result.cam_from_model.rotation, ref.rotation);
-  result.translation_deviation = t - ref.translation;
+  result.translation_deviation = result.cam_from_model.translation - ref.translation;
   result.verdict =
       first.distance > options.match.max_distance
           ? InspectionVerdict::kNotFound

@@ -315,6 +315,10 @@ uint64_t InspectionTreeKey(const ObjectModel& model, const Camera& camera, const
     HashBytes(h, mesh.vertices.data(), mesh.vertices.size() * sizeof(mesh.vertices[0]));
   if (!mesh.triangles.empty())
     HashBytes(h, mesh.triangles.data(), mesh.triangles.size() * sizeof(mesh.triangles[0]));
+  for (const Rigid3d& s : model.symmetries) {
+    for (int i = 0; i < 9; ++i) HashPod(h, s.rotation(i / 3, i % 3));
+    for (int i = 0; i < 3; ++i) HashPod(h, s.translation[i]);
+  }
   for (int i = 0; i < 9; ++i) HashPod(h, camera.K(i / 3, i % 3));
   HashPod(h, camera.width);
   HashPod(h, camera.height);
@@ -379,6 +383,11 @@ void WriteChamferTree(const std::filesystem::path& path, const ChamferTree& tree
     w.Vector(node.children);
   }
   w.Vector(tree.top);
+  w.Pod<uint64_t>(tree.symmetries.size());
+  for (const Rigid3d& s : tree.symmetries) {
+    w.Matrix3(s.rotation);
+    w.Vector3(s.translation);
+  }
   WriteBinaryFile(path, kTreeFormat, w.buffer());
 }
 
@@ -444,6 +453,16 @@ ChamferTree ReadChamferTree(const std::filesystem::path& path, uint64_t* key) {
   if (tree.top.empty()) r.Fail("no top level");
   for (int t : tree.top)
     if (t < 0 || static_cast<uint64_t>(t) >= nn) r.Fail("top node out of range");
+  const uint64_t ns = r.Pod<uint64_t>();
+  if (ns == 0 || ns > 100000) r.Fail("symmetry count out of range");
+  tree.symmetries.resize(ns);
+  for (Rigid3d& s : tree.symmetries) {
+    s.rotation = r.Matrix3();
+    s.translation = r.Vector3();
+    if (!s.rotation.allFinite() || !s.translation.allFinite() ||
+        (s.rotation.transpose() * s.rotation - Eigen::Matrix3d::Identity()).norm() > 1e-3)
+      r.Fail("a symmetry is not a rigid transform");
+  }
   if (!r.AtEnd()) r.Fail("trailing bytes");
   // The leaves under each node, and a check that every template is under exactly one top node.
   std::vector<int> under(nt, 0);

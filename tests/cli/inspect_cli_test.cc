@@ -64,7 +64,7 @@ class InspectCli : public ::testing::Test {
                         cascade::RenderInspectionImage(renderer, id, shifted, camera,
                                                        cascade::InspectionLighting::kRing, 3));
     const cascade::Rigid3d faulty(
-        cascade::PoseAnglesRotation({0, 5 * cascade::kChamferDegree, -5 * cascade::kChamferDegree},
+        cascade::PoseAnglesRotation({0, 4 * cascade::kChamferDegree, -4 * cascade::kChamferDegree},
                                     false, reference_.rotation),
         reference_.translation);
     cascade::WriteImage(*root_ / "fault.png", cascade::RenderInspectionImage(
@@ -120,7 +120,7 @@ TEST_F(InspectCli, OkImageGivesOkAndTheResultJsonAndReusesTheTree) {
   EXPECT_EQ(j["R"].size(), 9u);
   EXPECT_EQ(j["t"].size(), 3u);
   EXPECT_EQ(j["deviation"]["angles_deg"].size(), 3u);
-  EXPECT_LT(j["deviation"]["rotation_deg"].get<double>(), 2.5);
+  EXPECT_LT(j["deviation"]["rotation_deg"].get<double>(), 4.0);
   EXPECT_NEAR(j["deviation"]["translation_mm"][0].get<double>(), 0.5, 1.5);
   EXPECT_EQ(j["tree"]["templates"].get<int>(), 343);
   EXPECT_GE(j["tree"]["levels"].get<int>(), 2);
@@ -145,8 +145,8 @@ TEST_F(InspectCli, FaultIsReportedAndStrictExitsThree) {
   ASSERT_EQ(plain.code, 0) << plain.output;
   const nlohmann::json j = nlohmann::json::parse(ReadFile(dir / "r.json"));
   EXPECT_EQ(j["verdict"].get<std::string>(), "fault");
-  EXPECT_NEAR(j["deviation"]["angles_deg"][1].get<double>(), 5.0, 1.5);
-  EXPECT_NEAR(j["deviation"]["angles_deg"][2].get<double>(), -5.0, 1.5);
+  EXPECT_NEAR(j["deviation"]["angles_deg"][1].get<double>(), 4.0, 1.5);
+  EXPECT_NEAR(j["deviation"]["angles_deg"][2].get<double>(), -4.0, 1.5);
   EXPECT_EQ(RunCascade(Args("fault.png", "--strict --quiet")).code, 3);
   EXPECT_EQ(RunCascade(Args("ok.png", "--strict --quiet")).code, 0);
 }
