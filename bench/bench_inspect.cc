@@ -294,8 +294,9 @@ int main(int argc, char** argv) {
       std::vector<ObjectModel> objects = {DefaultParts().at(0)};
       if (!lmo_dir.empty())
         objects.push_back(LoadObjectModels(fs::path(lmo_dir) / "models", {1})[0]);
-      std::printf("%-10s %9s %7s %9s %9s %9s %9s %8s %8s %7s\n", "object", "templates", "levels",
-                  "build s", "tree ms", "flat ms", "speed-up", "matched", "flat", "same");
+      std::printf("%-10s %9s %7s %9s %9s %9s %9s %8s %10s %10s %7s\n", "object", "templates",
+                  "levels", "build s", "tree ms", "flat ms", "speed-up", "matched", "evals",
+                  "flat evals", "same");
       for (const ObjectModel& model : objects) {
         const Camera camera = Camera::KinectV1();
         Rigid3d reference(LookAtRotation(40 * kDeg, 48 * kDeg, 0.0), Eigen::Vector3d(0, 0, 500));
@@ -308,7 +309,7 @@ int main(int argc, char** argv) {
         const int id = renderer.AddModel(model);
         std::mt19937_64 rng(3);
         std::uniform_real_distribution<double> unit(0.0, 1.0);
-        std::vector<double> tree_ms, flat_ms, matched;
+        std::vector<double> tree_ms, flat_ms, matched, evals, flat_evals;
         int same = 0;
         const int images = 4;
         for (int k = 0; k < images; ++k) {
@@ -323,13 +324,16 @@ int main(int argc, char** argv) {
           tree_ms.push_back(t.time_ms);
           flat_ms.push_back(f.time_ms);
           matched.push_back(t.match.templates_matched);
+          evals.push_back(static_cast<double>(t.match.evaluations));
+          flat_evals.push_back(static_cast<double>(f.match.evaluations));
           same +=
               !t.best.empty() && !f.best.empty() && t.best[0].template_id == f.best[0].template_id;
         }
         const double tm = Percentile(tree_ms, 0.5), fm = Percentile(flat_ms, 0.5);
-        std::printf("%-10d %9zu %7d %9.1f %9.1f %9.1f %8.1fx %8.0f %8zu %4d/%d\n", model.id,
-                    tree.templates.size(), tree.levels, build_s, tm, fm, fm / tm,
-                    Percentile(matched, 0.5), tree.templates.size(), same, images);
+        std::printf("%-10d %9zu %7d %9.1f %9.1f %9.1f %8.1fx %8.0f %10.0f %10.0f %4d/%d\n",
+                    model.id, tree.templates.size(), tree.levels, build_s, tm, fm, fm / tm,
+                    Percentile(matched, 0.5), Percentile(evals, 0.5), Percentile(flat_evals, 0.5),
+                    same, images);
         std::fflush(stdout);
       }
       std::printf("target: <= 200 ms per image on 2 cores for 4,550 templates\n");
