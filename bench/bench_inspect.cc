@@ -2,7 +2,7 @@
 // scenes and on the real LM-O frames, fault detection (ROC), and speed of the tree against the
 // flat (exhaustive) chamfer search in the same run.
 //
-//   bench_inspect [--part synth|real|speed|all] [--models DIR] [--lmo DIR] [--cases N]
+//   bench_inspect [--part synth|real|speed|all] [--lmo DIR] [--cases N] [--gt-cost] [--texture]
 //                 [--objects N] [--overlays DIR] [--weight-power P]
 //
 // synth: for each embedded part (and each LM-O mesh when the data is there) a reference pose at
@@ -147,6 +147,7 @@ int main(int argc, char** argv) {
   int cases = 6, max_objects = 100;
   double weight_power = -1, prune = -1, truncation = -1, crease_deg = -1, canny_low = -1;
   int max_points = -1;
+  bool texture = false, gt_cost = false;
   CLI::App app{"bench_inspect: hierarchical chamfer inspection, accuracy, ROC and speed"};
   bench::ShowDefaults(&app);
   app.add_option("--part", part, "synth, real, speed or all")
@@ -168,6 +169,10 @@ int main(int argc, char** argv) {
   app.add_option("--max-points", max_points, "edge points per template (default: the option's)");
   app.add_option("--canny-low", canny_low,
                  "lower Canny threshold; the upper is 2.25x (default: the option's)");
+  app.add_flag("--texture", texture, "texture edges of the vertex colours in the templates");
+  app.add_flag("--gt-cost", gt_cost,
+               "real: also print each case's best distance against the ground truth's (the ground "
+               "truth's rotation, position and scale searched)");
   if (int rc = bench::ParseFlags(&app, argc, argv); rc >= 0) return rc;
   if (lmo_dir.empty()) lmo_dir = FirstExisting({"../shared/data/lmo", "../../shared/data/lmo"});
   try {
@@ -177,6 +182,7 @@ int main(int argc, char** argv) {
     if (truncation > 0) options.match.truncation = truncation;
     if (crease_deg > 0) options.templates.crease_angle = crease_deg * kDeg;
     if (max_points > 0) options.templates.max_points = max_points;
+    options.templates.texture_edges = options.templates.texture_edges || texture;
     if (canny_low > 0) {
       options.match.edges.canny_low = canny_low;
       options.match.edges.canny_high = 2.25 * canny_low;
@@ -255,6 +261,18 @@ int main(int argc, char** argv) {
             const ChamferTree tree =
                 BuildInspectionTree(model, frame.camera, reference, PoseRanges(), options);
             const InspectionResult res = Inspect(tree, frame.rgb, options);
+            if (gt_cost) {
+              Rigid3d at_gt = reference;
+              at_gt.rotation = gt.rotation;
+              const ChamferTree one = BuildInspectionTree(
+                  model, frame.camera, at_gt,
+                  ParsePoseRanges("rho:0:0:1,eps:0:0:1,lambda:0:0:1", "gt"), options);
+              const InspectionResult g = Inspect(one, frame.rgb, options);
+              std::printf("  obj %d im %d: found %.3f px (rot err %.1f), ground truth %.3f px\n",
+                          model.id, im_id, res.distance,
+                          RotationAngleBetween(res.cam_from_model.rotation, gt.rotation) / kDeg,
+                          g.distance);
+            }
             // Modulo the object's symmetries (eggbox and glue).
             double e = 1e9;
             for (const Rigid3d& sym : model.symmetries)

@@ -32,6 +32,7 @@ struct InspectFlags {
   double tolerance_mm = 2.0;
   double search_mm = 10.0;
   bool strict = false;
+  bool texture_edges = false;
   bool flat = false;
   std::string tree;
   std::string out;
@@ -53,6 +54,7 @@ void RunInspect(const InspectFlags& f) {
   options.tolerance = f.tolerance_deg * kDeg;
   options.tolerance_mm = f.tolerance_mm;
   options.tree.seed = f.common.seed;
+  options.templates.texture_edges = f.texture_edges;
   options.Check();
   const PoseRanges ranges = ParsePoseRanges(f.ranges, "--ranges");
 
@@ -204,6 +206,9 @@ CASCADE_REGISTER_COMMAND(inspect, 25) {
                   "... and x and y by at most this (default 2 mm); z is fixed by the known "
                   "distance and only reported")
       ->check(CLI::PositiveNumber);
+  sub->add_flag("--texture-edges", flags->texture_edges,
+                "add the edges of the mesh's vertex colours (printed marks, labels) to the "
+                "templates' silhouette and crease edges");
   sub->add_flag("--strict", flags->strict, "exit 3 on a fault and 4 when the part is not found");
   sub->add_flag("--flat", flags->flat,
                 "match every template at every position (exhaustive, the baseline of the tree)");

@@ -91,6 +91,10 @@ struct ChamferTemplateOptions {
   double crease_angle = 30.0 * kChamferDegree;
   // A self-occlusion edge inside the silhouette: neighbouring depths differ by more (mm).
   double depth_jump = 10.0;
+  // Texture edges: Canny edges of the mesh's vertex colours (albedo) inside the silhouette.
+  bool texture_edges = false;
+  double texture_canny_low = 30.0;
+  double texture_canny_high = 70.0;
   // Edge points kept per template, spread evenly (a cell grid over the edge pixels).
   int max_points = 200;
   int min_points = 20;  // fewer: the view is refused (the part is not seen)

@@ -134,6 +134,8 @@ void ChamferTemplateOptions::Check() const {
   CASCADE_INPUT_CHECK(crease_angle > 0 && crease_angle < M_PI,
                       "inspect.templates.crease_angle_deg must lie in (0, 180)");
   CASCADE_INPUT_CHECK(depth_jump > 0, "inspect.templates.depth_jump_mm must be positive");
+  CASCADE_INPUT_CHECK(texture_canny_low > 0 && texture_canny_low <= texture_canny_high,
+                      "inspect.templates texture Canny thresholds must satisfy 0 < low <= high");
   CASCADE_INPUT_CHECK(max_points >= 10 && max_points <= 5000,
                       "inspect.templates.max_points must lie in [10, 5000]");
   CASCADE_INPUT_CHECK(min_points >= 1 && min_points <= max_points,
@@ -182,16 +184,29 @@ std::vector<EdgePoint> ExtractTemplateEdges(const Rendering& rendering, const cv
       if (on) edge.at<uint8_t>(y, x) = 255;
     }
   }
-  // Orientation: the structure tensor of the mask and the normals (Sobel), whose principal
-  // direction is the gradient's across the edge.
-  cv::Mat channels[4];
+  // Texture: Canny edges of the albedo (vertex colours) at least 2 px inside the silhouette.
+  cv::Mat albedo_grey;
+  if (options.texture_edges && !rendering.color.empty()) {
+    cv::cvtColor(rendering.color, albedo_grey, cv::COLOR_BGR2GRAY);
+    cv::Mat texture, inner;
+    cv::GaussianBlur(albedo_grey, albedo_grey, cv::Size(0, 0), 1.0);
+    cv::Canny(albedo_grey, texture, options.texture_canny_low, options.texture_canny_high, 3, true);
+    cv::erode(mask, inner, cv::Mat(), cv::Point(-1, -1), 2);
+    texture &= inner;
+    edge |= texture;
+  }
+  // Orientation: the structure tensor of the mask, the normals and the albedo (Sobel), whose
+  // principal direction is the gradient's across the edge.
+  cv::Mat channels[5];
   mask.convertTo(channels[0], CV_32F, 1.0 / 255.0);
   cv::GaussianBlur(channels[0], channels[0], cv::Size(3, 3), 0.8);
   cv::Mat n3[3];
   cv::split(normals, n3);
   for (int c = 0; c < 3; ++c) channels[c + 1] = n3[c];
+  int num_channels = 4;
+  if (!albedo_grey.empty()) albedo_grey.convertTo(channels[num_channels++], CV_32F, 1.0 / 255.0);
   cv::Mat jxx(h, w, CV_32F, cv::Scalar(0)), jxy = jxx.clone(), jyy = jxx.clone();
-  for (int c = 0; c < 4; ++c) {
+  for (int c = 0; c < num_channels; ++c) {
     cv::Mat gx, gy;
     cv::Sobel(channels[c], gx, CV_32F, 1, 0, 3);
     cv::Sobel(channels[c], gy, CV_32F, 0, 1, 3);
@@ -248,6 +263,12 @@ std::vector<ChamferTemplate> RenderChamferTemplates(const Renderer& renderer, in
   std::vector<ChamferTemplate> out(n);
   RenderOptions ro;
   ro.outputs = kRenderDepth | kRenderNormals | kRenderMask;
+  if (options.texture_edges) {
+    // Albedo only: the vertex colours without shading.
+    ro.outputs |= kRenderColor;
+    ro.ambient = 1.0;
+    ro.diffuse = 0.0;
+  }
   ro.smooth_normals = false;
 #pragma omp parallel for schedule(dynamic, 4)
   for (int i = 0; i < n; ++i) {

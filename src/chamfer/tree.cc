@@ -333,6 +333,9 @@ uint64_t InspectionTreeKey(const ObjectModel& model, const Camera& camera, const
   const ChamferTemplateOptions& t = options.templates;
   HashPod(h, t.crease_angle);
   HashPod(h, t.depth_jump);
+  HashPod(h, t.texture_edges);
+  HashPod(h, t.texture_canny_low);
+  HashPod(h, t.texture_canny_high);
   HashPod(h, t.max_points);
   HashPod(h, t.min_points);
   const ChamferTreeOptions& r = options.tree;
