@@ -43,7 +43,7 @@ std::string Join(const std::string& prefix, const std::string& key) {
 
 // A configuration has a few hundred keys; YAML aliases can repeat a subtree exponentially often
 // ("a1: {x: *a0, y: *a0}", ...), so the walk stops at this many.
-constexpr size_t kMaxConfigKeys = 100000;
+constexpr size_t kMaxConfigKeys = 10000;
 // The configuration's sections nest three levels deep; an alias can make a node its own
 // descendant, which would nest without end.
 constexpr int kMaxConfigDepth = 32;
