@@ -102,7 +102,7 @@ void RunInspect(const InspectFlags& f) {
       std::fprintf(stderr, "building the template tree: %d templates (%s) ...\n",
                    ranges.NumTemplates(), FormatPoseRanges(ranges).c_str());
     Timer build;
-    tree = BuildInspectionTree(model, camera, reference, ranges, options);
+    tree = BuildInspectionTree(model, camera, reference, ranges, options, nullptr, !f.common.quiet);
     build_ms = build.ElapsedMs();
     if (!f.tree.empty()) WriteChamferTree(f.tree, tree, key);
   }

@@ -29,6 +29,7 @@
 
 #include "core/camera.h"
 #include "core/object_model.h"
+#include "core/progress.h"
 #include "core/rigid3.h"
 #include "render/render.h"
 
@@ -122,7 +123,8 @@ std::vector<EdgePoint> ExtractTemplateEdges(const Rendering& rendering, const cv
 std::vector<ChamferTemplate> RenderChamferTemplates(const Renderer& renderer, int model,
                                                     const Camera& camera, const Rigid3d& reference,
                                                     const PoseRanges& ranges,
-                                                    const ChamferTemplateOptions& options);
+                                                    const ChamferTemplateOptions& options,
+                                                    ProgressBar* progress = nullptr);
 
 // ---------------------------------------------------------------------------------------
 // The template hierarchy (§2, after [10])
@@ -289,11 +291,13 @@ struct InspectionResult {
   double time_ms = 0.0;
 };
 
-// Builds the templates and the tree of one part for `reference` (the slow, off-line step).
+// Builds the templates and the tree of one part for `reference` (the slow, off-line step), with a
+// progress bar over the templates when `show_progress`; RenderChamferTemplates' `progress`
+// advances by one per template.
 ChamferTree BuildInspectionTree(const ObjectModel& model, const Camera& camera,
                                 const Rigid3d& reference, const PoseRanges& ranges,
                                 const InspectOptions& options,
-                                ChamferTreeSummary* summary = nullptr);
+                                ChamferTreeSummary* summary = nullptr, bool show_progress = false);
 
 // Matches the tree in the image (BGR, or grey as three equal channels), interpolates the pose and
 // judges it against the tree's reference pose.

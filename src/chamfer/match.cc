@@ -417,12 +417,14 @@ InspectionVerdict JudgeDeviation(const Eigen::Vector3d& angles_deviation,
 
 ChamferTree BuildInspectionTree(const ObjectModel& model, const Camera& camera,
                                 const Rigid3d& reference, const PoseRanges& ranges,
-                                const InspectOptions& options, ChamferTreeSummary* summary) {
+                                const InspectOptions& options, ChamferTreeSummary* summary,
+                                bool show_progress) {
   options.Check();
   Renderer renderer;
   const int id = renderer.AddModel(model);
+  ProgressBar progress("rendering templates", ranges.NumTemplates(), show_progress);
   std::vector<ChamferTemplate> templates =
-      RenderChamferTemplates(renderer, id, camera, reference, ranges, options.templates);
+      RenderChamferTemplates(renderer, id, camera, reference, ranges, options.templates, &progress);
   ChamferTree tree =
       BuildChamferTree(std::move(templates), options.tree, options.match.truncation, summary);
   tree.reference = reference;

@@ -250,7 +250,8 @@ std::vector<EdgePoint> ExtractTemplateEdges(const Rendering& rendering, const cv
 std::vector<ChamferTemplate> RenderChamferTemplates(const Renderer& renderer, int model,
                                                     const Camera& camera, const Rigid3d& reference,
                                                     const PoseRanges& ranges,
-                                                    const ChamferTemplateOptions& options) {
+                                                    const ChamferTemplateOptions& options,
+                                                    ProgressBar* progress) {
   ranges.Check();
   options.Check();
   CASCADE_INPUT_CHECK(reference.translation.z() > 0,
@@ -308,7 +309,9 @@ std::vector<ChamferTemplate> RenderChamferTemplates(const Renderer& renderer, in
     }
     t.radius = t.points.empty() ? 0.0 : sum / t.points.size();
     t.extent = cv::Rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
+    if (progress) progress->Advance();
   }
+  if (progress) progress->Finish();
   int too_few = 0;
   for (const ChamferTemplate& t : out)
     if (static_cast<int>(t.points.size()) < options.min_points) ++too_few;
