@@ -10,6 +10,7 @@
 #include <unordered_set>
 
 #include "chamfer/chamfer.h"
+#include "chamfer/internal.h"
 #include "core/errors.h"
 #include "core/progress.h"
 
@@ -111,16 +112,25 @@ OrientedDistance ComputeOrientedDistance(const cv::Mat& bgr, const cv::Rect& roi
       }
     }
   }
-  out.channels.resize(kChamferOrientations);
+  out.channels = chamfer_internal::OrientedDistances(bins, truncation);
+  return out;
+}
+
+namespace chamfer_internal {
+
+std::vector<cv::Mat> OrientedDistances(const std::vector<cv::Mat>& bins, double truncation) {
+  std::vector<cv::Mat> channels(kChamferOrientations);
   for (int o = 0; o < kChamferOrientations; ++o) {
     cv::Mat free;
     cv::min(bins[o], bins[(o + 1) % kChamferOrientations], free);
     cv::min(free, bins[(o + kChamferOrientations - 1) % kChamferOrientations], free);
-    cv::distanceTransform(free, out.channels[o], cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
-    cv::min(out.channels[o], truncation, out.channels[o]);
+    cv::distanceTransform(free, channels[o], cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+    cv::min(channels[o], truncation, channels[o]);
   }
-  return out;
+  return channels;
 }
+
+}  // namespace chamfer_internal
 
 namespace {
 
@@ -152,7 +162,7 @@ SearchSpace MakeSearchSpace(const ChamferTree& tree, const ChamferMatchOptions& 
 class Scorer {
  public:
   Scorer(const ChamferTree& tree, const OrientedDistance& od, const SearchSpace& space)
-      : tree_(tree), space_(space), truncation_(od.truncation) {
+      : space_(space), truncation_(od.truncation) {
     const cv::Rect roi = od.roi;
     width_ = roi.width;
     plane_ = static_cast<size_t>(roi.width) * roi.height;
@@ -163,7 +173,6 @@ class Scorer {
                     buffer_.data() + o * plane_ + static_cast<size_t>(y) * roi.width);
     origin_x_ = tree.anchor.x - roi.x;
     origin_y_ = tree.anchor.y - roi.y;
-    roi_ = roi;
     const int n = static_cast<int>(tree.templates.size());
     const int ns = static_cast<int>(space.scales.size());
     offsets_.assign(static_cast<size_t>(n) * ns, {});
@@ -192,13 +201,11 @@ class Scorer {
   }
 
  private:
-  const ChamferTree& tree_;
   const SearchSpace& space_;
   double truncation_;
   int width_ = 0;
   size_t plane_ = 0;
   int origin_x_ = 0, origin_y_ = 0;
-  cv::Rect roi_;
   std::vector<float> buffer_;
   std::vector<std::vector<int>> offsets_;
 };

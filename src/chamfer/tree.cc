@@ -10,6 +10,7 @@
 #include <unordered_map>
 
 #include "chamfer/chamfer.h"
+#include "chamfer/internal.h"
 #include "core/binary_io.h"
 #include "core/errors.h"
 #include "core/progress.h"
@@ -42,14 +43,7 @@ TemplateDistance MakeTemplateDistance(const ChamferTemplate& t, double truncatio
   for (auto& b : bins) b = cv::Mat(d.box.size(), CV_8U, cv::Scalar(255));
   for (const EdgePoint& p : t.points)
     bins[p.orientation].at<uint8_t>(p.y - d.box.y, p.x - d.box.x) = 0;
-  d.channels.resize(kChamferOrientations);
-  for (int o = 0; o < kChamferOrientations; ++o) {
-    cv::Mat free;
-    cv::min(bins[o], bins[(o + 1) % kChamferOrientations], free);
-    cv::min(free, bins[(o + kChamferOrientations - 1) % kChamferOrientations], free);
-    cv::distanceTransform(free, d.channels[o], cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
-    cv::min(d.channels[o], truncation, d.channels[o]);
-  }
+  d.channels = chamfer_internal::OrientedDistances(bins, truncation);
   return d;
 }
 
