@@ -21,13 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 using cascade::test::CommandResult;
 using cascade::test::RunCascade;
-
-std::string ReadFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+const auto ReadFile = cascade::test::ReadFileBytes;
 
 void WriteFile(const fs::path& path, const std::string& text) {
   std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
