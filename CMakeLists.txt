@@ -41,7 +41,7 @@ if(CASCADE_FUZZ)
   set(CMAKE_CXX_FLAGS_RELEASE "-O1 -DNDEBUG")
 endif()
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d rgbd surface_matching)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d rgbd surface_matching ximgproc)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
 find_package(embree 3 REQUIRED)
@@ -63,7 +63,7 @@ function(cascade_add_library name)
   set_target_properties(cascade_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endfunction()
 
-set(CASCADE_MODULES core io render synth templates scene prefilter hashing templatedb pyramid verify pso final chamfer pipeline eval app options)
+set(CASCADE_MODULES core io render synth templates scene prefilter hashing templatedb pyramid verify pso final chamfer edgelets pipeline eval app options)
 add_subdirectory(src)
 add_subdirectory(tools)
 

@@ -8,6 +8,7 @@
 #include "commands.h"
 #include "core/errors.h"
 #include "core/progress.h"
+#include "edgelets/edgelets.h"
 #include "io/config.h"
 #include "io/io.h"
 #include "pipeline/pipeline.h"
@@ -26,6 +27,7 @@ struct DetectFlags {
   std::string refine;
   std::string candidates;
   std::string pyramid;
+  std::string edgelets;
   int pyramid_levels = 0;
   std::string out;
   std::string overlay;
@@ -91,6 +93,107 @@ cv::Scalar OverlayColor(int i) {
   return kColors[i % 8];
 }
 
+// The view's edge points under a detection's similarity (its contour and creases).
+void DrawEdgeletContour(cv::Mat& image, const EdgeletCodebook& book, const EdgeletDetection& d,
+                        const cv::Scalar& color) {
+  const EdgeletObject* object = book.FindObject(d.obj_id);
+  if (!object) return;
+  const double c = d.scale * std::cos(d.rotation), s = d.scale * std::sin(d.rotation);
+  for (const EdgePoint& p : object->views[d.view].points) {
+    const cv::Point q(static_cast<int>(std::lround(d.anchor.x + c * p.x - s * p.y)),
+                      static_cast<int>(std::lround(d.anchor.y + s * p.x + c * p.y)));
+    cv::circle(image, q, 1, color, cv::FILLED);
+  }
+}
+
+// RGB only (no depth, or no template DB): the edgelet detections are the output, 2D boxes with a
+// coarse pose.
+void RunEdgeletsRgb(const DetectFlags& f, const DetectorOptions& options, const RgbdFrame& frame) {
+  Timer load;
+  const EdgeletCodebook book = ReadEdgeletCodebook(f.edgelets);
+  for (int id : options.objects) {
+    if (book.FindObject(id)) continue;
+    std::ostringstream has;
+    for (size_t k = 0; k < book.objects.size(); ++k)
+      has << (k ? "," : "") << book.objects[k].obj_id;
+    throw InputError("--objects: object " + std::to_string(id) + " is not in the codebook " +
+                     f.edgelets + " (it has " + has.str() + ")");
+  }
+  const double load_ms = load.ElapsedMs();
+  EdgeletDetectOptions eo;
+  eo.objects = options.objects;
+  eo.seed = static_cast<uint64_t>(f.common.seed);
+  if (f.min_score >= 0) eo.min_score = f.min_score;
+  if (f.max_detections >= 0) eo.max_detections = f.max_detections;
+  EdgeletSummary s;
+  const std::vector<EdgeletDetection> found = DetectEdgelets(book, frame.rgb, frame.camera, eo, &s);
+  if (!f.common.quiet) {
+    std::printf(
+        "detect %s: edgelets (RGB only), %zu objects (codebook loaded in %.0f ms)\n"
+        "  edges      %6d edgelets  %7.1f ms\n"
+        "  tracing    %6lld constellations %7.1f ms\n"
+        "  votes      %6lld matched, %lld hypotheses, %lld places %7.1f ms\n"
+        "  verify     %6lld verified, %lld passed %7.1f ms\n"
+        "  nms        %6lld detections %7.1f ms\n"
+        "  total      %7.1f ms\n",
+        f.rgbd.c_str(), book.objects.size(), load_ms, s.edgelets, s.edges_ms,
+        s.tracing.constellations, s.trace_ms, s.matches, s.hypotheses, s.clusters, s.vote_ms,
+        s.verified, s.passed, s.verify_ms, s.detections, s.nms_ms, s.total_ms);
+    std::printf("\n  %3s %5s %6s %5s %20s %6s %8s %8s %8s\n", "#", "obj", "score", "votes",
+                "box x,y,w,h", "view", "t_x", "t_y", "t_z");
+    for (size_t i = 0; i < found.size(); ++i) {
+      const EdgeletDetection& d = found[i];
+      char box[48];
+      std::snprintf(box, sizeof(box), "%d,%d,%d,%d", d.bbox.x, d.bbox.y, d.bbox.width,
+                    d.bbox.height);
+      const Eigen::Vector3d& t = d.cam_from_model.translation;
+      std::printf("  %3zu %5d %6.3f %5d %20s %6d %8.1f %8.1f %8.1f\n", i + 1, d.obj_id, d.score,
+                  d.votes, box, d.view, t.x(), t.y(), t.z());
+    }
+    if (found.empty()) std::printf("  (no detections)\n");
+  }
+  if (!f.out.empty()) {
+    FrameDetections r;
+    r.frame = f.rgbd;
+    r.time_ms = {{"edges", s.edges_ms},   {"tracing", s.trace_ms}, {"votes", s.vote_ms},
+                 {"verify", s.verify_ms}, {"nms", s.nms_ms},       {"total", s.total_ms}};
+    r.counts = {{"edgelets", s.edgelets},    {"constellations", s.tracing.constellations},
+                {"matched", s.matches},      {"hypotheses", s.hypotheses},
+                {"places", s.clusters},      {"verified", s.verified},
+                {"detections", s.detections}};
+    for (const EdgeletDetection& d : found) {
+      DetectionRecord rec;
+      rec.obj_id = d.obj_id;
+      rec.score = d.score;
+      rec.bbox = d.bbox;
+      rec.template_id = d.view;
+      rec.scale = d.scale;
+      rec.cam_from_model = d.cam_from_model;
+      rec.score_parts = {{"chamfer", d.score},
+                         {"votes", static_cast<double>(d.votes)},
+                         {"rotation_deg", d.rotation * 180 / M_PI}};
+      r.detections.push_back(rec);
+    }
+    WriteDetectionsJson(f.out, r);
+    if (!f.common.quiet) std::printf("wrote %s\n", f.out.c_str());
+  }
+  if (!f.overlay.empty()) {
+    cv::Mat image = frame.rgb.clone();
+    for (size_t i = 0; i < found.size(); ++i) {
+      const EdgeletDetection& d = found[i];
+      const cv::Scalar color = OverlayColor(static_cast<int>(i));
+      DrawEdgeletContour(image, book, d, color);
+      cv::rectangle(image, d.bbox, color, 2);
+      char label[64];
+      std::snprintf(label, sizeof(label), "obj %d  %.2f", d.obj_id, d.score);
+      cv::putText(image, label, d.bbox.tl() + cv::Point(2, -4), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+                  color, 1, cv::LINE_AA);
+    }
+    WriteImage(f.overlay, image);
+    if (!f.common.quiet) std::printf("wrote %s\n", f.overlay.c_str());
+  }
+}
+
 void RunDetect(const DetectFlags& f) {
   ApplyCommonFlags(f.common);
   DetectorOptions options;
@@ -110,8 +213,17 @@ void RunDetect(const DetectFlags& f) {
   options.pso.swarm.seed = f.common.seed;
 
   // The frame first: a bad frame folder is reported before the (slow) DB load. Every candidate
-  // generator (hashing, the pyramid, exhaustive LINE2D) needs depth.
+  // generator but the edgelets (hashing, the pyramid, exhaustive LINE2D) needs depth.
   RgbdFrame frame = ReadFrameFolder(f.rgbd);
+  if (options.candidates == CandidateSource::kEdgelets) {
+    CASCADE_INPUT_CHECK(!f.edgelets.empty(),
+                        "--candidates edgelets needs --edgelets FILE (from `cascade train "
+                        "--edgelets`)");
+    if (!frame.HasDepth() || f.templates.empty()) return RunEdgeletsRgb(f, options, frame);
+  }
+  CASCADE_INPUT_CHECK(!f.templates.empty(),
+                      "--templates DB is required (only --candidates "
+                      "edgelets runs without it, on the RGB alone)");
   CASCADE_INPUT_CHECK(frame.HasDepth(), (fs::path(f.rgbd) / "depth.png").string()
                                             << ": missing; --candidates "
                                             << ToString(options.candidates)
@@ -135,7 +247,12 @@ void RunDetect(const DetectFlags& f) {
   CASCADE_INPUT_CHECK(
       options.refine == RefineMode::kNone || !f.models.empty(),
       "--refine " << ToString(options.refine) << " needs the meshes: give --models DIR");
-  const bool pyramid = options.candidates != CandidateSource::kHashing;
+  const bool pyramid = options.candidates == CandidateSource::kPyramid ||
+                       options.candidates == CandidateSource::kExhaustive;
+  const bool edgelets = options.candidates == CandidateSource::kEdgelets;
+  CASCADE_INPUT_CHECK(!edgelets || !f.models.empty(),
+                      "--candidates edgelets with depth and --templates needs --models DIR (its "
+                      "hypotheses are verified with rendered templates)");
   CASCADE_INPUT_CHECK(
       !pyramid || (!f.models.empty() && !f.pyramid.empty()),
       "--candidates " << ToString(options.candidates) << " needs --pyramid DIR and --models DIR");
@@ -146,6 +263,8 @@ void RunDetect(const DetectFlags& f) {
       for (const ObjectEntry& o : db->objects) ids.push_back(o.obj_id);
     detector.SetPyramids(LoadPyramids(f.pyramid, ids));
   }
+  if (edgelets)
+    detector.SetEdgelets(std::make_shared<EdgeletCodebook>(ReadEdgeletCodebook(f.edgelets)));
   const double load_ms = load.ElapsedMs();
 
   const DetectionOutput out = detector.Detect(frame);
@@ -208,8 +327,9 @@ CASCADE_REGISTER_COMMAND(detect, 20) {
       "detect", "Detect objects and estimate their 6D poses in one RGB-D frame folder");
   sub->add_option("--rgbd", flags->rgbd, "frame folder: rgb.png, depth.png, camera.json")
       ->required();
-  sub->add_option("--templates", flags->templates, "template DB written by `cascade train`")
-      ->required();
+  sub->add_option("--templates", flags->templates,
+                  "template DB written by `cascade train` (required but with --candidates "
+                  "edgelets, which runs on the RGB alone without it or without depth.png)");
   sub->add_option("--models", flags->models,
                   "BOP models folder of the trained objects (needed by --refine and for model "
                   "contours in --overlay)");
@@ -224,10 +344,15 @@ CASCADE_REGISTER_COMMAND(detect, 20) {
                   "keep at most this many detections, best first (0 = all)");
   sub->add_option("--candidates", flags->candidates,
                   "candidate generation: hashing (default, the paper's votes), pyramid (the "
-                  "hierarchical template pyramid) or exhaustive (flat LINE2D over the pyramid's "
-                  "templates)");
+                  "hierarchical template pyramid), exhaustive (flat LINE2D over the pyramid's "
+                  "templates) or edgelets (edgelet constellations, Appendix B: RGB only without "
+                  "depth.png or --templates, writing 2D boxes with a coarse pose; with both, its "
+                  "hypotheses go on through verification and refinement)");
   sub->add_option("--pyramid", flags->pyramid,
                   "folder of template pyramids written by `cascade train --pyramid`");
+  sub->add_option("--edgelets", flags->edgelets,
+                  "edgelet codebook written by `cascade train --edgelets`, for --candidates "
+                  "edgelets");
   sub->add_option("--pyramid-levels", flags->pyramid_levels, "pyramid search height (default 3)");
   sub->add_option("--out", flags->out, "write the detections JSON here");
   sub->add_option("--overlay", flags->overlay,

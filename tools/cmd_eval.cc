@@ -10,6 +10,8 @@
 #include "cli_util.h"
 #include "commands.h"
 #include "core/errors.h"
+#include "core/progress.h"
+#include "edgelets/edgelets.h"
 #include "eval/eval.h"
 #include "io/io.h"
 #include "pipeline/pipeline.h"
@@ -39,6 +41,8 @@ struct EvalFlags {
   bool resume = false;
   bool no_vsd = false;
   int max_images = 0;
+  std::string task = "6d";
+  std::string edgelets;
   CommonFlags common;
 };
 
@@ -70,8 +74,136 @@ std::string Pct(double v) {
   return buffer;
 }
 
+// --task 2d: the RGB-only edgelet detector on every image of the split; DR/FPPI (Damen et al.,
+// the appendix's Fig. 4) and COCO-style AP (BOP's 2D detection task) against bbox_visib, instances
+// under 50 % visible ignored.
+void Run2dEval(const EvalFlags& f) {
+  CASCADE_INPUT_CHECK(f.candidates.empty() || f.candidates == "edgelets",
+                      "--task 2d evaluates the RGB-only edgelet detector: give --candidates "
+                      "edgelets (or leave it out)");
+  CASCADE_INPUT_CHECK(!f.edgelets.empty(),
+                      "--task 2d needs --edgelets FILE (from `cascade train --edgelets`)");
+  std::error_code ec;
+  CASCADE_INPUT_CHECK(fs::is_directory(f.dataset, ec), f.dataset << ": dataset folder not found");
+  const EdgeletCodebook book = ReadEdgeletCodebook(f.edgelets);
+  EdgeletDetectOptions options;
+  options.objects = ParseIdList(f.objects, "--objects");
+  for (int id : options.objects)
+    CASCADE_INPUT_CHECK(book.FindObject(id) != nullptr,
+                        "--objects: object " << id << " is not in the codebook " << f.edgelets);
+  // The curves sweep the score: keep every verified detection above a low floor.
+  options.min_score = f.min_score >= 0 ? f.min_score : 0.2;
+  options.seed = static_cast<uint64_t>(f.common.seed);
+  options.Check();
+  std::vector<int> ids = options.objects;
+  if (ids.empty())
+    for (const EdgeletObject& o : book.objects) ids.push_back(o.obj_id);
+
+  BopDataset data(f.dataset, f.split);
+  const std::vector<int> wanted = ParseSceneList(f.scenes);
+  struct Image {
+    int scene_id, im_id;
+  };
+  std::vector<Image> images;
+  std::map<int, SceneData> scenes;
+  for (int scene_id : data.SceneIds()) {
+    if (!wanted.empty() && std::find(wanted.begin(), wanted.end(), scene_id) == wanted.end())
+      continue;
+    scenes[scene_id] = data.ReadScene(scene_id);
+    for (const auto& [im_id, gt] : scenes[scene_id].gt) images.push_back({scene_id, im_id});
+  }
+  if (f.max_images > 0 && static_cast<int>(images.size()) > f.max_images)
+    images.resize(f.max_images);
+  CASCADE_INPUT_CHECK(!images.empty(), f.dataset << "/" << f.split << ": no images to evaluate");
+  fs::create_directories(f.out);
+
+  std::vector<GtBox2d> gts;
+  std::vector<Detection2d> detections;
+  std::ostringstream json;
+  json << "[";
+  bool first = true;
+  double total_ms = 0;
+  ProgressBar bar("eval 2d", images.size(), !f.common.quiet);
+  for (const Image& image : images) {
+    const SceneData& scene = scenes[image.scene_id];
+    const int key = image.scene_id * 1000000 + image.im_id;
+    const std::vector<GtInstance>& gt = scene.gt.at(image.im_id);
+    const auto info = scene.gt_info.find(image.im_id);
+    CASCADE_INPUT_CHECK(info != scene.gt_info.end() && info->second.size() == gt.size(),
+                        data.SceneDir(image.scene_id).string()
+                            << "/scene_gt_info.json: image " << image.im_id
+                            << " needs bbox_visib and visib_fract for each of its " << gt.size()
+                            << " instances (--task 2d)");
+    for (size_t k = 0; k < gt.size(); ++k) {
+      if (std::find(ids.begin(), ids.end(), gt[k].obj_id) == ids.end()) continue;
+      gts.push_back({key, gt[k].obj_id, info->second[k].bbox_visib, info->second[k].visib_fract});
+    }
+    const RgbdFrame frame = data.LoadFrame(image.scene_id, image.im_id, scene);
+    Timer timer;
+    const std::vector<EdgeletDetection> found =
+        DetectEdgelets(book, frame.rgb, frame.camera, options);
+    const double ms = timer.ElapsedMs();
+    total_ms += ms;
+    for (const EdgeletDetection& d : found) {
+      detections.push_back({key, d.obj_id, d.score, d.bbox});
+      char row[256];
+      std::snprintf(row, sizeof(row),
+                    "%s\n  {\"scene_id\": %d, \"image_id\": %d, \"category_id\": %d, \"score\": "
+                    "%.6f, \"bbox\": [%d, %d, %d, %d], \"time\": %.4f}",
+                    first ? "" : ",", image.scene_id, image.im_id, d.obj_id, d.score, d.bbox.x,
+                    d.bbox.y, d.bbox.width, d.bbox.height, ms / 1000);
+      json << row;
+      first = false;
+    }
+    bar.Advance();
+  }
+  bar.Finish();
+  json << "\n]\n";
+  const int n = static_cast<int>(images.size());
+  Detection2dOptions metric;
+  const auto overall = DrFppiCurve(gts, detections, n, metric);
+  const auto per = DrFppiCurvesPerObject(gts, detections, n, metric);
+  const Ap2d ap = AveragePrecisionCoco(gts, detections, metric);
+  const fs::path out(f.out);
+  WriteTextAtomic(out / "detections_2d.json", json.str());
+  WriteDrFppiCsv(out / "dr_fppi.csv", overall, per);
+  WriteImage(out / "dr_fppi.png", DrawDrFppiPlot(overall, per));
+  std::ostringstream md;
+  md << "# 2D detection: " << f.dataset << " (" << f.split << ")\n\n"
+     << n << " images, " << detections.size() << " detections (score >= " << options.min_score
+     << "), " << static_cast<int>(total_ms / n) << " ms per image. True positive: the right "
+     << "object with IoU >= 0.5 against bbox_visib; instances under 50 % visible ignored.\n\n"
+     << "| obj | instances | DR at 0.5 FPPI | DR at 1 FPPI | AP (IoU 0.5:0.95) |\n"
+     << "|---:|---:|---:|---:|---:|\n";
+  char line[200];
+  for (int id : ids) {
+    int instances = 0;
+    for (const GtBox2d& g : gts)
+      instances +=
+          g.obj_id == id && g.visib_fract >= metric.min_visib_fract && !g.bbox_visib.empty();
+    const auto it = per.find(id);
+    const auto a = ap.per_object.find(id);
+    std::snprintf(line, sizeof(line), "| %d | %d | %.1f %% | %.1f %% | %.3f |\n", id, instances,
+                  it == per.end() ? 0.0 : 100 * DetectionRateAtFppi(it->second, 0.5),
+                  it == per.end() ? 0.0 : 100 * DetectionRateAtFppi(it->second, 1.0),
+                  a == ap.per_object.end() ? 0.0 : a->second);
+    md << line;
+  }
+  std::snprintf(line, sizeof(line), "| all | | %.1f %% | %.1f %% | %.3f (AP50 %.3f) |\n",
+                100 * DetectionRateAtFppi(overall, 0.5), 100 * DetectionRateAtFppi(overall, 1.0),
+                ap.ap, ap.ap50);
+  md << line;
+  WriteTextAtomic(out / "report_2d.md", md.str());
+  if (f.common.quiet) return;
+  std::fputs(md.str().c_str(), stdout);
+  std::printf("wrote %s (detections_2d.json, dr_fppi.csv, dr_fppi.png, report_2d.md)\n",
+              f.out.c_str());
+}
+
 void RunEval(const EvalFlags& f) {
   ApplyCommonFlags(f.common);
+  if (f.task == "2d") return Run2dEval(f);
+  CASCADE_INPUT_CHECK(!f.templates.empty(), "--templates DB is required for --task 6d");
   DetectorOptions options;
   BatchOptions batch;
   // The whole options file is accepted; the detector sections and `eval` are used.
@@ -170,8 +302,16 @@ CASCADE_REGISTER_COMMAND(eval, 30) {
                   "targets JSON (default DATASET/test_targets_bop19.json; without it every "
                   "annotated instance)");
   sub->add_option("--scenes", flags->scenes, "comma-separated scene ids (default: all)");
-  sub->add_option("--templates", flags->templates, "template DB written by `cascade train`")
-      ->required();
+  sub->add_option("--templates", flags->templates,
+                  "template DB written by `cascade train` (required for --task 6d)");
+  sub->add_option("--task", flags->task,
+                  "6d (default): poses, recognition rate vs k_m, BOP'19 recalls; 2d: boxes of "
+                  "the RGB-only edgelet detector (--edgelets), DR/FPPI and COCO AP at IoU "
+                  "0.5:0.95 against bbox_visib, instances under 50 % visible ignored; writes "
+                  "detections_2d.json (BOP's 2D format), dr_fppi.csv, dr_fppi.png, report_2d.md")
+      ->check(CLI::IsMember({"6d", "2d"}));
+  sub->add_option("--edgelets", flags->edgelets,
+                  "edgelet codebook written by `cascade train --edgelets` (--task 2d)");
   sub->add_option("--models", flags->models, "BOP models folder (default DATASET/models)");
   sub->add_option("--objects", flags->objects,
                   "comma-separated object ids to detect and evaluate (default: "

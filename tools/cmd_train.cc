@@ -8,6 +8,7 @@
 #include "commands.h"
 #include "core/errors.h"
 #include "core/progress.h"
+#include "edgelets/edgelets.h"
 #include "io/config.h"
 #include "io/io.h"
 #include "render/render.h"
@@ -26,15 +27,50 @@ struct TrainFlags {
   std::string sampler;
   std::string views;
   std::string pyramid;
+  std::string edgelets;
   double step_deg = 0;  // 0 = keep the options' steps
   CommonFlags common;
   bool seed_given = false;
 };
 
+// The edgelet codebook (Appendix B): views over the sphere, one in-plane rotation each.
+void TrainEdgelets(const TrainFlags& f, const std::vector<ObjectModel>& models,
+                   const Camera& camera) {
+  EdgeletTrainOptions options;
+  if (f.step_deg > 0) options.views.view_step = f.step_deg * M_PI / 180;
+  options.Check();
+  const size_t views = [&] {
+    size_t n = 0;
+    for (const ObjectModel& m : models) n += SampleObjectViewpoints(options.views, m).size();
+    return n;
+  }();
+  if (!f.common.quiet) {
+    std::printf("train: edgelet codebook of %zu objects, %zu views (sphere, %.0f deg apart)\n",
+                models.size(), views, options.views.view_step * 180 / M_PI);
+    std::fflush(stdout);
+  }
+  ProgressBar bar("edgelets", views, !f.common.quiet);
+  EdgeletTrainSummary summary;
+  const EdgeletCodebook book = TrainEdgeletCodebook(models, camera, options, &summary, &bar);
+  WriteEdgeletCodebook(f.edgelets, book);
+  if (!f.common.quiet)
+    std::printf(
+        "train: %d views, %.0f edgelets per view, %lld constellations under %lld keys (%lld "
+        "keys over %d entries dropped) in %.1f s; wrote %s (%.1f MB)\n",
+        summary.views, static_cast<double>(summary.edgelets) / std::max(1, summary.views),
+        summary.entries, summary.keys, summary.dropped_keys, options.max_bucket, summary.ms / 1000,
+        f.edgelets.c_str(), static_cast<double>(fs::file_size(f.edgelets)) / 1e6);
+}
+
 void RunTrain(const TrainFlags& f) {
   ApplyCommonFlags(f.common);
   CASCADE_INPUT_CHECK(!f.models.empty(), "train: --models DIR is required");
-  CASCADE_INPUT_CHECK(!f.out.empty(), "train: --out DB is required");
+  CASCADE_INPUT_CHECK(!f.out.empty() || !f.edgelets.empty(),
+                      "train: give --out DB (the template DB) or --edgelets FILE (the edgelet "
+                      "codebook), or both");
+  CASCADE_INPUT_CHECK(f.pyramid.empty() || !f.out.empty(),
+                      "train: --pyramid needs --out DB (the pyramid's candidates are verified "
+                      "with the DB's options)");
   TrainingOptions training;
   HashingOptions hashing;
   PyramidOptions pyramid_options;
@@ -69,6 +105,8 @@ void RunTrain(const TrainFlags& f) {
   const std::vector<ObjectModel> models =
       LoadObjectModels(f.models, ParseIdList(f.objects, "--objects"));
   CASCADE_INPUT_CHECK(!models.empty(), f.models << ": no objects to train");
+  if (!f.edgelets.empty()) TrainEdgelets(f, models, camera);
+  if (f.out.empty()) return;
   CheckTrainingSize(models, camera, training);
   const size_t total_views = CountTrainingViews(models, camera, training);
   if (!f.common.quiet) {
@@ -142,7 +180,11 @@ CASCADE_REGISTER_COMMAND(train, 10) {
   sub->add_option("--models", flags->models, "BOP models folder (models_info.json, obj_*.ply)")
       ->required();
   sub->add_option("--objects", flags->objects, "comma-separated object ids (default: all)");
-  sub->add_option("--out", flags->out, "template DB file to write")->required();
+  sub->add_option("--out", flags->out,
+                  "template DB file to write (needed unless only --edgelets is trained)");
+  sub->add_option("--edgelets", flags->edgelets,
+                  "also (or only) write the edgelet codebook for `detect --candidates edgelets` "
+                  "(RGB-only): views over the sphere, --step-deg apart (default 15)");
   sub->add_option("--camera", flags->camera,
                   "camera.json of the test camera (default: camera.json next to the models "
                   "folder, else Kinect v1)");

@@ -205,11 +205,16 @@ struct OrientedDistance {
   // edge pixel whose orientation lies in the channel or one of its two neighbours, truncated.
   std::vector<cv::Mat> channels;
   cv::Mat edges;  // CV_8U over roi, 255 on edge pixels
+  // CV_8U over roi: the orientation channel (0 .. kChamferOrientations - 1) of each edge pixel,
+  // 255 elsewhere.
+  cv::Mat orientation;
   double truncation = 0.0;
 };
 
 OrientedDistance ComputeOrientedDistance(const cv::Mat& bgr, const cv::Rect& roi,
                                          const SceneEdgeOptions& options, double truncation);
+// The distance channels of given edges: `orientation` as OrientedDistance::orientation.
+std::vector<cv::Mat> OrientedDistanceChannels(const cv::Mat& orientation, double truncation);
 
 struct ChamferMatchOptions {
   SceneEdgeOptions edges;

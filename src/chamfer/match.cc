@@ -78,6 +78,7 @@ OrientedDistance ComputeOrientedDistance(const cv::Mat& bgr, const cv::Rect& roi
   std::vector<cv::Mat> bins(kChamferOrientations);
   for (auto& b : bins) b = cv::Mat(roi.size(), CV_8U, cv::Scalar(255));
   out.edges = cv::Mat(roi.size(), CV_8U, cv::Scalar(0));
+  out.orientation = cv::Mat(roi.size(), CV_8U, cv::Scalar(255));
   if (inner.area() > 0) {
     cv::Mat crop = bgr(padded), blurred;
     if (options.blur_sigma > 0)
@@ -109,11 +110,19 @@ OrientedDistance ComputeOrientedDistance(const cv::Mat& bgr, const cv::Rect& roi
         bin = std::min(bin, kChamferOrientations - 1);
         bins[bin].at<uint8_t>(y - roi.y, x - roi.x) = 0;
         out.edges.at<uint8_t>(y - roi.y, x - roi.x) = 255;
+        out.orientation.at<uint8_t>(y - roi.y, x - roi.x) = static_cast<uint8_t>(bin);
       }
     }
   }
   out.channels = chamfer_internal::OrientedDistances(bins, truncation);
   return out;
+}
+
+std::vector<cv::Mat> OrientedDistanceChannels(const cv::Mat& orientation, double truncation) {
+  CASCADE_CHECK(orientation.type() == CV_8U, "OrientedDistanceChannels needs CV_8U bins");
+  std::vector<cv::Mat> bins(kChamferOrientations);
+  for (int o = 0; o < kChamferOrientations; ++o) bins[o] = (orientation != o);
+  return chamfer_internal::OrientedDistances(bins, truncation);
 }
 
 namespace chamfer_internal {

@@ -403,4 +403,11 @@ cv::Mat BgrToHsv(const cv::Mat& bgr) {
   return hsv;
 }
 
+double BoxIoU(const cv::Rect& a, const cv::Rect& b) {
+  if (a.empty() || b.empty()) return 0.0;
+  const double inter = static_cast<double>((a & b).area());
+  const double uni = static_cast<double>(a.area()) + static_cast<double>(b.area()) - inter;
+  return uni > 0 ? inter / uni : 0.0;
+}
+
 }  // namespace cascade

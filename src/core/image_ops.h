@@ -35,7 +35,8 @@ struct NormalEstimationOptions {
 // surface at the pixel follows from the gradient (a, b) and the intrinsics.
 // depth: CV_32F in mm (0 = unknown), of the size of the image `camera` describes, or a crop
 // of it when `camera` has the crop's principal point. Returns CV_32FC3 unit camera-frame
-// normals facing the camera (n . p < 0 for the surface point p), (0, 0, 0) where no normal could be estimated.
+// normals facing the camera (n . p < 0 for the surface point p), (0, 0, 0) where no normal could be
+// estimated.
 cv::Mat EstimateNormals(const cv::Mat& depth, const Camera& camera,
                         const NormalEstimationOptions& options = {});
 
@@ -98,5 +99,8 @@ cv::Mat DepthEdges(const cv::Mat& depth, double threshold, double reference_dept
 
 // HSV colour of a BGR image (OpenCV's 8-bit convention: H in [0, 180), S and V in [0, 255]).
 cv::Mat BgrToHsv(const cv::Mat& bgr);
+
+// Intersection over union of two boxes; 0 when either is empty.
+double BoxIoU(const cv::Rect& a, const cv::Rect& b);
 
 }  // namespace cascade

@@ -320,4 +320,84 @@ std::string RecognitionMarkdown(const RecognitionTable& table, double km_highlig
 cv::Mat DrawRecognitionPlot(const RecognitionTable& table,
                             const std::map<int, std::string>& names = {});
 
+// ------------------------------------------------------------------------------ 2D detection
+
+// The 2D detection metrics: COCO-style AP (the BOP 2D detection task) and the detection rate
+// against false positives per image (DR/FPPI, Damen et al. 2012). Boxes are px (x, y, width,
+// height), as BOP's bbox_visib.
+//
+// Matching, per IoU threshold, image and object (as pycocotools): detections best score first
+// (ties in input order) each take the not yet matched ground-truth box of their object with the
+// highest IoU >= the threshold, a non-ignored box before an ignored one. An instance is ignored
+// when its visib_fract is below min_visib_fract or its bbox_visib is empty: a detection matched to
+// it is neither true nor false and is left out. Every instance takes one detection only: a second
+// one on it (a duplicate) is false.
+
+struct GtBox2d {
+  int im_key = 0;  // any integer naming the image, e.g. scene_id * 100000 + im_id
+  int obj_id = 0;
+  cv::Rect bbox_visib;
+  double visib_fract = 1.0;
+};
+
+struct Detection2d {
+  int im_key = 0;
+  int obj_id = 0;
+  double score = 0.0;
+  cv::Rect bbox;
+};
+
+struct Detection2dOptions {
+  double iou = 0.5;  // the DR/FPPI match threshold (AP uses 0.50:0.05:0.95)
+  double min_visib_fract = 0.5;
+
+  // Throws InputError naming the bad field.
+  void Check() const;
+};
+
+struct DrFppiPoint {
+  double threshold = 0.0;
+  double detection_rate = 0.0;  // true detections / non-ignored instances, [0, 1]
+  double fppi = 0.0;            // false detections / images
+};
+
+// The DR/FPPI curve at options.iou: one point per distinct score, highest first (the detections at
+// or above it). `num_images` (>= 1): the evaluated images, with or without instances.
+std::vector<DrFppiPoint> DrFppiCurve(const std::vector<GtBox2d>& gts,
+                                     const std::vector<Detection2d>& detections, int num_images,
+                                     const Detection2dOptions& options);
+// One curve per obj_id of `gts` or `detections`, from that object's instances and false detections
+// only (still divided by all `num_images`).
+std::map<int, std::vector<DrFppiPoint>> DrFppiCurvesPerObject(
+    const std::vector<GtBox2d>& gts, const std::vector<Detection2d>& detections, int num_images,
+    const Detection2dOptions& options);
+// The best detection rate among the points with fppi <= `fppi`; 0 when there are none.
+double DetectionRateAtFppi(const std::vector<DrFppiPoint>& curve, double fppi);
+
+// NaN where no object has a non-ignored instance.
+struct Ap2d {
+  double ap = 0.0;  // mean over IoU 0.50:0.05:0.95 and over objects
+  double ap50 = 0.0;
+  double ap75 = 0.0;
+  std::map<int, double> per_object;  // mean over the IoU thresholds; objects with an instance
+};
+
+// COCO AP (pycocotools' bbox evaluation, without its area ranges and its cap of 100 detections per
+// image): per IoU threshold and object, the precision made non-increasing and sampled at recalls
+// 0:0.01:1 (0 beyond the highest recall), averaged; then the mean over the objects with a
+// non-ignored instance. options.iou is not used.
+Ap2d AveragePrecisionCoco(const std::vector<GtBox2d>& gts,
+                          const std::vector<Detection2d>& detections,
+                          const Detection2dOptions& options);
+
+// dr_fppi.csv: obj_id (0 = all objects),threshold,detection_rate,fppi; the per-object curves
+// (ascending obj_id) then the overall one.
+void WriteDrFppiCsv(const std::filesystem::path& path, const std::vector<DrFppiPoint>& overall,
+                    const std::map<int, std::vector<DrFppiPoint>>& per_object);
+// Detection rate against FPPI (log axis, 0.01 to 10: lower FPPI drawn at 0.01, curves cut at 10),
+// one curve per object and the overall one (thick), with axes, grid and a legend. BGR, CV_8UC3.
+cv::Mat DrawDrFppiPlot(const std::vector<DrFppiPoint>& overall,
+                       const std::map<int, std::vector<DrFppiPoint>>& per_object,
+                       const std::map<int, std::string>& names = {});
+
 }  // namespace cascade

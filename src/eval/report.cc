@@ -1,14 +1,15 @@
-// Recognition tables (CSV, Markdown) and the recognition-rate-versus-k_m plot.
+// Recognition tables (CSV, Markdown), the report plots and the drawing helpers of eval/internal.h.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
 
 #include "eval/eval.h"
+#include "eval/internal.h"
 
 namespace cascade {
 
-namespace {
+namespace eval_internal {
 
 std::string Format(const char* format, double v) {
   char buffer[64];
@@ -23,15 +24,87 @@ std::string ObjectName(int obj_id, const std::map<int, std::string>& names) {
   return s;
 }
 
-}  // namespace
+cv::Scalar PlotColor(size_t i) {
+  static const cv::Scalar kColors[] = {
+      {180, 119, 31}, {14, 127, 255},  {44, 160, 44},   {40, 39, 214},  {189, 103, 148},
+      {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23}};
+  return kColors[i % 10];
+}
+
+void DrawPlotLine(cv::Mat& img, cv::Point2d a, cv::Point2d b, const cv::Scalar& color,
+                  int thickness, bool dashed) {
+  if (!dashed) {
+    cv::line(img, a, b, color, thickness, cv::LINE_AA);
+    return;
+  }
+  const double len = cv::norm(b - a);
+  const int dashes = std::max(1, static_cast<int>(len / 8));
+  for (int d = 0; d < dashes; d += 2) {
+    const cv::Point2d p = a + (b - a) * (static_cast<double>(d) / dashes);
+    const cv::Point2d q = a + (b - a) * (std::min(d + 1.0, 1.0 * dashes) / dashes);
+    cv::line(img, p, q, color, thickness, cv::LINE_AA);
+  }
+}
+
+void DrawLeftTickLabel(cv::Mat& img, const std::string& label, cv::Point2d at) {
+  const int font = cv::FONT_HERSHEY_SIMPLEX;
+  int base = 0;
+  const cv::Size s = cv::getTextSize(label, font, 0.45, 1, &base);
+  cv::putText(
+      img, label,
+      cv::Point(static_cast<int>(at.x) - 8 - s.width, static_cast<int>(at.y) + s.height / 2), font,
+      0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+}
+
+void DrawBottomTickLabel(cv::Mat& img, const std::string& label, cv::Point2d at) {
+  const int font = cv::FONT_HERSHEY_SIMPLEX;
+  int base = 0;
+  const cv::Size s = cv::getTextSize(label, font, 0.45, 1, &base);
+  cv::putText(
+      img, label,
+      cv::Point(static_cast<int>(at.x) - s.width / 2, static_cast<int>(at.y) + s.height + 8), font,
+      0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+}
+
+void DrawVerticalLabel(cv::Mat& img, const std::string& label, int x, int center_y) {
+  // Drawn horizontally, then rotated.
+  const int font = cv::FONT_HERSHEY_SIMPLEX;
+  int base = 0;
+  const cv::Size s = cv::getTextSize(label, font, 0.55, 1, &base);
+  cv::Mat text(s.height + base + 4, s.width + 4, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::putText(text, label, cv::Point(2, s.height + 1), font, 0.55, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
+  cv::Mat rotated;
+  cv::rotate(text, rotated, cv::ROTATE_90_COUNTERCLOCKWISE);
+  const int y = center_y - rotated.rows / 2;
+  if (y >= 0 && y + rotated.rows <= img.rows && x >= 0 && x + rotated.cols <= img.cols)
+    rotated.copyTo(img(cv::Rect(x, y, rotated.cols, rotated.rows)));
+}
+
+void DrawLegendEntry(cv::Mat& img, int x, int y, const std::string& label, const cv::Scalar& color,
+                     int thickness, bool dashed) {
+  if (dashed) {
+    cv::line(img, cv::Point(x, y), cv::Point(x + 10, y), color, thickness, cv::LINE_AA);
+    cv::line(img, cv::Point(x + 18, y), cv::Point(x + 28, y), color, thickness, cv::LINE_AA);
+  } else {
+    cv::line(img, cv::Point(x, y), cv::Point(x + 28, y), color, thickness, cv::LINE_AA);
+  }
+  cv::putText(img, label, cv::Point(x + 36, y + 5), cv::FONT_HERSHEY_SIMPLEX, 0.45,
+              cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+}
+
+}  // namespace eval_internal
+
+using eval_internal::Format;
+using eval_internal::ObjectName;
 
 void WriteRecognitionCsv(const std::filesystem::path& path, const RecognitionTable& table) {
   std::string text = "obj_id,targets";
-  for (double k : table.km) text += std::string(",") + Format("km_%.2f", k);
+  for (double k : table.km) text += Format(",km_%.2f", k);
   text += "\n";
   const auto row = [&](int id, int targets, const std::vector<double>& rate) {
     text += std::to_string(id) + "," + std::to_string(targets);
-    for (double r : rate) text += std::string(",") + Format("%.2f", 100.0 * r);
+    for (double r : rate) text += Format(",%.2f", 100.0 * r);
     text += "\n";
   };
   for (const RecognitionRow& r : table.objects) row(r.obj_id, r.targets, r.rate);
@@ -87,71 +160,34 @@ cv::Mat DrawRecognitionPlot(const RecognitionTable& table,
     const double rate = i / 10.0;
     const cv::Point2d a = px(0, rate), b = px(x_max, rate);
     cv::line(img, a, b, grey, 1, cv::LINE_AA);
-    const std::string label = std::to_string(i * 10);
-    int base = 0;
-    const cv::Size s = cv::getTextSize(label, font, 0.45, 1, &base);
-    cv::putText(img, label, cv::Point(left - 8 - s.width, static_cast<int>(a.y) + s.height / 2),
-                font, 0.45, black, 1, cv::LINE_AA);
+    eval_internal::DrawLeftTickLabel(img, std::to_string(i * 10), a);
   }
   const int x_ticks = static_cast<int>(std::round(x_max / 0.05));
   for (int i = 0; i <= x_ticks; ++i) {
     const double k = i * 0.05;
     const cv::Point2d a = px(k, 0), b = px(k, 1);
     cv::line(img, a, b, grey, 1, cv::LINE_AA);
-    if (i % 2 == 0 || x_ticks <= 10) {
-      const std::string label = Format("%.2f", k);
-      int base = 0;
-      const cv::Size s = cv::getTextSize(label, font, 0.45, 1, &base);
-      cv::putText(
-          img, label,
-          cv::Point(static_cast<int>(a.x) - s.width / 2, static_cast<int>(a.y) + s.height + 8),
-          font, 0.45, black, 1, cv::LINE_AA);
-    }
+    if (i % 2 == 0 || x_ticks <= 10) eval_internal::DrawBottomTickLabel(img, Format("%.2f", k), a);
   }
   cv::rectangle(img, cv::Point(left, top), cv::Point(left + pw, top + ph), black, 1);
   cv::putText(img, "k_m (fraction of the object diameter)",
               cv::Point(left + pw / 2 - 150, height - 20), font, 0.55, black, 1, cv::LINE_AA);
-  {
-    // Vertical axis label, drawn horizontally then rotated.
-    const std::string label = "recognition rate [%]";
-    int base = 0;
-    const cv::Size s = cv::getTextSize(label, font, 0.55, 1, &base);
-    cv::Mat text(s.height + base + 4, s.width + 4, CV_8UC3, cv::Scalar(255, 255, 255));
-    cv::putText(text, label, cv::Point(2, s.height + 1), font, 0.55, black, 1, cv::LINE_AA);
-    cv::Mat rotated;
-    cv::rotate(text, rotated, cv::ROTATE_90_COUNTERCLOCKWISE);
-    const int x = 12, y = top + ph / 2 - rotated.rows / 2;
-    if (y >= 0 && y + rotated.rows <= height)
-      rotated.copyTo(img(cv::Rect(x, y, rotated.cols, rotated.rows)));
-  }
+  eval_internal::DrawVerticalLabel(img, "recognition rate [%]", 12, top + ph / 2);
   cv::putText(img, "Recognition rate vs k_m", cv::Point(left, 32), font, 0.7, black, 2,
               cv::LINE_AA);
 
   // Curves: one colour per object, the average thick and dashed.
-  static const cv::Scalar kColors[] = {
-      {180, 119, 31}, {14, 127, 255},  {44, 160, 44},   {40, 39, 214},  {189, 103, 148},
-      {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23}};
   const auto curve = [&](const std::vector<double>& rate, const cv::Scalar& color, int thickness,
                          bool dashed) {
     for (size_t i = 0; i + 1 < rate.size(); ++i) {
-      const cv::Point2d a = px(table.km[i], rate[i]), b = px(table.km[i + 1], rate[i + 1]);
-      if (!dashed) {
-        cv::line(img, a, b, color, thickness, cv::LINE_AA);
-        continue;
-      }
-      const double len = cv::norm(b - a);
-      const int dashes = std::max(1, static_cast<int>(len / 8));
-      for (int d = 0; d < dashes; d += 2) {
-        const cv::Point2d p = a + (b - a) * (static_cast<double>(d) / dashes);
-        const cv::Point2d q = a + (b - a) * (std::min(d + 1.0, 1.0 * dashes) / dashes);
-        cv::line(img, p, q, color, thickness, cv::LINE_AA);
-      }
+      eval_internal::DrawPlotLine(img, px(table.km[i], rate[i]), px(table.km[i + 1], rate[i + 1]),
+                                  color, thickness, dashed);
     }
     for (size_t i = 0; i < rate.size(); ++i)
       cv::circle(img, px(table.km[i], rate[i]), thickness + 1, color, cv::FILLED, cv::LINE_AA);
   };
   for (size_t i = 0; i < table.objects.size(); ++i)
-    curve(table.objects[i].rate, kColors[i % 10], 2, false);
+    curve(table.objects[i].rate, eval_internal::PlotColor(i), 2, false);
   if (!table.km.empty()) curve(table.average, black, 3, true);
 
   // Legend on the right.
@@ -159,19 +195,13 @@ cv::Mat DrawRecognitionPlot(const RecognitionTable& table,
   const int lx = left + pw + 15;
   const auto legend = [&](const std::string& label, const cv::Scalar& color, int thickness,
                           bool dashed) {
-    if (dashed) {
-      cv::line(img, cv::Point(lx, y), cv::Point(lx + 10, y), color, thickness, cv::LINE_AA);
-      cv::line(img, cv::Point(lx + 18, y), cv::Point(lx + 28, y), color, thickness, cv::LINE_AA);
-    } else {
-      cv::line(img, cv::Point(lx, y), cv::Point(lx + 28, y), color, thickness, cv::LINE_AA);
-    }
-    cv::putText(img, label, cv::Point(lx + 36, y + 5), font, 0.45, black, 1, cv::LINE_AA);
+    eval_internal::DrawLegendEntry(img, lx, y, label, color, thickness, dashed);
     y += 22;
   };
   for (size_t i = 0; i < table.objects.size(); ++i) {
     std::string label = ObjectName(table.objects[i].obj_id, names);
     if (label.size() > 22) label = label.substr(0, 22);
-    legend(label, kColors[i % 10], 2, false);
+    legend(label, eval_internal::PlotColor(i), 2, false);
   }
   if (!table.km.empty()) legend("average", black, 3, true);
   return img;
@@ -208,16 +238,8 @@ cv::Mat DrawPrecisionRecallPlot(const std::vector<PrecisionRecallPoint>& curve, 
     const double v = i / 10.0;
     cv::line(img, px(0, v), px(1, v), grey, 1, cv::LINE_AA);
     cv::line(img, px(v, 0), px(v, 1), grey, 1, cv::LINE_AA);
-    const std::string label = std::to_string(i * 10);
-    int base = 0;
-    const cv::Size s = cv::getTextSize(label, font, 0.45, 1, &base);
-    cv::putText(img, label,
-                cv::Point(left - 8 - s.width, static_cast<int>(px(0, v).y) + s.height / 2), font,
-                0.45, black, 1, cv::LINE_AA);
-    cv::putText(img, label,
-                cv::Point(static_cast<int>(px(v, 0).x) - s.width / 2,
-                          static_cast<int>(px(v, 0).y) + s.height + 8),
-                font, 0.45, black, 1, cv::LINE_AA);
+    eval_internal::DrawLeftTickLabel(img, std::to_string(i * 10), px(0, v));
+    eval_internal::DrawBottomTickLabel(img, std::to_string(i * 10), px(v, 0));
   }
   cv::rectangle(img, cv::Point(left, top), cv::Point(left + pw, top + ph), black, 1);
   cv::putText(img, "recall [%] (true detections / target instances)",

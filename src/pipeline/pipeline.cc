@@ -2,6 +2,7 @@
 
 #include <omp.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -27,6 +28,13 @@ std::string ToString(RefineMode mode) {
   return "none";
 }
 
+EdgeletDetectOptions EdgeletCandidateDefaults() {
+  EdgeletDetectOptions o;
+  o.min_score = 0.3;
+  o.max_detections = 100;
+  return o;
+}
+
 std::string ToString(CandidateSource source) {
   switch (source) {
     case CandidateSource::kHashing:
@@ -35,6 +43,8 @@ std::string ToString(CandidateSource source) {
       return "pyramid";
     case CandidateSource::kExhaustive:
       return "exhaustive";
+    case CandidateSource::kEdgelets:
+      return "edgelets";
   }
   return "hashing";
 }
@@ -43,7 +53,9 @@ CandidateSource ParseCandidateSource(const std::string& text) {
   if (text == "hashing") return CandidateSource::kHashing;
   if (text == "pyramid") return CandidateSource::kPyramid;
   if (text == "exhaustive") return CandidateSource::kExhaustive;
-  throw InputError("candidates must be hashing, pyramid or exhaustive (got '" + text + "')");
+  if (text == "edgelets") return CandidateSource::kEdgelets;
+  throw InputError("candidates must be hashing, pyramid, exhaustive or edgelets (got '" + text +
+                   "')");
 }
 
 RefineMode ParseRefineMode(const std::string& text) {
@@ -74,6 +86,7 @@ void DetectorOptions::Check() const {
   nms.Check();
   pso.Check();
   final_verify.Check();
+  edgelets.Check();
   // The DB's entry margins are checked against the probe margins by the Detector.
   vote.Check();
   CASCADE_INPUT_CHECK(pyramid_levels >= 1 && pyramid_levels <= 10,
@@ -256,6 +269,31 @@ void Detector::SetPyramids(std::vector<std::shared_ptr<const TemplatePyramid>> p
   verify_cache_.clear();
 }
 
+std::shared_ptr<const Template> Detector::RenderVerifyTemplate(int obj_id, int view_index,
+                                                               const Rigid3d& cam_from_model,
+                                                               int reach, double z_t,
+                                                               const Camera& camera) const {
+  // A crop around the principal point (where the object's centre projects) that holds the
+  // template's features with a margin: the object at its distance is rendered at its true size.
+  TrainingOptions training = db_->training;
+  training.template_size = std::max(32, 2 * reach + 12);
+  cv::Point offset;
+  const Camera crop = TemplateCamera(camera, training.template_size, &offset);
+  RenderOptions render_options;
+  render_options.outputs = kRenderDepth | kRenderMask | kRenderColor;
+  const Rendering r = renderer_->Render(RenderIndex(obj_id), cam_from_model, crop,
+                                        RenderRegion::Full(), render_options);
+  auto t = std::make_shared<Template>();
+  t->obj_id = obj_id;
+  t->view_index = view_index;
+  t->cam_from_model = cam_from_model;
+  t->z_t = z_t;
+  t->center = cv::Point2f(static_cast<float>(crop.cx()), static_cast<float>(crop.cy()));
+  t->offset = offset;
+  ExtractTemplateFeatures({r.depth, r.mask, r.color}, crop, training, db_->theta_e, t.get());
+  return t;
+}
+
 std::shared_ptr<const Template> Detector::PyramidVerifyTemplate(int object, int template_id) const {
   {
     std::lock_guard<std::mutex> lock(verify_cache_mutex_);
@@ -264,29 +302,85 @@ std::shared_ptr<const Template> Detector::PyramidVerifyTemplate(int object, int 
   }
   const TemplatePyramid& pyramid = *pyramids_[object];
   const PyramidTemplate& pt = pyramid.templates[template_id];
-  // A crop around the principal point (where the object's centre projects) that holds the
-  // template's features with a margin: the object at r is rendered at its true size.
   int reach = 0;
   for (int v : {pt.min_dx, pt.max_dx, pt.min_dy, pt.max_dy}) reach = std::max(reach, std::abs(v));
-  TrainingOptions training = db_->training;
-  training.template_size = std::max(32, 2 * reach + 12);
-  cv::Point offset;
-  const Camera crop = TemplateCamera(pyramid.camera, training.template_size, &offset);
-  RenderOptions render_options;
-  render_options.outputs = kRenderDepth | kRenderMask | kRenderColor;
-  const Rendering r = renderer_->Render(RenderIndex(pyramid.obj_id), pt.cam_from_model, crop,
-                                        RenderRegion::Full(), render_options);
-  auto t = std::make_shared<Template>();
-  t->obj_id = pyramid.obj_id;
-  t->view_index = template_id;
-  t->cam_from_model = pt.cam_from_model;
-  t->z_t = pt.radius;
-  t->center = cv::Point2f(static_cast<float>(crop.cx()), static_cast<float>(crop.cy()));
-  t->offset = offset;
-  ExtractTemplateFeatures({r.depth, r.mask, r.color}, crop, training, db_->theta_e, t.get());
+  auto t = RenderVerifyTemplate(pyramid.obj_id, template_id, pt.cam_from_model, reach, pt.radius,
+                                pyramid.camera);
   std::lock_guard<std::mutex> lock(verify_cache_mutex_);
   verify_cache_[{object, template_id}] = t;
   return t;
+}
+
+void Detector::SetEdgelets(std::shared_ptr<const EdgeletCodebook> codebook) {
+  CASCADE_CHECK(codebook != nullptr, "SetEdgelets: null codebook");
+  for (const EdgeletObject& o : codebook->objects) {
+    bool in_db = false;
+    for (size_t k = 0; k < db_->objects.size(); ++k)
+      if (db_->objects[k].obj_id == o.obj_id && object_enabled_[k]) in_db = true;
+    if (!in_db) continue;  // objects of the codebook not in the DB (or not enabled) are skipped
+    CASCADE_INPUT_CHECK(Model(o.obj_id) != nullptr, "edgelet candidates need the mesh of object "
+                                                        << o.obj_id << " (give --models)");
+  }
+  edgelets_ = std::move(codebook);
+}
+
+std::vector<Candidate> Detector::EdgeletCandidates(const RgbdFrame& frame,
+                                                   const SceneFeatures& scene,
+                                                   StageStats* stats) const {
+  CASCADE_INPUT_CHECK(edgelets_ != nullptr, "candidates edgelets: no codebook (give --edgelets)");
+  const TemplateDb& db = *db_;
+  Timer timer;
+  EdgeletDetectOptions eo = options_.edgelets;
+  if (eo.objects.empty())
+    for (size_t k = 0; k < db.objects.size(); ++k)
+      if (object_enabled_[k] && edgelets_->FindObject(db.objects[k].obj_id))
+        eo.objects.push_back(db.objects[k].obj_id);
+  if (eo.objects.empty()) return {};
+  EdgeletSummary summary;
+  const std::vector<EdgeletDetection> found =
+      DetectEdgelets(*edgelets_, frame.rgb, frame.camera, eo, &summary);
+  stats->windows = summary.tracing.constellations;
+  stats->after_prefilter = stats->after_depth_gate = summary.clusters;
+  stats->candidates = static_cast<long long>(found.size());
+  stats->hashing_ms = timer.ElapsedMs();
+
+  // Each 2D hypothesis is verified by tests I-VI with a template rendered at its coarse pose on
+  // the optical axis, placed so that the object's centre falls on its anchor.
+  timer.Restart();
+  std::vector<std::shared_ptr<const Template>> templates(found.size());
+#pragma omp parallel for schedule(dynamic, 1)
+  for (size_t i = 0; i < found.size(); ++i) {
+    const EdgeletDetection& d = found[i];
+    const Rigid3d& posed = d.cam_from_model;
+    // The same pose moved onto the optical axis (turned back with the viewing ray).
+    const Eigen::Vector3d ray = posed.translation.normalized();
+    const Eigen::Matrix3d back =
+        Eigen::Quaterniond::FromTwoVectors(ray, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Rigid3d centred(back * posed.rotation, Eigen::Vector3d(0, 0, posed.translation.norm()));
+    const int reach = static_cast<int>(std::ceil(0.5 * std::hypot(d.bbox.width, d.bbox.height)));
+    templates[i] = RenderVerifyTemplate(d.obj_id, d.view, centred, reach, centred.translation.z(),
+                                        frame.camera);
+  }
+  std::vector<Candidate> all;
+  for (size_t i = 0; i < found.size(); ++i) {
+    const Template& t = *templates[i];
+    const ObjectEntry* object = db.FindObject(found[i].obj_id);
+    WindowPlacement placement;
+    placement.spread = SpreadFor(options_.scales, options_.verify.neighbourhood, 1.0);
+    placement.x0 = static_cast<int>(std::lround(found[i].anchor.x - t.center.x));
+    placement.y0 = static_cast<int>(std::lround(found[i].anchor.y - t.center.y));
+    const VerifyResult r = VerifyCandidate(scene, t, object->diameter, placement, options_.verify);
+    if (!r.passed) {
+      ++stats->rejected[r.failed_test];
+      continue;
+    }
+    all.push_back(
+        MakeCandidate(t, object->obj_id, static_cast<uint32_t>(found[i].view), placement, r));
+    all.back().verify_template = templates[i];
+  }
+  stats->verified = static_cast<long long>(all.size());
+  stats->verify_ms = timer.ElapsedMs();
+  return all;
 }
 
 const ObjectModel* Detector::Model(int obj_id) const {
@@ -768,6 +862,8 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     timer.Restart();
     verified = VerifyVotes(scene.features, windows, votes, plan, &stats);
     stats.verify_ms = timer.ElapsedMs();
+  } else if (options_.candidates == CandidateSource::kEdgelets) {
+    verified = EdgeletCandidates(frame, scene.features, &stats);
   } else {
     verified = PyramidCandidates(frame, scene.features, &stats);
   }

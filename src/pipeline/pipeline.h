@@ -15,6 +15,7 @@
 #include "core/frame.h"
 #include "core/object_model.h"
 #include "core/rigid3.h"
+#include "edgelets/edgelets.h"
 #include "final/final.h"
 #include "hashing/vote.h"
 #include "prefilter/prefilter.h"
@@ -27,9 +28,11 @@
 namespace cascade {
 
 // Where the candidates of verification come from: the hashing vote over sliding windows (the
-// paper), the hierarchical template pyramid of pyramid/pyramid.h, or flat LINE2D over all of
-// its level-1 templates (the baseline). "hashing", "pyramid", "exhaustive".
-enum class CandidateSource { kHashing, kPyramid, kExhaustive };
+// paper), the hierarchical template pyramid of pyramid/pyramid.h, flat LINE2D over all of its
+// level-1 templates (the baseline), or the RGB-only edgelet constellations of
+// edgelets/edgelets.h (their 2D hypotheses at a coarse pose). "hashing", "pyramid",
+// "exhaustive", "edgelets".
+enum class CandidateSource { kHashing, kPyramid, kExhaustive, kEdgelets };
 std::string ToString(CandidateSource source);
 CandidateSource ParseCandidateSource(const std::string& text);
 
@@ -54,6 +57,10 @@ struct HypothesisOptions {
   void Check() const;
 };
 
+// The edgelet options of candidates edgelets: a lower score threshold (0.3) and at most 100
+// hypotheses, the depth tests deciding.
+EdgeletDetectOptions EdgeletCandidateDefaults();
+
 struct DetectorOptions {
   ScaleOptions scales;
   PrefilterOptions prefilter;
@@ -74,6 +81,10 @@ struct DetectorOptions {
   // template rendered at the matched grid pose (cached), then NMS and refinement as usual.
   CandidateSource candidates = CandidateSource::kHashing;
   int pyramid_levels = 3;  // search height (the paper's set-up: 3)
+  // Candidates from the edgelets (Detector::SetEdgelets): its detections, each verified by tests
+  // I-VI with a template rendered at its coarse pose. Its min_score is lower than RGB-only
+  // detection's, since the depth tests follow.
+  EdgeletDetectOptions edgelets = EdgeletCandidateDefaults();
   RefineMode refine = RefineMode::kNone;
   PsoOptions pso = PsoOptions::Fast();
   // The final verification at the refined pose; it runs only with refinement (refine pso or
@@ -164,6 +175,9 @@ class Detector {
   // obj_id; a second one for an object replaces the first). Throws InputError for an object not
   // in the DB or without its mesh.
   void SetPyramids(std::vector<std::shared_ptr<const TemplatePyramid>> pyramids);
+  // The edgelet codebook for candidates edgelets. Throws InputError when an enabled object of
+  // the DB in the codebook has no mesh.
+  void SetEdgelets(std::shared_ptr<const EdgeletCodebook> codebook);
 
   const TemplateDb& db() const { return *db_; }
   const DetectorOptions& options() const { return options_; }
@@ -186,6 +200,7 @@ class Detector {
   ObjectBins object_bins_;                 // the tables' bins split by object (several objects)
   int min_template_edges_ = 0;
   std::vector<std::shared_ptr<const TemplatePyramid>> pyramids_;  // per db object, may be null
+  std::shared_ptr<const EdgeletCodebook> edgelets_;
   // Verification templates of pyramid grid poses, rendered on first use: (object, template id).
   mutable std::mutex verify_cache_mutex_;
   mutable std::map<std::pair<int, int>, std::shared_ptr<const Template>> verify_cache_;
@@ -217,6 +232,14 @@ class Detector {
   std::vector<Candidate> PyramidCandidates(const RgbdFrame& frame, const SceneFeatures& scene,
                                            StageStats* stats) const;
   std::shared_ptr<const Template> PyramidVerifyTemplate(int object, int template_id) const;
+  // A verification template of obj_id at cam_from_model (the object on the optical axis of
+  // `camera`), its features within `reach` px of the centre.
+  std::shared_ptr<const Template> RenderVerifyTemplate(int obj_id, int view_index,
+                                                       const Rigid3d& cam_from_model, int reach,
+                                                       double z_t, const Camera& camera) const;
+  // The edgelets' hypotheses, verified.
+  std::vector<Candidate> EdgeletCandidates(const RgbdFrame& frame, const SceneFeatures& scene,
+                                           StageStats* stats) const;
   // NMS, the score threshold and the initial pose of each kept candidate.
   std::vector<Detection> SuppressAndPose(std::vector<Candidate> candidates, const RgbdFrame& frame,
                                          StageStats* stats) const;

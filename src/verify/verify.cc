@@ -396,12 +396,6 @@ Candidate MakeCandidate(const Template& t, int obj_id, uint32_t template_id,
   return c;
 }
 
-double BoxIoU(const cv::Rect& a, const cv::Rect& b) {
-  const double inter = (a & b).area();
-  const double uni = static_cast<double>(a.area()) + b.area() - inter;
-  return uni > 0 ? inter / uni : 0.0;
-}
-
 std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
                                             const NmsOptions& options) {
   std::stable_sort(candidates.begin(), candidates.end(),

@@ -145,8 +145,6 @@ struct NmsOptions {
   void Check() const;
 };
 
-double BoxIoU(const cv::Rect& a, const cv::Rect& b);
-
 // Greedy NMS by nms_score, highest first. Returns the kept candidates in that order.
 std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
                                             const NmsOptions& options);

@@ -1,0 +1,1 @@
+cascade_add_test(edgelets_test SOURCES edgelets_test.cc DEPS cascade_edgelets cascade_synth cascade_io)
