@@ -228,6 +228,33 @@ int main(int argc, char** argv) {
       for (const ObjectModel& m : models) ids.push_back(m.id);
       const MethodResult edgelets = RunEdgelets(book, frames, detect, overlays);
       Report("== real LM-O RGB frames, edgelet constellations", frames, edgelets, ids);
+      if (part == "all" || part == "speed") {
+        // The same frames' edgelets, traced with the Hough index and exhaustively (same seed: the
+        // same constellations).
+        double hough_ms = 0, exhaustive_ms = 0;
+        long long hough_n = 0, exhaustive_n = 0, queries = 0;
+        for (const Frame2d& f : frames) {
+          const EdgeletImage image =
+              ExtractEdgeletImage(f.bgr, book.options.edgelets, 4 * detect.tolerance);
+          TracingOptions tracing = book.options.tracing;
+          for (bool hough : {true, false}) {
+            tracing.hough = hough;
+            TracingSummary ts;
+            const auto cs =
+                TraceConstellations(image.edgelets, f.bgr.size(), image.scale, tracing, false, 0, &ts);
+            (hough ? hough_ms : exhaustive_ms) += ts.ms;
+            (hough ? hough_n : exhaustive_n) += static_cast<long long>(cs.size());
+            if (hough) queries += ts.stripe_queries;
+          }
+        }
+        const double n = std::max<size_t>(1, frames.size());
+        std::printf(
+            "\n== tracing speed on the same %zu frames: Hough-based %.1f ms, exhaustive %.1f ms per "
+            "frame (%.1fx), %.0f stripe queries per frame; constellations %lld and %lld (equal: "
+            "%s)\n",
+            frames.size(), hough_ms / n, exhaustive_ms / n, exhaustive_ms / std::max(1e-9, hough_ms),
+            queries / n, hough_n, exhaustive_n, hough_n == exhaustive_n ? "yes" : "no");
+      }
     }
     if (part == "synth" || part == "all") {
       SynthOptions so;

@@ -12,3 +12,7 @@ cascade_add_test(cli_inspect_test SOURCES inspect_cli_test.cc
   DEPS cascade_chamfer cascade_synth cascade_io nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_inspect_test PRIVATE CASCADE_BINARY="$<TARGET_FILE:cascade>")
 add_dependencies(cli_inspect_test cascade)
+cascade_add_test(cli_edgelets_test SOURCES edgelets_cli_test.cc
+  DEPS cascade_io nlohmann_json::nlohmann_json)
+target_compile_definitions(cli_edgelets_test PRIVATE CASCADE_BINARY="$<TARGET_FILE:cascade>")
+add_dependencies(cli_edgelets_test cascade)

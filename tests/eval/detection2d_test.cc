@@ -13,6 +13,8 @@
 #include "core/errors.h"
 #include "eval/eval.h"
 
+#include "core/image_ops.h"
+
 namespace cascade {
 namespace {
 
