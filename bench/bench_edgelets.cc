@@ -16,11 +16,13 @@
 
 #include "bench_cli.h"
 #include "core/errors.h"
+#include "core/image_ops.h"
 #include "core/progress.h"
 #include "edgelets/edgelets.h"
 #include "eval/eval.h"
 #include "io/io.h"
 #include "pyramid/pyramid.h"
+#include "render/render.h"
 #include "synth/synth.h"
 
 using namespace cascade;
@@ -81,6 +83,43 @@ void Report(const std::string& title, const std::vector<Frame2d>& frames, const 
       "DR@0.5 %.1f%%, DR@1 %.1f%%; AP50 %.3f)\n",
       "mean", "", 100 * mean05 / std::max(1, counted), 100 * mean1 / std::max(1, counted), ap.ap,
       100 * DetectionRateAtFppi(overall, 0.5), 100 * DetectionRateAtFppi(overall, 1.0), ap.ap50);
+}
+
+// Where the true detections rank: per instance at least 50 % visible, the best-ranked detection of
+// its object with IoU >= 0.5 (any score), and the scores of true and false detections.
+void Diagnose(const std::vector<Frame2d>& frames, const std::vector<Detection2d>& detections) {
+  int instances = 0, found = 0, top1 = 0, top5 = 0, top20 = 0;
+  double true_score = 0, false_score = 0;
+  int true_n = 0, false_n = 0;
+  for (const Frame2d& f : frames) {
+    std::vector<Detection2d> mine;
+    for (const Detection2d& d : detections)
+      if (d.im_key == f.key) mine.push_back(d);
+    std::stable_sort(mine.begin(), mine.end(),
+                     [](const Detection2d& a, const Detection2d& b) { return a.score > b.score; });
+    std::vector<bool> is_true(mine.size(), false);
+    for (const GtBox2d& g : f.gt) {
+      if (g.visib_fract < 0.5 || g.bbox_visib.empty()) continue;
+      ++instances;
+      for (size_t k = 0; k < mine.size(); ++k) {
+        if (mine[k].obj_id != g.obj_id || BoxIoU(mine[k].bbox, g.bbox_visib) < 0.5) continue;
+        ++found;
+        top1 += k < 1;
+        top5 += k < 5;
+        top20 += k < 20;
+        is_true[k] = true;
+        break;
+      }
+    }
+    for (size_t k = 0; k < mine.size(); ++k)
+      (is_true[k] ? true_score : false_score) += mine[k].score, ++(is_true[k] ? true_n : false_n);
+  }
+  std::printf(
+      "  diagnosis: %d instances >= 50 %% visible; a detection of the object at IoU >= 0.5 "
+      "exists for %d, ranked first in its frame %d, in the top 5 %d, top 20 %d; mean score "
+      "true %.3f (%d), false %.3f (%d)\n",
+      instances, found, top1, top5, top20, true_score / std::max(1, true_n), true_n,
+      false_score / std::max(1, false_n), false_n);
 }
 
 MethodResult RunEdgelets(const EdgeletCodebook& book, const std::vector<Frame2d>& frames,
@@ -158,14 +197,65 @@ std::vector<Frame2d> LoadLmoFrames(const std::string& lmo_dir, int max_frames) {
   return frames;
 }
 
+// The baseline: the template pyramid's LINE2D search on the RGB alone, called through the library
+// API, each match boxed (no depth tests), per object; the pyramids are cached in `cache_dir`.
+MethodResult RunLine2d(const std::vector<ObjectModel>& models, const Camera& camera,
+                       const std::vector<Frame2d>& frames, const std::string& cache_dir) {
+  PyramidOptions options;
+  // LM-O's objects lie 360-1430 mm away, seen from above the table.
+  options.grid.latitude_step = 6.0 * M_PI / 180;
+  options.grid.longitude_step = 10.0 * M_PI / 180;
+  options.grid.radius_min = 600;
+  options.grid.radius_max = 1300;
+  options.grid.radius_step = 100;
+  Renderer renderer;
+  std::vector<TemplatePyramid> pyramids;
+  Timer build;
+  for (const ObjectModel& m : models) {
+    const fs::path path = fs::path(cache_dir) / ("obj_" + std::to_string(m.id) + ".pyr");
+    if (!cache_dir.empty() && fs::exists(path)) {
+      pyramids.push_back(LoadTemplatePyramid(path));
+      continue;
+    }
+    const int index = renderer.AddModel(m);
+    pyramids.push_back(BuildTemplatePyramid(m, renderer, index, camera, options));
+    if (!cache_dir.empty()) {
+      fs::create_directories(cache_dir);
+      SaveTemplatePyramid(path, pyramids.back());
+    }
+  }
+  std::printf(
+      "\nLINE2D baseline: %zu templates per object (latitude 0-84 deg in 6, longitude 10, r "
+      "600-1300 mm in 100), ready in %.1f s\n",
+      pyramids.front().templates.size(), build.ElapsedMs() / 1000);
+  MethodResult r;
+  for (const Frame2d& f : frames) {
+    RgbdFrame frame;
+    frame.rgb = f.bgr;
+    frame.camera = f.camera;
+    Timer t;
+    for (const TemplatePyramid& p : pyramids) {
+      PyramidSearchOptions search = p.options.search;
+      search.max_results = 20;
+      for (const PyramidMatch& m : MatchPyramid(p, frame, search))
+        r.detections.push_back({f.key, p.obj_id, m.score, m.box});
+    }
+    r.ms += t.ElapsedMs();
+  }
+  return r;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string part = "all", lmo_dir, codebook_path, overlays;
   int synth_scenes = 4;
+  bool diagnose = false, baseline = true;
+  std::string pyramid_cache;
   int frames_max = 0, bounce = -1, traces = -1, detect_bounce = -1, max_verified = -1;
   double view_step = -1, min_score = 0.3, tolerance = -1, object_size = -1, delta_step = -1;
   int phi_bins = -1;
+  double clutter_weight = -1;
   CLI::App app{"bench_edgelets: RGB-only detection by edgelet constellations"};
   bench::ShowDefaults(&app);
   app.add_option("--part", part, "real, synth, speed or all")
@@ -184,9 +274,16 @@ int main(int argc, char** argv) {
   app.add_option("--delta-step", delta_step, "descriptor ln(delta) bin (default: the option's)");
   app.add_option("--object-size", object_size,
                  "training size, px at 640x480 (default: the option's)");
+  app.add_option("--clutter-weight", clutter_weight,
+                 "weight of the interior clutter (default: the option's)");
   app.add_option("--tolerance", tolerance, "verification tolerance, px at 320x240");
   app.add_option("--min-score", min_score, "lowest score kept (the curves sweep above it)");
   app.add_option("--overlays", overlays, "write overlay PNGs here");
+  app.add_flag("!--no-baseline", baseline, "skip the LINE2D baseline on the real frames");
+  app.add_option("--pyramid-cache", pyramid_cache,
+                 "folder of the baseline's pyramids: read when there, else built and written");
+  app.add_flag("--diagnose", diagnose,
+               "real: where the true detections rank and how they score against false ones");
   if (int rc = bench::ParseFlags(&app, argc, argv); rc >= 0) return rc;
   if (lmo_dir.empty()) lmo_dir = FirstExisting({"../shared/data/lmo", "../../shared/data/lmo"});
   try {
@@ -204,6 +301,7 @@ int main(int argc, char** argv) {
     detect.min_score = min_score;
     if (max_verified > 0) detect.max_verified = max_verified;
     if (tolerance > 0) detect.tolerance = tolerance;
+    if (clutter_weight >= 0) detect.clutter_weight = clutter_weight;
     if ((part == "real" || part == "all") && !lmo_dir.empty()) {
       const std::vector<ObjectModel> models = LoadObjectModels(fs::path(lmo_dir) / "models");
       const Camera camera = ReadCameraJson(fs::path(lmo_dir) / "camera.json");
@@ -228,6 +326,13 @@ int main(int argc, char** argv) {
       for (const ObjectModel& m : models) ids.push_back(m.id);
       const MethodResult edgelets = RunEdgelets(book, frames, detect, overlays);
       Report("== real LM-O RGB frames, edgelet constellations", frames, edgelets, ids);
+      if (diagnose) Diagnose(frames, edgelets.detections);
+      if (baseline) {
+        const MethodResult line2d = RunLine2d(models, camera, frames, pyramid_cache);
+        Report("== real LM-O RGB frames, LINE2D pyramid on the RGB (baseline)", frames, line2d,
+               ids);
+        if (diagnose) Diagnose(frames, line2d.detections);
+      }
       if (part == "all" || part == "speed") {
         // The same frames' edgelets, traced with the Hough index and exhaustively (same seed: the
         // same constellations).
@@ -240,8 +345,8 @@ int main(int argc, char** argv) {
           for (bool hough : {true, false}) {
             tracing.hough = hough;
             TracingSummary ts;
-            const auto cs =
-                TraceConstellations(image.edgelets, f.bgr.size(), image.scale, tracing, false, 0, &ts);
+            const auto cs = TraceConstellations(image.edgelets, f.bgr.size(), image.scale, tracing,
+                                                false, 0, &ts);
             (hough ? hough_ms : exhaustive_ms) += ts.ms;
             (hough ? hough_n : exhaustive_n) += static_cast<long long>(cs.size());
             if (hough) queries += ts.stripe_queries;
@@ -249,11 +354,13 @@ int main(int argc, char** argv) {
         }
         const double n = std::max<size_t>(1, frames.size());
         std::printf(
-            "\n== tracing speed on the same %zu frames: Hough-based %.1f ms, exhaustive %.1f ms per "
+            "\n== tracing speed on the same %zu frames: Hough-based %.1f ms, exhaustive %.1f ms "
+            "per "
             "frame (%.1fx), %.0f stripe queries per frame; constellations %lld and %lld (equal: "
             "%s)\n",
-            frames.size(), hough_ms / n, exhaustive_ms / n, exhaustive_ms / std::max(1e-9, hough_ms),
-            queries / n, hough_n, exhaustive_n, hough_n == exhaustive_n ? "yes" : "no");
+            frames.size(), hough_ms / n, exhaustive_ms / n,
+            exhaustive_ms / std::max(1e-9, hough_ms), queries / n, hough_n, exhaustive_n,
+            hough_n == exhaustive_n ? "yes" : "no");
       }
     }
     if (part == "synth" || part == "all") {
@@ -291,6 +398,7 @@ int main(int argc, char** argv) {
           RunEdgelets(book, frames, detect, overlays.empty() ? "" : overlays + "/synth");
       Report("== synthetic any-pose frames of the embedded parts, edgelet constellations", frames,
              edgelets, ids);
+      if (diagnose) Diagnose(frames, edgelets.detections);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

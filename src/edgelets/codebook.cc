@@ -43,6 +43,9 @@ void EdgeletTrainOptions::Check() const {
   descriptor.Check();
   CASCADE_INPUT_CHECK(verify_points >= 10 && verify_points <= 2000,
                       "edgelets.verify_points must lie in [10, 2000]");
+  CASCADE_INPUT_CHECK(interior_points >= 0 && interior_points <= 2000,
+                      "edgelets.interior_points must lie in [0, 2000]");
+  CASCADE_INPUT_CHECK(interior_margin > 0, "edgelets.interior_margin_px must be positive");
   CASCADE_INPUT_CHECK(max_bucket >= 1, "edgelets.max_bucket must be at least 1");
 }
 
@@ -129,6 +132,35 @@ EdgeletCodebook TrainEdgeletCodebook(const std::vector<ObjectModel>& models, con
           SampleEdgelets(oriented, options.edgelets.length * scale, options.edgelets.min_support,
                          options.edgelets.max_rms * scale, options.edgelets.max_edgelets);
       view.points = ExtractTemplateEdges(r, anchor, verify_edges);
+      // Interior samples: inside the silhouette, interior_margin from its border and from every
+      // model edge, on an even grid of about interior_points cells.
+      {
+        const int margin =
+            std::max(1, static_cast<int>(std::lround(options.interior_margin * scale)));
+        cv::Mat inside, near_edge;
+        cv::erode(r.mask, inside, cv::Mat(), cv::Point(-1, -1), margin);
+        cv::dilate(oriented.edges, near_edge, cv::Mat(), cv::Point(-1, -1), margin);
+        inside &= ~near_edge;
+        std::vector<cv::Point> pixels;
+        cv::findNonZero(inside, pixels);
+        if (!pixels.empty()) {
+          const double step = std::max(
+              1.0, std::sqrt(static_cast<double>(pixels.size()) / options.interior_points));
+          const int cell = std::max(1, static_cast<int>(std::ceil(step)));
+          std::vector<uint8_t> taken;
+          const int gw = size.width / cell + 1;
+          taken.assign(static_cast<size_t>(gw) * (size.height / cell + 1), 0);
+          for (const cv::Point& p : pixels) {
+            uint8_t& t = taken[static_cast<size_t>(p.y / cell) * gw + p.x / cell];
+            if (t) continue;
+            t = 1;
+            EdgePoint q;
+            q.x = static_cast<int16_t>(p.x - anchor.x);
+            q.y = static_cast<int16_t>(p.y - anchor.y);
+            view.interior.push_back(q);
+          }
+        }
+      }
       view.edgelets = static_cast<int>(edgelets[v].size());
       const cv::Rect box = cv::boundingRect(r.mask);
       view.box = cv::Rect(box.x - anchor.x, box.y - anchor.y, box.width, box.height);
@@ -216,6 +248,8 @@ void WriteOptions(BinaryWriter& w, const EdgeletTrainOptions& o) {
   w.Pod<double>(o.descriptor.delta_log_step);
   w.Pod<double>(o.descriptor.delta_log_max);
   w.Pod<int32_t>(o.verify_points);
+  w.Pod<int32_t>(o.interior_points);
+  w.Pod<double>(o.interior_margin);
   w.Pod<int32_t>(o.max_bucket);
 }
 
@@ -248,6 +282,8 @@ EdgeletTrainOptions ReadOptions(BinaryReader& r) {
   o.descriptor.delta_log_step = r.Pod<double>();
   o.descriptor.delta_log_max = r.Pod<double>();
   o.verify_points = r.Pod<int32_t>();
+  o.interior_points = r.Pod<int32_t>();
+  o.interior_margin = r.Pod<double>();
   o.max_bucket = r.Pod<int32_t>();
   return o;
 }
@@ -267,6 +303,7 @@ void WriteEdgeletCodebook(const std::filesystem::path& path, const EdgeletCodebo
     for (const EdgeletView& v : o.views) {
       w.Matrix3(v.rotation);
       w.Vector(v.points);
+      w.Vector(v.interior);
       w.Pod<int32_t>(v.box.x);
       w.Pod<int32_t>(v.box.y);
       w.Pod<int32_t>(v.box.width);
@@ -316,6 +353,7 @@ EdgeletCodebook ReadEdgeletCodebook(const std::filesystem::path& path) {
       v.points = r.Vector<EdgePoint>(2000);
       for (const EdgePoint& p : v.points)
         if (p.orientation >= kChamferOrientations) r.Fail("edge orientation out of range");
+      v.interior = r.Vector<EdgePoint>(2000);
       v.box.x = r.Pod<int32_t>();
       v.box.y = r.Pod<int32_t>();
       v.box.width = r.Pod<int32_t>();

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <opencv2/imgproc.hpp>
 #include <unordered_map>
 
 #include "core/errors.h"
@@ -22,6 +23,10 @@ void EdgeletDetectOptions::Check() const {
   CASCADE_INPUT_CHECK(max_verified >= 1, "edgelets.detect.max_verified must be at least 1");
   CASCADE_INPUT_CHECK(min_votes >= 1, "edgelets.detect.min_votes must be at least 1");
   CASCADE_INPUT_CHECK(tolerance > 0, "edgelets.detect.tolerance_px must be positive");
+  CASCADE_INPUT_CHECK(clutter_weight >= 0 && clutter_weight <= 1,
+                      "edgelets.detect.clutter_weight must lie in [0, 1]");
+  CASCADE_INPUT_CHECK(refine_rounds >= 0 && refine_rounds <= 100,
+                      "edgelets.detect.refine_rounds must lie in [0, 100]");
   CASCADE_INPUT_CHECK(min_score >= 0 && min_score <= 1,
                       "edgelets.detect.min_score must lie in [0, 1]");
   CASCADE_INPUT_CHECK(nms_iou > 0 && nms_iou <= 1 && nms_iou_objects > 0 && nms_iou_objects <= 1,
@@ -105,6 +110,9 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
   const double tolerance = options.tolerance * scale;
   const EdgeletImage image =
       ExtractEdgeletImage(bgr, trained.edgelets, kSearchWidening * tolerance + 1.0);
+  // Distance to any scene edge, for the interior test.
+  cv::Mat any_edge;
+  cv::distanceTransform(~image.edges.edges, any_edge, cv::DIST_L2, cv::DIST_MASK_3, CV_32F);
   sum.edgelets = static_cast<int>(image.edgelets.size());
   sum.edges_ms = timer.ElapsedMs();
 
@@ -288,8 +296,18 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
     d.anchor = cv::Point2f(static_cast<float>(ax), static_cast<float>(ay));
     d.rotation = rot;
     d.scale = sc;
-    d.score = score_at(ax, ay, rot, sc, tolerance);
+    d.coverage = score_at(ax, ay, rot, sc, tolerance);
     const double c = sc * std::cos(rot), s = sc * std::sin(rot);
+    int on_edge = 0, inside = 0;
+    for (const EdgePoint& p : view.interior) {
+      const int xi = static_cast<int>(std::lround(ax + c * p.x - s * p.y));
+      const int yi = static_cast<int>(std::lround(ay + s * p.x + c * p.y));
+      if (xi < 0 || yi < 0 || xi >= size.width || yi >= size.height) continue;
+      ++inside;
+      on_edge += any_edge.at<float>(yi, xi) <= tolerance;
+    }
+    d.clutter = inside ? static_cast<double>(on_edge) / inside : 0.0;
+    d.score = d.coverage * std::max(0.0, 1.0 - options.clutter_weight * d.clutter);
 
     // The box: of the view's edge points (the silhouette's among them) under the similarity.
     double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;

@@ -193,7 +193,10 @@ struct CodebookEntry {
 struct EdgeletView {
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // cam_from_model, model on the axis
   std::vector<EdgePoint> points;  // verification points (relative to the anchor)
-  cv::Rect box;                   // the silhouette's box, relative to the anchor
+  // Points inside the silhouette away from every model edge (relative to the anchor): where a
+  // texture-less object shows no edge, and clutter does.
+  std::vector<EdgePoint> interior;
+  cv::Rect box;  // the silhouette's box, relative to the anchor
   int edgelets = 0;
 };
 
@@ -213,7 +216,9 @@ struct EdgeletTrainOptions {
   EdgeletOptions edgelets;
   TracingOptions tracing;
   DescriptorOptions descriptor;
-  int verify_points = 150;  // per view
+  int verify_points = 150;       // per view
+  int interior_points = 100;     // per view, at least interior_margin px from the model's edges
+  double interior_margin = 3.0;  // px at 320x240
   // Keys with more entries than this are dropped (they match everywhere: near-parallel lines).
   int max_bucket = 4000;
 
@@ -275,6 +280,9 @@ struct EdgeletDetectOptions {
   double tolerance = 2.0;  // px at 320x240
   // Rounds of the local search of each verified hypothesis (position, rotation, scale).
   int refine_rounds = 12;
+  // The score: the mean point score times (1 - clutter_weight x the fraction of the interior
+  // points with a scene edge within the tolerance).
+  double clutter_weight = 1.0;
   double min_score = 0.5;  // detections below are dropped
   double nms_iou = 0.5;    // boxes of one object overlapping more are suppressed
   // Boxes of different objects overlapping more than this: the lower score is suppressed.
@@ -290,7 +298,9 @@ struct EdgeletDetectOptions {
 struct EdgeletDetection {
   int obj_id = 0;
   int view = 0;
-  double score = 0.0;  // verification, [0, 1]
+  double score = 0.0;     // verification, [0, 1]
+  double coverage = 0.0;  // mean point score of the view's edge points
+  double clutter = 0.0;   // fraction of the interior points on scene edges
   int votes = 0;
   cv::Rect bbox;           // px
   cv::Point2f anchor;      // where the model origin projects

@@ -15,7 +15,8 @@ using cascade::test::FreshDir;
 using cascade::test::ReadFileBytes;
 using cascade::test::RunCascade;
 
-// One synthetic dataset and a codebook of two of its parts, made once.
+// One synthetic dataset and a codebook of two of its parts, made once per test process (CTest
+// runs the tests in parallel, each in its own folder).
 struct Fixture {
   fs::path dir, dataset, codebook, frame;
 };
@@ -23,16 +24,18 @@ struct Fixture {
 const Fixture& Data() {
   static const Fixture f = [] {
     Fixture x;
-    x.dir = FreshDir("cli_edgelets", "data");
+    x.dir = FreshDir(
+        "cli_edgelets",
+        std::string(testing::UnitTest::GetInstance()->current_test_info()->name()) + "_data");
     x.dataset = x.dir / "synth";
     const auto synth = RunCascade("synth --out " + x.dataset.string() +
                                   " --scenes 1 --frames 2 --objects 1,5 --quiet");
     EXPECT_EQ(synth.code, 0) << synth.output;
     x.codebook = x.dir / "parts.edgelets";
     // Only the codebook: no --out.
-    const auto train = RunCascade("train --models " + (x.dataset / "models").string() +
-                                  " --objects 1,5 --edgelets " + x.codebook.string() +
-                                  " --step-deg 30 --quiet");
+    const auto train =
+        RunCascade("train --models " + (x.dataset / "models").string() +
+                   " --objects 1,5 --edgelets " + x.codebook.string() + " --step-deg 30 --quiet");
     EXPECT_EQ(train.code, 0) << train.output;
     // A frame folder with rgb.png and camera.json only.
     x.frame = x.dir / "frame";
@@ -48,9 +51,10 @@ TEST(EdgeletsCli, TrainsOnlyTheCodebookAndDetectsWithoutDepth) {
   const Fixture& d = Data();
   ASSERT_TRUE(fs::exists(d.codebook));
   const fs::path out = FreshDir("cli_edgelets", "detect");
-  const auto r = RunCascade("detect --rgbd " + d.frame.string() + " --candidates edgelets --edgelets " +
-                            d.codebook.string() + " --min-score 0 --out " +
-                            (out / "det.json").string() + " --overlay " + (out / "ov.png").string());
+  const auto r =
+      RunCascade("detect --rgbd " + d.frame.string() + " --candidates edgelets --edgelets " +
+                 d.codebook.string() + " --min-score 0 --out " + (out / "det.json").string() +
+                 " --overlay " + (out / "ov.png").string());
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("edgelets (RGB only)"), std::string::npos) << r.output;
   const nlohmann::json j = nlohmann::json::parse(ReadFileBytes(out / "det.json"));
