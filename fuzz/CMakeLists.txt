@@ -3,9 +3,9 @@
 # libFuzzer under ASan and UBSan; otherwise each links against replay_main.cc, and CTest replays
 # its seed corpus and the regression inputs, then mutates them for a few seconds.
 set(CASCADE_FUZZ_TARGETS frame_folder mesh models_info bop_scene template_db pyramid_db config
-    results_csv inspection_tree)
+    results_csv inspection_tree edgelet_codebook)
 set(CASCADE_FUZZ_DEPS cascade_io cascade_templatedb cascade_pyramid cascade_options cascade_eval
-    cascade_render cascade_chamfer)
+    cascade_render cascade_chamfer cascade_edgelets)
 
 add_executable(fuzz_seeds seeds.cc)
 target_link_libraries(fuzz_seeds PRIVATE ${CASCADE_FUZZ_DEPS})

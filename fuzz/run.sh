@@ -15,7 +15,7 @@ here=$(cd "$(dirname "$0")" && pwd)
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
   targets=(template_db config mesh bop_scene frame_folder results_csv models_info pyramid_db
-    inspection_tree)
+    inspection_tree edgelet_codebook)
 fi
 
 rm -rf "$build/seeds"

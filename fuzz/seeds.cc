@@ -15,15 +15,16 @@
 #include <string>
 #include <vector>
 
+#include "chamfer/chamfer.h"
 #include "core/binary_io.h"
+#include "edgelets/edgelets.h"
 #include "eval/eval.h"
 #include "fuzz_util.h"
 #include "io/io.h"
 #include "pyramid/pyramid.h"
-#include "chamfer/chamfer.h"
-#include "templates/templates.h"
 #include "render/render.h"
 #include "templatedb/templatedb.h"
+#include "templates/templates.h"
 #include "templates/test_object.h"
 
 namespace {
@@ -233,6 +234,23 @@ void DatabaseSeeds(SeedWriter& w) {
   w.Add("inspection_tree", "payload",
         std::string(1, '\0') + tfile.substr(cascade::kBinaryHeaderSize,
                                             tfile.size() - cascade::kBinaryHeaderSize - 8));
+
+  // An edgelet codebook of a few views, one bounce per step (a small file).
+  cascade::EdgeletTrainOptions eo;
+  eo.views.view_step = 70.0 * M_PI / 180;
+  eo.object_size = 80;
+  eo.tracing.bounce = 1;
+  eo.verify_points = 20;
+  eo.interior_points = 10;
+  const cascade::EdgeletCodebook book =
+      cascade::TrainEdgeletCodebook({blob}, cascade::Camera::KinectV1(), eo);
+  const fs::path book_path = w.Temp("parts.edgelets");
+  cascade::WriteEdgeletCodebook(book_path, book);
+  const std::string bfile = ReadAll(book_path);
+  w.Add("edgelet_codebook", "file", std::string(1, '\1') + bfile);
+  w.Add("edgelet_codebook", "payload",
+        std::string(1, '\0') + bfile.substr(cascade::kBinaryHeaderSize,
+                                            bfile.size() - cascade::kBinaryHeaderSize - 8));
 }
 
 // Each YAML file of configs/ whole, and each top-level section of it on its own (small inputs

@@ -20,7 +20,8 @@ void EdgeletDetectOptions::Check() const {
   CASCADE_INPUT_CHECK(cluster_cell > 0 && cluster_scale > 0 && cluster_angle > 0,
                       "edgelets.detect: cluster_cell_px, cluster_scale and cluster_angle_deg "
                       "must be positive");
-  CASCADE_INPUT_CHECK(max_verified >= 1, "edgelets.detect.max_verified must be at least 1");
+  CASCADE_INPUT_CHECK(max_verified >= 1 && max_screened >= max_verified,
+                      "edgelets.detect: 1 <= max_verified <= max_screened");
   CASCADE_INPUT_CHECK(min_votes >= 1, "edgelets.detect.min_votes must be at least 1");
   CASCADE_INPUT_CHECK(tolerance > 0, "edgelets.detect.tolerance_px must be positive");
   CASCADE_INPUT_CHECK(clutter_weight >= 0 && clutter_weight <= 1,
@@ -90,6 +91,26 @@ struct Cluster {
     return best;
   }
 };
+
+// The mean point score of a view under a similarity: each point 1 - d / tol on the distance
+// transform of its orientation, 0 outside the image.
+double PointScore(const EdgeletView& view, const EdgeletImage& image, double ax, double ay,
+                  double rotation, double scale, double tol) {
+  const double bin_width = M_PI / kChamferOrientations;
+  const double c = scale * std::cos(rotation), s = scale * std::sin(rotation);
+  int shift = static_cast<int>(std::lround(rotation / bin_width));
+  shift = ((shift % kChamferOrientations) + kChamferOrientations) % kChamferOrientations;
+  const int w = image.distance.channels[0].cols, h = image.distance.channels[0].rows;
+  double score = 0;
+  for (const EdgePoint& p : view.points) {
+    const int xi = static_cast<int>(std::lround(ax + c * p.x - s * p.y));
+    const int yi = static_cast<int>(std::lround(ay + s * p.x + c * p.y));
+    if (xi < 0 || yi < 0 || xi >= w || yi >= h) continue;
+    const int bin = (p.orientation + shift) % kChamferOrientations;
+    score += std::max(0.0, 1.0 - image.distance.channels[bin].at<float>(yi, xi) / tol);
+  }
+  return view.points.empty() ? 0.0 : score / view.points.size();
+}
 
 }  // namespace
 
@@ -225,20 +246,38 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
   ranked.reserve(merged.size());
   for (auto& [key, cl] : merged)
     if (cl.votes >= options.min_votes) ranked.push_back({key.value, cl});
-  const size_t keep = std::min<size_t>(ranked.size(), options.max_verified);
-  std::partial_sort(ranked.begin(), ranked.begin() + keep, ranked.end(),
+  // The places of most votes are screened by their point score at the mean similarity (on the
+  // search's wide tolerance), and the best max_verified of those verified.
+  const size_t screen = std::min<size_t>(ranked.size(), options.max_screened);
+  std::partial_sort(ranked.begin(), ranked.begin() + screen, ranked.end(),
                     [](const auto& a, const auto& b) {
                       return a.second.votes != b.second.votes ? a.second.votes > b.second.votes
                                                               : a.first < b.first;
                     });
-  ranked.resize(keep);
+  ranked.resize(screen);
+  const double wide = kSearchWidening * tolerance;
+  std::vector<std::pair<double, size_t>> screened(ranked.size());
+#pragma omp parallel for schedule(static)
+  for (size_t i = 0; i < ranked.size(); ++i) {
+    const Cluster& cl = ranked[i].second;
+    const EdgeletView& view = codebook.objects[cl.object].views[cl.BestView()];
+    screened[i] = {-PointScore(view, image, cl.sx / cl.votes, cl.sy / cl.votes,
+                               std::atan2(cl.ssin, cl.scos), std::exp(cl.slog / cl.votes), wide),
+                   i};
+  }
+  const size_t keep = std::min<size_t>(screened.size(), options.max_verified);
+  std::partial_sort(screened.begin(), screened.begin() + keep, screened.end());
+  {
+    std::vector<std::pair<uint64_t, Cluster>> kept;
+    for (size_t k = 0; k < keep; ++k) kept.push_back(std::move(ranked[screened[k].second]));
+    ranked = std::move(kept);
+  }
   sum.vote_ms = timer.ElapsedMs();
 
   // Verification: the view's edge points under the cluster's mean similarity on the oriented
   // distance transform.
   timer.Restart();
   std::vector<EdgeletDetection> found(ranked.size());
-  const double bin_width = M_PI / kChamferOrientations;
 #pragma omp parallel for schedule(dynamic, 8)
   for (size_t i = 0; i < ranked.size(); ++i) {
     const Cluster& cl = ranked[i].second;
@@ -254,24 +293,12 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
     // The score of a similarity, then a local search from the cluster's mean (the views are
     // view_step apart and the votes quantised): coordinate steps in position, rotation and scale,
     // halved when none improves.
-    auto score_at = [&](double ax, double ay, double rotation, double sc, double tol) {
-      const double c = sc * std::cos(rotation), s = sc * std::sin(rotation);
-      int shift = static_cast<int>(std::lround(rotation / bin_width));
-      shift = ((shift % kChamferOrientations) + kChamferOrientations) % kChamferOrientations;
-      double score = 0;
-      for (const EdgePoint& p : view.points) {
-        const int xi = static_cast<int>(std::lround(ax + c * p.x - s * p.y));
-        const int yi = static_cast<int>(std::lround(ay + s * p.x + c * p.y));
-        if (xi < 0 || yi < 0 || xi >= size.width || yi >= size.height) continue;
-        const int bin = (p.orientation + shift) % kChamferOrientations;
-        score += std::max(0.0, 1.0 - image.distance.channels[bin].at<float>(yi, xi) / tol);
-      }
-      return view.points.empty() ? 0.0 : score / view.points.size();
+    auto score_at = [&](double x, double y, double r, double sc, double tol) {
+      return PointScore(view, image, x, y, r, sc, tol);
     };
     double ax = d.anchor.x, ay = d.anchor.y, rot = d.rotation, sc = d.scale;
     // The search scores on a wider tolerance (a basin that reaches hypotheses a few px off), the
     // result on the tolerance.
-    const double wide = kSearchWidening * tolerance;
     double best = score_at(ax, ay, rot, sc, wide);
     double step_xy = 2 * tolerance, step_rot = 0.5 * options.cluster_angle,
            step_scale = 0.5 * options.cluster_scale;

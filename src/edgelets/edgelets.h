@@ -268,11 +268,13 @@ EdgeletCodebook ReadEdgeletCodebook(const std::filesystem::path& path);
 
 struct EdgeletDetectOptions {
   // Hypotheses of one (object, view) within cluster_cell px (at 320x240) of anchor, cluster_scale
-  // in ln(scale) and cluster_angle in rotation vote together; the max_verified clusters of most
-  // votes are verified.
+  // in ln(scale) and cluster_angle in rotation vote together. The max_screened places of most
+  // votes are screened by their point score at the mean similarity, and the max_verified best of
+  // those verified.
   double cluster_cell = 6.0;
   double cluster_scale = 0.15;
   double cluster_angle = 15.0 * M_PI / 180;
+  int max_screened = 20000;
   int max_verified = 600;
   int min_votes = 2;
   // Verification: the view's points moved by the similarity, each scored 1 - d / tolerance on the
@@ -282,7 +284,7 @@ struct EdgeletDetectOptions {
   int refine_rounds = 12;
   // The score: the mean point score times (1 - clutter_weight x the fraction of the interior
   // points with a scene edge within the tolerance).
-  double clutter_weight = 1.0;
+  double clutter_weight = 0.5;
   double min_score = 0.5;  // detections below are dropped
   double nms_iou = 0.5;    // boxes of one object overlapping more are suppressed
   // Boxes of different objects overlapping more than this: the lower score is suppressed.

@@ -230,7 +230,9 @@ std::string StageStats::Summary(double frames) const {
   } else {
     row("features", "", features_ms, "");
     row(source.c_str(), count(windows).c_str(), hashing_ms,
-        note("(templates matched; %.0f candidates)", candidates / n));
+        note(source == "edgelets" ? "(constellations traced; %.0f candidates)"
+                                  : "(templates matched; %.0f candidates)",
+             candidates / n));
   }
   std::string rejections = "(rejected by";
   for (const VerifyTest test : kVerifyTestOrder)

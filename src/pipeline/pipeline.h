@@ -127,7 +127,8 @@ struct Detection {
 
 struct StageStats {
   std::string source = "hashing";  // the candidate generator (ToString(CandidateSource))
-  long long windows = 0;           // hashing: windows scanned; pyramid: templates matched
+  long long windows = 0;  // hashing: windows scanned; pyramid: templates matched; edgelets:
+                          // constellations traced
   long long after_prefilter = 0;
   long long after_depth_gate = 0;  // windows that vote for at least one object
   long long candidates = 0;        // (window, template) pairs voted

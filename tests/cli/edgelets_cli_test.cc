@@ -67,6 +67,37 @@ TEST(EdgeletsCli, TrainsOnlyTheCodebookAndDetectsWithoutDepth) {
   EXPECT_GT(fs::file_size(out / "ov.png"), 1000u);
 }
 
+TEST(EdgeletsCli, WithDepthAndTemplatesItsHypothesesAreVerifiedAndRefined) {
+  const Fixture& d = Data();
+  const fs::path out = FreshDir("cli_edgelets", "with_depth");
+  const auto train =
+      RunCascade("train --models " + (d.dataset / "models").string() + " --objects 1,5 --out " +
+                 (out / "parts.db").string() + " --step-deg 30 --quiet");
+  ASSERT_EQ(train.code, 0) << train.output;
+  const fs::path frame = out / "frame";
+  fs::create_directories(frame);
+  fs::copy_file(d.frame / "rgb.png", frame / "rgb.png");
+  fs::copy_file(d.frame / "camera.json", frame / "camera.json");
+  fs::copy_file(d.dataset / "test" / "000001" / "depth" / "000000.png", frame / "depth.png");
+  const auto r = RunCascade(
+      "detect --rgbd " + frame.string() + " --templates " + (out / "parts.db").string() +
+      " --models " + (d.dataset / "models").string() + " --candidates edgelets --edgelets " +
+      d.codebook.string() + " --refine pso --out " + (out / "det.json").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  // The cascade's stage table, not the RGB-only one.
+  EXPECT_EQ(r.output.find("RGB only"), std::string::npos) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(ReadFileBytes(out / "det.json"));
+  ASSERT_TRUE(j.contains("counts"));
+  EXPECT_TRUE(j["counts"].contains("verified")) << j.dump();
+  for (const auto& det : j["detections"]) EXPECT_TRUE(det["score_parts"].contains("verify"));
+  // Without the meshes the hypotheses cannot be verified.
+  const auto bad =
+      RunCascade("detect --rgbd " + frame.string() + " --templates " + (out / "parts.db").string() +
+                 " --candidates edgelets --edgelets " + d.codebook.string());
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--models"), std::string::npos) << bad.output;
+}
+
 TEST(EdgeletsCli, EvalTask2dWritesCurvesAndReport) {
   const Fixture& d = Data();
   const fs::path out = FreshDir("cli_edgelets", "eval");
