@@ -194,6 +194,60 @@ pso:                           # pso/pso.h PsoOptions, the fast configuration (p
     loss_scale: 5.0            # mm, Cauchy loss
     max_distance: 20.0         # mm
 
+edgelets:                      # edgelets/edgelets.h: RGB-only edgelet constellations (Appendix B); px at 320x240, x2 at VGA
+  view_step_deg: 15            # view directions over the sphere, one in-plane rotation each
+  object_size_px: 180.0        # the diameter's projection at training, px at 640x480
+  crease_angle_deg: 30         # view edges: silhouette, creases, depth jumps
+  depth_jump_mm: 10.0
+  verify_points: 150           # edge points per view for the verification
+  interior_points: 100         # points inside the silhouette, away from model edges
+  interior_margin_px: 3.0
+  max_bucket: 4000             # keys with more entries are dropped
+  edges:
+    blur_sigma: 1.0            # Canny on each colour channel
+    canny_low: 40.0
+    canny_high: 90.0
+    structured_model: ""       # OpenCV contrib's structured edge model (model.yml.gz); empty = Canny
+    structured_threshold: 0.05 # the paper's
+    length_px: 8.0             # edgelet length (paper: 8 px)
+    min_support: 0.6           # fraction of the length in edge pixels
+    max_rms_px: 1.0            # straightness
+    max_edgelets: 6000
+  tracing:
+    path_deg: [-46.237694, -124.503729, 164.324296, 156.818549]   # the fixed path (MOD v1.2: -0.807, -2.173, 2.868, 2.737 rad)
+    stripe_width_px: 9.0       # paper: 9 px
+    min_distance_px: 5.0       # paper: 5-150 px between consecutive edgelets
+    max_distance_px: 150.0
+    alpha_step_deg: 0.5        # Hough columns (paper: 0.5 deg)
+    r_step_px: 1.0             # Hough rows (paper: 1 px)
+    bounce: 2                  # training: every one of the 2 closest per step
+    detect_bounce: 2           # detection: one of the 2 closest, at random (seeded)
+    traces: 4                  # detection traces per start and sense
+    hough: true                # false: exhaustive stripes (for comparison)
+  descriptor:
+    phi_bins: 8                # relative orientations over 180 deg
+    delta_log_step: 0.4        # ln(distance ratio) bin
+    delta_log_max: 2.0         # |ln(distance ratio)| clamped here
+  detect:                      # detection (RGB only; the candidates below share it)
+    cluster_cell_px: 6.0       # votes of one place: anchor cell
+    cluster_scale: 0.15        # ln(scale) bin
+    cluster_angle_deg: 15      # rotation bin
+    max_screened: 20000        # places of most votes screened by their point score
+    max_verified: 600          # best screened places verified
+    min_votes: 2
+    tolerance_px: 2.0          # point score 1 - d / tolerance
+    refine_rounds: 12          # local search of position, rotation, scale
+    clutter_weight: 0.5        # score x (1 - weight x interior points on scene edges)
+    min_score: 0.5
+    nms_iou: 0.5               # boxes of one object
+    nms_iou_objects: 0.8       # boxes of different objects
+    min_scale: 0.25            # of the training size
+    max_scale: 4.0
+    max_detections: 0          # 0 = all
+  candidates:                  # detect --candidates edgelets with depth: hypotheses for tests I-VI
+    min_score: 0.3
+    max_detections: 100
+
 synth:                         # synth/synth.h SynthOptions (cascade synth)
   num_scenes: 1
   frames_per_scene: 10

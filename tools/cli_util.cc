@@ -11,7 +11,8 @@ namespace cascade::tools {
 
 void LoadOptionsFile(const std::string& path, TrainingOptions* training, HashingOptions* hashing,
                      DetectorOptions* detector, SynthOptions* synth, EvalOptions* eval,
-                     PyramidOptions* pyramid) {
+                     PyramidOptions* pyramid, EdgeletTrainOptions* edgelets,
+                     EdgeletDetectOptions* edgelet_detect) {
   CascadeOptions o;
   if (training) o.training = *training;
   if (hashing) o.hashing = *hashing;
@@ -19,7 +20,11 @@ void LoadOptionsFile(const std::string& path, TrainingOptions* training, Hashing
   if (synth) o.synth = *synth;
   if (eval) o.eval = *eval;
   if (pyramid) o.pyramid = *pyramid;
+  if (edgelets) o.edgelets = *edgelets;
+  if (edgelet_detect) o.edgelet_detect = *edgelet_detect;
   LoadOptions(path, &o);
+  if (edgelets) *edgelets = o.edgelets;
+  if (edgelet_detect) *edgelet_detect = o.edgelet_detect;
   if (training) *training = o.training;
   if (hashing) *hashing = o.hashing;
   if (detector) *detector = o.detector;

@@ -18,7 +18,8 @@ namespace cascade::tools {
 // whole file, and a key no section knows is an error naming it.
 void LoadOptionsFile(const std::string& path, TrainingOptions* training, HashingOptions* hashing,
                      DetectorOptions* detector, SynthOptions* synth, EvalOptions* eval = nullptr,
-                     PyramidOptions* pyramid = nullptr);
+                     PyramidOptions* pyramid = nullptr, EdgeletTrainOptions* edgelets = nullptr,
+                     EdgeletDetectOptions* edgelet_detect = nullptr);
 
 // File name of an object's template pyramid in a pyramid folder: obj_NNNNNN.pyr.
 std::string PyramidFileName(int obj_id);

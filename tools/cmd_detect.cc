@@ -121,6 +121,9 @@ void RunEdgeletsRgb(const DetectFlags& f, const DetectorOptions& options, const 
   }
   const double load_ms = load.ElapsedMs();
   EdgeletDetectOptions eo;
+  if (!f.common.config.empty())
+    LoadOptionsFile(f.common.config, nullptr, nullptr, nullptr, nullptr, nullptr, nullptr, nullptr,
+                    &eo);
   eo.objects = options.objects;
   eo.seed = static_cast<uint64_t>(f.common.seed);
   if (f.min_score >= 0) eo.min_score = f.min_score;

@@ -87,11 +87,15 @@ void Run2dEval(const EvalFlags& f) {
   CASCADE_INPUT_CHECK(fs::is_directory(f.dataset, ec), f.dataset << ": dataset folder not found");
   const EdgeletCodebook book = ReadEdgeletCodebook(f.edgelets);
   EdgeletDetectOptions options;
+  if (!f.common.config.empty())
+    LoadOptionsFile(f.common.config, nullptr, nullptr, nullptr, nullptr, nullptr, nullptr, nullptr,
+                    &options);
   options.objects = ParseIdList(f.objects, "--objects");
   for (int id : options.objects)
     CASCADE_INPUT_CHECK(book.FindObject(id) != nullptr,
                         "--objects: object " << id << " is not in the codebook " << f.edgelets);
-  // The curves sweep the score: keep every verified detection above a low floor.
+  // The curves sweep the score: keep every verified detection above a low floor (the config's
+  // edgelets.detect.min_score is for single frames).
   options.min_score = f.min_score >= 0 ? f.min_score : 0.2;
   options.seed = static_cast<uint64_t>(f.common.seed);
   options.Check();

@@ -37,6 +37,9 @@ struct TrainFlags {
 void TrainEdgelets(const TrainFlags& f, const std::vector<ObjectModel>& models,
                    const Camera& camera) {
   EdgeletTrainOptions options;
+  if (!f.common.config.empty())
+    LoadOptionsFile(f.common.config, nullptr, nullptr, nullptr, nullptr, nullptr, nullptr,
+                    &options);
   if (f.step_deg > 0) options.views.view_step = f.step_deg * M_PI / 180;
   options.Check();
   const size_t views = [&] {
@@ -210,9 +213,9 @@ CASCADE_REGISTER_COMMAND(train, 10) {
   AddCommonFlags(sub, &flags->common);
   sub->get_option("--config")
       ->description(
-          "YAML file: its `training` (with `viewpoints`, `normals`, `gradients`) and "
-          "`hashing` sections set the options; other sections are ignored here; "
-          "command-line flags override it");
+          "YAML file: its `training` (with `viewpoints`, `normals`, `gradients`), "
+          "`hashing` and `pyramid` sections set the options, and `edgelets` those of "
+          "--edgelets; other sections are ignored here; command-line flags override it");
   sub->get_option("--seed")->each([flags](const std::string&) { flags->seed_given = true; });
   sub->callback([flags] { RunTrain(*flags); });
 }

@@ -46,8 +46,8 @@ struct CommandRegistrar {
 }  // namespace cascade::tools
 
 // In a cmd_<name>.cc: CASCADE_REGISTER_COMMAND(name, order) { ... sets up app.add_subcommand ... }
-#define CASCADE_REGISTER_COMMAND(name, order)                                             \
-  static void RegisterCommand_##name(CLI::App& app);                                     \
-  static ::cascade::tools::CommandRegistrar command_registrar_##name(order,              \
+#define CASCADE_REGISTER_COMMAND(name, order)                                                 \
+  static void RegisterCommand_##name(CLI::App& app);                                          \
+  static ::cascade::tools::CommandRegistrar command_registrar_##name(order,                   \
                                                                      RegisterCommand_##name); \
   static void RegisterCommand_##name(CLI::App& app)

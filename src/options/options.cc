@@ -300,6 +300,77 @@ void BindEval(const Config& config, EvalOptions* o) {
   s.Get("false_positive_km", &o->false_positive_km);
 }
 
+// `edgelets` (edgelets/edgelets.h; Appendix B's parameters, px at 320x240).
+void BindEdgeletDetect(const ConfigSection& d, EdgeletDetectOptions* o) {
+  d.Get("cluster_cell_px", &o->cluster_cell);
+  d.Get("cluster_scale", &o->cluster_scale);
+  d.GetDegrees("cluster_angle_deg", &o->cluster_angle);
+  d.Get("max_screened", &o->max_screened);
+  d.Get("max_verified", &o->max_verified);
+  d.Get("min_votes", &o->min_votes);
+  d.Get("tolerance_px", &o->tolerance);
+  d.Get("refine_rounds", &o->refine_rounds);
+  d.Get("clutter_weight", &o->clutter_weight);
+  d.Get("min_score", &o->min_score);
+  d.Get("nms_iou", &o->nms_iou);
+  d.Get("nms_iou_objects", &o->nms_iou_objects);
+  d.Get("min_scale", &o->min_scale);
+  d.Get("max_scale", &o->max_scale);
+  d.Get("max_detections", &o->max_detections);
+}
+
+void BindEdgelets(const Config& config, EdgeletTrainOptions* t, EdgeletDetectOptions* rgb,
+                  EdgeletDetectOptions* candidates) {
+  const ConfigSection e = config.Section("edgelets");
+  e.GetDegrees("view_step_deg", &t->views.view_step);
+  e.Get("object_size_px", &t->object_size);
+  e.GetDegrees("crease_angle_deg", &t->view_edges.crease_angle);
+  e.Get("depth_jump_mm", &t->view_edges.depth_jump);
+  e.Get("verify_points", &t->verify_points);
+  e.Get("interior_points", &t->interior_points);
+  e.Get("interior_margin_px", &t->interior_margin);
+  e.Get("max_bucket", &t->max_bucket);
+  const ConfigSection x = e.Section("edges");
+  x.Get("blur_sigma", &t->edgelets.canny.blur_sigma);
+  x.Get("canny_low", &t->edgelets.canny.canny_low);
+  x.Get("canny_high", &t->edgelets.canny.canny_high);
+  x.Get("structured_model", &t->edgelets.structured_model);
+  x.Get("structured_threshold", &t->edgelets.structured_threshold);
+  x.Get("length_px", &t->edgelets.length);
+  x.Get("min_support", &t->edgelets.min_support);
+  x.Get("max_rms_px", &t->edgelets.max_rms);
+  x.Get("max_edgelets", &t->edgelets.max_edgelets);
+  const ConfigSection tr = e.Section("tracing");
+  std::vector<double> path_deg;
+  for (double a : t->tracing.path) path_deg.push_back(a * 180 / M_PI);
+  tr.Get("path_deg", &path_deg);
+  t->tracing.path.clear();
+  for (double a : path_deg) t->tracing.path.push_back(a * M_PI / 180);
+  tr.Get("stripe_width_px", &t->tracing.stripe_width);
+  tr.Get("min_distance_px", &t->tracing.min_distance);
+  tr.Get("max_distance_px", &t->tracing.max_distance);
+  tr.GetDegrees("alpha_step_deg", &t->tracing.alpha_step);
+  tr.Get("r_step_px", &t->tracing.r_step);
+  tr.Get("bounce", &t->tracing.bounce);
+  tr.Get("detect_bounce", &t->tracing.detect_bounce);
+  tr.Get("traces", &t->tracing.traces);
+  tr.Get("hough", &t->tracing.hough);
+  const ConfigSection ds = e.Section("descriptor");
+  ds.Get("phi_bins", &t->descriptor.phi_bins);
+  ds.Get("delta_log_step", &t->descriptor.delta_log_step);
+  ds.Get("delta_log_max", &t->descriptor.delta_log_max);
+  BindEdgeletDetect(e.Section("detect"), rgb);
+  // The candidates keep their own threshold and count (the depth tests follow).
+  const double min_score = candidates->min_score;
+  const int max_detections = candidates->max_detections;
+  BindEdgeletDetect(e.Section("detect"), candidates);
+  candidates->min_score = min_score;
+  candidates->max_detections = max_detections;
+  const ConfigSection c = e.Section("candidates");
+  c.Get("min_score", &candidates->min_score);
+  c.Get("max_detections", &candidates->max_detections);
+}
+
 }  // namespace
 
 void CascadeOptions::Check() const {
@@ -307,6 +378,8 @@ void CascadeOptions::Check() const {
   hashing.Check();
   pyramid.Check();
   detector.Check();
+  edgelets.Check();
+  edgelet_detect.Check();
   synth.Check();
   eval.Check();
 }
@@ -316,6 +389,7 @@ void ApplyConfig(const Config& config, CascadeOptions* options) {
   BindHashing(config, &options->hashing);
   BindPyramid(config, &options->pyramid);
   BindDetector(config, &options->detector);
+  BindEdgelets(config, &options->edgelets, &options->edgelet_detect, &options->detector.edgelets);
   BindSynth(config, &options->synth);
   BindEval(config, &options->eval);
 }

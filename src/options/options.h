@@ -1,12 +1,13 @@
 // One place binds a YAML configuration to the options of every stage (in the spirit of COLMAP's
 // option manager). configs/default.yaml lists every key with its default, unit and paper section:
 // its sections are `training`, `hashing`, `pyramid`, `scales`, `prefilter`, `verify`, `nms`,
-// `detect`, `final`, `pso` (with `polish`), `synth`, `noise` and `eval`; keys are the Options
-// fields, angles with a _deg suffix in degrees.
+// `detect`, `final`, `pso` (with `polish`), `edgelets`, `synth`, `noise` and `eval`; keys are the
+// Options fields, angles with a _deg suffix in degrees.
 #pragma once
 
 #include <filesystem>
 
+#include "edgelets/edgelets.h"
 #include "eval/eval.h"
 #include "hashing/tables.h"
 #include "pipeline/pipeline.h"
@@ -25,6 +26,11 @@ struct CascadeOptions {
   PyramidOptions pyramid;    // pyramid (stored in each pyramid file)
   // scales, prefilter, hashing (the detection-time keys: vote), verify, nms, detect, final, pso
   DetectorOptions detector;
+  // edgelets: the codebook's training (stored in it), and edgelets.detect for RGB-only detection
+  // (detect --candidates edgelets without depth, eval --task 2d); the detector's candidates take
+  // the same section with edgelets.candidates' min_score and max_detections.
+  EdgeletTrainOptions edgelets;
+  EdgeletDetectOptions edgelet_detect;
   SynthOptions synth;  // synth, noise
   EvalOptions eval;    // eval
 

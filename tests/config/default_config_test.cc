@@ -299,5 +299,41 @@ TEST(DefaultConfig, EveryStageIsBoundInOnePlace) {
   }
 }
 
+TEST(DefaultConfig, EdgeletSectionEqualsTheDefaults) {
+  const Config config = Config::Load(CASCADE_DEFAULT_CONFIG);
+  CascadeOptions o;
+  // Values that differ from the defaults, so a key missing from the file shows.
+  o.edgelets.views.view_step = 1;
+  o.edgelets.object_size = 1;
+  o.edgelets.edgelets.length = 1;
+  o.edgelets.tracing.path = {1, 2};
+  o.edgelets.tracing.stripe_width = 1;
+  o.edgelets.descriptor.phi_bins = 3;
+  o.edgelet_detect.tolerance = 9;
+  o.edgelet_detect.clutter_weight = 0;
+  o.detector.edgelets.min_score = 0.9;
+  ApplyConfig(config, &o);
+  const EdgeletTrainOptions t;
+  EXPECT_NEAR(o.edgelets.views.view_step, t.views.view_step, 1e-12);
+  EXPECT_EQ(o.edgelets.object_size, t.object_size);
+  EXPECT_EQ(o.edgelets.edgelets.length, t.edgelets.length);
+  ASSERT_EQ(o.edgelets.tracing.path.size(), t.tracing.path.size());
+  for (size_t k = 0; k < t.tracing.path.size(); ++k)
+    EXPECT_NEAR(o.edgelets.tracing.path[k], t.tracing.path[k], 1e-7);
+  EXPECT_EQ(o.edgelets.tracing.stripe_width, t.tracing.stripe_width);
+  EXPECT_EQ(o.edgelets.descriptor.phi_bins, t.descriptor.phi_bins);
+  const EdgeletDetectOptions d;
+  EXPECT_EQ(o.edgelet_detect.tolerance, d.tolerance);
+  EXPECT_EQ(o.edgelet_detect.clutter_weight, d.clutter_weight);
+  EXPECT_EQ(o.edgelet_detect.min_score, d.min_score);
+  // The detector's candidates: the detect section, with their own threshold.
+  EXPECT_EQ(o.detector.edgelets.min_score, EdgeletCandidateDefaults().min_score);
+  EXPECT_EQ(o.detector.edgelets.tolerance, d.tolerance);
+  EXPECT_NO_THROW(o.Check());
+  // A bad value fails the check.
+  ApplyConfig(Config::FromString("edgelets: {tracing: {path_deg: [10]}}", "bad.yaml"), &o);
+  EXPECT_THROW(o.Check(), InputError);
+}
+
 }  // namespace
 }  // namespace cascade
