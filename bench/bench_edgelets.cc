@@ -149,6 +149,15 @@ MethodResult RunEdgelets(const EdgeletCodebook& book, const std::vector<Frame2d>
         const EdgeletDetection& d = found[i];
         const cv::Scalar colour = i == 0 ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 160, 255);
         cv::rectangle(out, d.bbox, colour, 2);
+        if (i < 5) {
+          const EdgeletObject* o = book.FindObject(d.obj_id);
+          const double c = d.scale * std::cos(d.rotation), sn = d.scale * std::sin(d.rotation);
+          for (const EdgePoint& p : o->views[d.view].points)
+            cv::circle(out,
+                       cv::Point(static_cast<int>(d.anchor.x + c * p.x - sn * p.y),
+                                 static_cast<int>(d.anchor.y + sn * p.x + c * p.y)),
+                       1, colour, cv::FILLED);
+        }
         char label[64];
         std::snprintf(label, sizeof(label), "%d %.2f", d.obj_id, d.score);
         cv::putText(out, label, d.bbox.tl() + cv::Point(2, 14), cv::FONT_HERSHEY_SIMPLEX, 0.45,
@@ -253,7 +262,8 @@ int main(int argc, char** argv) {
   bool diagnose = false, baseline = true;
   std::string pyramid_cache;
   int frames_max = 0, bounce = -1, traces = -1, detect_bounce = -1, max_verified = -1;
-  double view_step = -1, min_score = 0.3, tolerance = -1, object_size = -1, delta_step = -1;
+  double view_step = -1, min_score = 0.3, tolerance = -1, delta_step = -1;
+  std::vector<double> object_sizes;
   int phi_bins = -1;
   double clutter_weight = -1;
   CLI::App app{"bench_edgelets: RGB-only detection by edgelet constellations"};
@@ -272,8 +282,9 @@ int main(int argc, char** argv) {
   app.add_option("--max-verified", max_verified, "clusters verified (default: the option's)");
   app.add_option("--phi-bins", phi_bins, "descriptor orientation bins (default: the option's)");
   app.add_option("--delta-step", delta_step, "descriptor ln(delta) bin (default: the option's)");
-  app.add_option("--object-size", object_size,
-                 "training size, px at 640x480 (default: the option's)");
+  app.add_option("--object-sizes", object_sizes,
+                 "training sizes, px at 640x480 (default: the option's)")
+      ->delimiter(',');
   app.add_option("--clutter-weight", clutter_weight,
                  "weight of the interior clutter (default: the option's)");
   app.add_option("--tolerance", tolerance, "verification tolerance, px at 320x240");
@@ -294,7 +305,7 @@ int main(int argc, char** argv) {
     if (bounce > 0) train.tracing.bounce = bounce;
     if (phi_bins > 0) train.descriptor.phi_bins = phi_bins;
     if (delta_step > 0) train.descriptor.delta_log_step = delta_step;
-    if (object_size > 0) train.object_size = object_size;
+    if (!object_sizes.empty()) train.object_sizes = object_sizes;
     if (detect_bounce > 0) train.tracing.detect_bounce = detect_bounce;
     if (traces > 0) train.tracing.traces = traces;
     EdgeletDetectOptions detect;

@@ -196,7 +196,7 @@ pso:                           # pso/pso.h PsoOptions, the fast configuration (p
 
 edgelets:                      # edgelets/edgelets.h: RGB-only edgelet constellations (Appendix B); px at 320x240, x2 at VGA
   view_step_deg: 15            # view directions over the sphere, one in-plane rotation each
-  object_size_px: 180.0        # the diameter's projection at training, px at 640x480
+  object_sizes_px: [100.0, 260.0]  # the diameter's projections at training, px at 640x480 (each direction at each)
   crease_angle_deg: 30         # view edges: silhouette, creases, depth jumps
   depth_jump_mm: 10.0
   verify_points: 150           # edge points per view for the verification

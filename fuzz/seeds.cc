@@ -238,7 +238,7 @@ void DatabaseSeeds(SeedWriter& w) {
   // An edgelet codebook of a few views, one bounce per step (a small file).
   cascade::EdgeletTrainOptions eo;
   eo.views.view_step = 70.0 * M_PI / 180;
-  eo.object_size = 80;
+  eo.object_sizes = {80};
   eo.tracing.bounce = 1;
   eo.verify_points = 20;
   eo.interior_points = 10;

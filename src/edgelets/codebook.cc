@@ -35,8 +35,11 @@ void EdgeletTrainOptions::Check() const {
   CASCADE_INPUT_CHECK(views.inplane_min == views.inplane_max,
                       "edgelets.views: one in-plane rotation per direction (the similarity "
                       "covers the others)");
-  CASCADE_INPUT_CHECK(object_size >= 20 && object_size <= 1000,
-                      "edgelets.object_size_px must lie in [20, 1000]");
+  CASCADE_INPUT_CHECK(!object_sizes.empty() && object_sizes.size() <= 8,
+                      "edgelets.object_sizes_px must hold 1 to 8 sizes");
+  for (double size : object_sizes)
+    CASCADE_INPUT_CHECK(size >= 20 && size <= 1000,
+                        "edgelets.object_sizes_px must lie in [20, 1000]");
   view_edges.Check();
   edgelets.Check();
   tracing.Check();
@@ -85,13 +88,14 @@ EdgeletCodebook TrainEdgeletCodebook(const std::vector<ObjectModel>& models, con
   book.options = options;
   const cv::Size size(camera.width, camera.height);
   const double scale = EdgeletImageScale(size);
-  const double size_px = options.object_size * std::hypot(camera.width, camera.height) / 800.0;
+  const double size_scale = std::hypot(camera.width, camera.height) / 800.0;
   Renderer renderer;
   std::vector<std::vector<Viewpoint>> views(models.size());
   for (size_t k = 0; k < models.size(); ++k) {
     renderer.AddModel(models[k]);
     views[k] = SampleObjectViewpoints(options.views, models[k]);
-    CASCADE_INPUT_CHECK(views[k].size() <= 65535, "edgelet training: at most 65535 views");
+    CASCADE_INPUT_CHECK(views[k].size() * options.object_sizes.size() <= 65535,
+                        "edgelet training: at most 65535 views per object");
   }
   EdgeletTrainSummary local;
   EdgeletTrainSummary& sum = summary ? *summary : local;
@@ -108,15 +112,17 @@ EdgeletCodebook TrainEdgeletCodebook(const std::vector<ObjectModel>& models, con
     EdgeletObject object;
     object.obj_id = models[k].id;
     object.diameter = models[k].diameter;
-    object.distance = camera.fx() * models[k].diameter / size_px;
-    const int nv = static_cast<int>(views[k].size());
+    const int directions = static_cast<int>(views[k].size());
+    const int nv = directions * static_cast<int>(options.object_sizes.size());
     object.views.resize(nv);
     std::vector<std::vector<Edgelet>> edgelets(nv);
 #pragma omp parallel for schedule(dynamic, 1)
     for (int v = 0; v < nv; ++v) {
       EdgeletView& view = object.views[v];
-      view.rotation = views[k][v].rotation;
-      const Rigid3d pose(view.rotation, Eigen::Vector3d(0, 0, object.distance));
+      view.rotation = views[k][v % directions].rotation;
+      view.distance =
+          camera.fx() * models[k].diameter / (options.object_sizes[v / directions] * size_scale);
+      const Rigid3d pose(view.rotation, Eigen::Vector3d(0, 0, view.distance));
       const Rendering r = renderer.Render(static_cast<int>(k), pose, camera, {}, render);
       const std::vector<EdgePoint> points = ExtractTemplateEdges(r, anchor, options.view_edges);
       OrientedEdges oriented;
@@ -223,7 +229,7 @@ constexpr BinaryFormat kCodebookFormat{"CSCEDGEL", 1, "edgelet codebook",
 
 void WriteOptions(BinaryWriter& w, const EdgeletTrainOptions& o) {
   w.Pod<double>(o.views.view_step);
-  w.Pod<double>(o.object_size);
+  w.Vector(o.object_sizes);
   w.Pod<double>(o.view_edges.crease_angle);
   w.Pod<double>(o.view_edges.depth_jump);
   w.Pod<double>(o.edgelets.canny.blur_sigma);
@@ -257,7 +263,7 @@ EdgeletTrainOptions ReadOptions(BinaryReader& r) {
   EdgeletTrainOptions o;
   o.views = EdgeletTrainOptions::DefaultViews();
   o.views.view_step = r.Pod<double>();
-  o.object_size = r.Pod<double>();
+  o.object_sizes = r.Vector<double>(8);
   o.view_edges.crease_angle = r.Pod<double>();
   o.view_edges.depth_jump = r.Pod<double>();
   o.edgelets.canny.blur_sigma = r.Pod<double>();
@@ -298,10 +304,10 @@ void WriteEdgeletCodebook(const std::filesystem::path& path, const EdgeletCodebo
   for (const EdgeletObject& o : book.objects) {
     w.Pod<int32_t>(o.obj_id);
     w.Pod<double>(o.diameter);
-    w.Pod<double>(o.distance);
     w.Pod<uint32_t>(static_cast<uint32_t>(o.views.size()));
     for (const EdgeletView& v : o.views) {
       w.Matrix3(v.rotation);
+      w.Pod<double>(v.distance);
       w.Vector(v.points);
       w.Vector(v.interior);
       w.Pod<int32_t>(v.box.x);
@@ -339,14 +345,15 @@ EdgeletCodebook ReadEdgeletCodebook(const std::filesystem::path& path) {
     EdgeletObject o;
     o.obj_id = r.Pod<int32_t>();
     o.diameter = r.Pod<double>();
-    o.distance = r.Pod<double>();
-    if (!(o.diameter > 0 && o.diameter < 1e5 && o.distance > 0 && o.distance < 1e7))
-      r.Fail("object " + std::to_string(o.obj_id) + ": diameter or distance out of range");
+    if (!(o.diameter > 0 && o.diameter < 1e5))
+      r.Fail("object " + std::to_string(o.obj_id) + ": diameter out of range");
     const uint32_t nv = r.Pod<uint32_t>();
     if (nv == 0 || nv > 65535) r.Fail("view count out of range");
     o.views.resize(nv);
     for (EdgeletView& v : o.views) {
       v.rotation = r.Matrix3();
+      v.distance = r.Pod<double>();
+      if (!(v.distance > 0 && v.distance < 1e7)) r.Fail("a view's distance is out of range");
       if (!v.rotation.allFinite() ||
           (v.rotation.transpose() * v.rotation - Eigen::Matrix3d::Identity()).norm() > 1e-6)
         r.Fail("a view's rotation is not a rotation");

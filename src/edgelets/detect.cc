@@ -41,7 +41,7 @@ Rigid3d EdgeletPose(const EdgeletCodebook& codebook, int object, int view,
                     const cv::Point2f& anchor, double scale, double rotation,
                     const Camera& camera) {
   const EdgeletObject& o = codebook.objects.at(object);
-  const double range = o.distance * (camera.fx() / codebook.camera.fx()) / scale;
+  const double range = o.views.at(view).distance * (camera.fx() / codebook.camera.fx()) / scale;
   const Eigen::Vector3d ray = Eigen::Vector3d((anchor.x - camera.cx()) / camera.fx(),
                                               (anchor.y - camera.cy()) / camera.fy(), 1.0)
                                   .normalized();
@@ -68,13 +68,14 @@ struct ClusterHash {
 };
 
 // The votes of one place (object, anchor, scale, rotation cell) from any of its views: the views
-// of the neighbourhood agree on the similarity, so they vote together; the view of most votes is
-// verified.
+// of the neighbourhood agree on the similarity, so they vote together; the one of them that
+// scores best at the screening is verified.
 struct Cluster {
   int object = 0;
   int votes = 0;
   double sx = 0, sy = 0, slog = 0, scos = 0, ssin = 0;
   std::vector<std::pair<int, int>> views;  // (view, votes)
+  int chosen = -1;  // the view verified (screening's best), -1 before screening
 
   void AddView(int view, int n) {
     for (auto& v : views)
@@ -83,12 +84,6 @@ struct Cluster {
         return;
       }
     views.push_back({view, n});
-  }
-  int BestView() const {
-    int best = views.front().first, most = 0;
-    for (const auto& v : views)
-      if (v.second > most || (v.second == most && v.first < best)) best = v.first, most = v.second;
-    return best;
   }
 };
 
@@ -259,11 +254,22 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
   std::vector<std::pair<double, size_t>> screened(ranked.size());
 #pragma omp parallel for schedule(static)
   for (size_t i = 0; i < ranked.size(); ++i) {
-    const Cluster& cl = ranked[i].second;
-    const EdgeletView& view = codebook.objects[cl.object].views[cl.BestView()];
-    screened[i] = {-PointScore(view, image, cl.sx / cl.votes, cl.sy / cl.votes,
-                               std::atan2(cl.ssin, cl.scos), std::exp(cl.slog / cl.votes), wide),
-                   i};
+    // Each view that voted for the place (at most the 8 of most votes) at the mean similarity;
+    // the best one is verified.
+    Cluster& cl = ranked[i].second;
+    std::vector<std::pair<int, int>> views = cl.views;
+    std::sort(views.begin(), views.end(), [](const auto& a, const auto& b) {
+      return a.second != b.second ? a.second > b.second : a.first < b.first;
+    });
+    if (views.size() > 8) views.resize(8);
+    double best = -1;
+    for (const auto& [v, n] : views) {
+      const double score = PointScore(codebook.objects[cl.object].views[v], image, cl.sx / cl.votes,
+                                      cl.sy / cl.votes, std::atan2(cl.ssin, cl.scos),
+                                      std::exp(cl.slog / cl.votes), wide);
+      if (score > best) best = score, cl.chosen = v;
+    }
+    screened[i] = {-best, i};
   }
   const size_t keep = std::min<size_t>(screened.size(), options.max_verified);
   std::partial_sort(screened.begin(), screened.begin() + keep, screened.end());
@@ -281,10 +287,10 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
 #pragma omp parallel for schedule(dynamic, 8)
   for (size_t i = 0; i < ranked.size(); ++i) {
     const Cluster& cl = ranked[i].second;
-    const EdgeletView& view = codebook.objects[cl.object].views[cl.BestView()];
+    const EdgeletView& view = codebook.objects[cl.object].views[cl.chosen];
     EdgeletDetection& d = found[i];
     d.obj_id = codebook.objects[cl.object].obj_id;
-    d.view = cl.BestView();
+    d.view = cl.chosen;
     d.votes = cl.votes;
     d.anchor =
         cv::Point2f(static_cast<float>(cl.sx / cl.votes), static_cast<float>(cl.sy / cl.votes));

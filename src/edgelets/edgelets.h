@@ -192,6 +192,7 @@ struct CodebookEntry {
 
 struct EdgeletView {
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // cam_from_model, model on the axis
+  double distance = 0.0;          // mm, the model origin's camera z (one per training size)
   std::vector<EdgePoint> points;  // verification points (relative to the anchor)
   // Points inside the silhouette away from every model edge (relative to the anchor): where a
   // texture-less object shows no edge, and clutter does.
@@ -202,16 +203,17 @@ struct EdgeletView {
 
 struct EdgeletObject {
   int obj_id = 0;
-  double diameter = 0.0;  // mm
-  double distance = 0.0;  // mm, model origin's camera z at training
-  std::vector<EdgeletView> views;
+  double diameter = 0.0;           // mm
+  std::vector<EdgeletView> views;  // every direction at each training size, size slowest
 };
 
 struct EdgeletTrainOptions {
   // View directions over the sphere; the in-plane rotation is the similarity's, so one per
   // direction (inplane range 0).
   ViewpointOptions views = DefaultViews();
-  double object_size = 180.0;  // px at 640x480: the diameter's projection at training
+  // The diameter's projections at training (px at 640x480): every view direction once per size,
+  // since edgelets of a fixed length sample a small and a large view differently.
+  std::vector<double> object_sizes = {100.0, 260.0};
   ChamferTemplateOptions view_edges = DefaultViewEdges();  // silhouette, creases, depth jumps
   EdgeletOptions edgelets;
   TracingOptions tracing;

@@ -323,7 +323,7 @@ void BindEdgelets(const Config& config, EdgeletTrainOptions* t, EdgeletDetectOpt
                   EdgeletDetectOptions* candidates) {
   const ConfigSection e = config.Section("edgelets");
   e.GetDegrees("view_step_deg", &t->views.view_step);
-  e.Get("object_size_px", &t->object_size);
+  e.Get("object_sizes_px", &t->object_sizes);
   e.GetDegrees("crease_angle_deg", &t->view_edges.crease_angle);
   e.Get("depth_jump_mm", &t->view_edges.depth_jump);
   e.Get("verify_points", &t->verify_points);

@@ -304,7 +304,7 @@ TEST(DefaultConfig, EdgeletSectionEqualsTheDefaults) {
   CascadeOptions o;
   // Values that differ from the defaults, so a key missing from the file shows.
   o.edgelets.views.view_step = 1;
-  o.edgelets.object_size = 1;
+  o.edgelets.object_sizes = {1};
   o.edgelets.edgelets.length = 1;
   o.edgelets.tracing.path = {1, 2};
   o.edgelets.tracing.stripe_width = 1;
@@ -315,7 +315,7 @@ TEST(DefaultConfig, EdgeletSectionEqualsTheDefaults) {
   ApplyConfig(config, &o);
   const EdgeletTrainOptions t;
   EXPECT_NEAR(o.edgelets.views.view_step, t.views.view_step, 1e-12);
-  EXPECT_EQ(o.edgelets.object_size, t.object_size);
+  EXPECT_EQ(o.edgelets.object_sizes, t.object_sizes);
   EXPECT_EQ(o.edgelets.edgelets.length, t.edgelets.length);
   ASSERT_EQ(o.edgelets.tracing.path.size(), t.tracing.path.size());
   for (size_t k = 0; k < t.tracing.path.size(); ++k)

@@ -207,7 +207,7 @@ TEST(Detect, FindsAPartTurnedBetweenTrainingViews) {
   const Eigen::Matrix3d r = Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
                             Eigen::AngleAxisd(0.12, Eigen::Vector3d::UnitX()).toRotationMatrix() *
                             view;
-  const Rigid3d pose(r, Eigen::Vector3d(40, -20, object.distance / 1.25));
+  const Rigid3d pose(r, Eigen::Vector3d(40, -20, object.views[7].distance / 1.25));
   // The part over a smooth, noisy grey background (the paper's images hold mild clutter).
   RenderOptions shaded;
   shaded.outputs = kRenderColor | kRenderMask;
