@@ -258,14 +258,14 @@ MethodResult RunLine2d(const std::vector<ObjectModel>& models, const Camera& cam
 
 int main(int argc, char** argv) {
   std::string part = "all", lmo_dir, codebook_path, overlays;
-  int synth_scenes = 4;
+  int synth_scenes = 4, max_screened = -1;
   bool diagnose = false, baseline = true;
   std::string pyramid_cache;
   int frames_max = 0, bounce = -1, traces = -1, detect_bounce = -1, max_verified = -1;
   double view_step = -1, min_score = 0.3, tolerance = -1, delta_step = -1;
   std::vector<double> object_sizes;
   int phi_bins = -1;
-  double clutter_weight = -1;
+  double clutter_weight = -1, colour_weight = -1;
   CLI::App app{"bench_edgelets: RGB-only detection by edgelet constellations"};
   bench::ShowDefaults(&app);
   app.add_option("--part", part, "real, synth, speed or all")
@@ -279,6 +279,7 @@ int main(int argc, char** argv) {
   app.add_option("--bounce", bounce, "training bounce (default: the option's)");
   app.add_option("--detect-bounce", detect_bounce, "detection bounce k (default: the option's)");
   app.add_option("--traces", traces, "detection traces per start (default: the option's)");
+  app.add_option("--max-screened", max_screened, "places screened (default: the option's)");
   app.add_option("--max-verified", max_verified, "clusters verified (default: the option's)");
   app.add_option("--phi-bins", phi_bins, "descriptor orientation bins (default: the option's)");
   app.add_option("--delta-step", delta_step, "descriptor ln(delta) bin (default: the option's)");
@@ -287,6 +288,8 @@ int main(int argc, char** argv) {
       ->delimiter(',');
   app.add_option("--clutter-weight", clutter_weight,
                  "weight of the interior clutter (default: the option's)");
+  app.add_option("--colour-weight", colour_weight,
+                 "weight of the interior colour (default: the option's)");
   app.add_option("--tolerance", tolerance, "verification tolerance, px at 320x240");
   app.add_option("--min-score", min_score, "lowest score kept (the curves sweep above it)");
   app.add_option("--overlays", overlays, "write overlay PNGs here");
@@ -311,8 +314,10 @@ int main(int argc, char** argv) {
     EdgeletDetectOptions detect;
     detect.min_score = min_score;
     if (max_verified > 0) detect.max_verified = max_verified;
+    if (max_screened > 0) detect.max_screened = max_screened;
     if (tolerance > 0) detect.tolerance = tolerance;
     if (clutter_weight >= 0) detect.clutter_weight = clutter_weight;
+    if (colour_weight >= 0) detect.colour_weight = colour_weight;
     if ((part == "real" || part == "all") && !lmo_dir.empty()) {
       const std::vector<ObjectModel> models = LoadObjectModels(fs::path(lmo_dir) / "models");
       const Camera camera = ReadCameraJson(fs::path(lmo_dir) / "camera.json");

@@ -232,12 +232,14 @@ edgelets:                      # edgelets/edgelets.h: RGB-only edgelet constella
     cluster_cell_px: 6.0       # votes of one place: anchor cell
     cluster_scale: 0.15        # ln(scale) bin
     cluster_angle_deg: 15      # rotation bin
-    max_screened: 20000        # places of most votes screened by their point score
+    max_screened: 8000         # places of most votes screened by point score and colour
     max_verified: 600          # best screened places verified
     min_votes: 2
     tolerance_px: 2.0          # point score 1 - d / tolerance
     refine_rounds: 12          # local search of position, rotation, scale
     clutter_weight: 0.5        # score x (1 - weight x interior points on scene edges)
+    colour_weight: 0.5         # and x (1 - weight x interior points of another colour than the model's)
+    colour_hue_tolerance_deg: 20
     min_score: 0.5
     nms_iou: 0.5               # boxes of one object
     nms_iou_objects: 0.8       # boxes of different objects

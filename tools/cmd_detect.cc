@@ -172,7 +172,9 @@ void RunEdgeletsRgb(const DetectFlags& f, const DetectorOptions& options, const 
       rec.template_id = d.view;
       rec.scale = d.scale;
       rec.cam_from_model = d.cam_from_model;
-      rec.score_parts = {{"chamfer", d.score},
+      rec.score_parts = {{"coverage", d.coverage},
+                         {"clutter", d.clutter},
+                         {"colour", d.colour},
                          {"votes", static_cast<double>(d.votes)},
                          {"rotation_deg", d.rotation * 180 / M_PI}};
       r.detections.push_back(rec);

@@ -104,8 +104,11 @@ EdgeletCodebook TrainEdgeletCodebook(const std::vector<ObjectModel>& models, con
   const cv::Point anchor(static_cast<int>(std::lround(camera.cx())),
                          static_cast<int>(std::lround(camera.cy())));
   RenderOptions render;
-  render.outputs = kRenderDepth | kRenderNormals | kRenderMask;
+  render.outputs = kRenderDepth | kRenderNormals | kRenderMask | kRenderColor;
   render.smooth_normals = false;
+  // The colour image is the albedo (the mesh's vertex colours), unshaded.
+  render.ambient = 1.0;
+  render.diffuse = 0.0;
   ChamferTemplateOptions verify_edges = options.view_edges;
   verify_edges.max_points = options.verify_points;
   for (size_t k = 0; k < models.size(); ++k) {
@@ -164,6 +167,11 @@ EdgeletCodebook TrainEdgeletCodebook(const std::vector<ObjectModel>& models, con
             q.x = static_cast<int16_t>(p.x - anchor.x);
             q.y = static_cast<int16_t>(p.y - anchor.y);
             view.interior.push_back(q);
+            const cv::Vec3b bgr = r.color.at<cv::Vec3b>(p);
+            cv::Mat one(1, 1, CV_8UC3, cv::Scalar(bgr[0], bgr[1], bgr[2])), hsv;
+            cv::cvtColor(one, hsv, cv::COLOR_BGR2HSV);
+            const cv::Vec3b c = hsv.at<cv::Vec3b>(0, 0);
+            view.interior_color.push_back({c[0], c[1], c[2]});
           }
         }
       }
@@ -310,6 +318,7 @@ void WriteEdgeletCodebook(const std::filesystem::path& path, const EdgeletCodebo
       w.Pod<double>(v.distance);
       w.Vector(v.points);
       w.Vector(v.interior);
+      w.Vector(v.interior_color);
       w.Pod<int32_t>(v.box.x);
       w.Pod<int32_t>(v.box.y);
       w.Pod<int32_t>(v.box.width);
@@ -361,6 +370,9 @@ EdgeletCodebook ReadEdgeletCodebook(const std::filesystem::path& path) {
       for (const EdgePoint& p : v.points)
         if (p.orientation >= kChamferOrientations) r.Fail("edge orientation out of range");
       v.interior = r.Vector<EdgePoint>(2000);
+      v.interior_color = r.Vector<HsvColor>(2000);
+      if (v.interior_color.size() != v.interior.size())
+        r.Fail("a view's interior colours do not match its interior points");
       v.box.x = r.Pod<int32_t>();
       v.box.y = r.Pod<int32_t>();
       v.box.width = r.Pod<int32_t>();

@@ -24,6 +24,8 @@ void EdgeletDetectOptions::Check() const {
                       "edgelets.detect: 1 <= max_verified <= max_screened");
   CASCADE_INPUT_CHECK(min_votes >= 1, "edgelets.detect.min_votes must be at least 1");
   CASCADE_INPUT_CHECK(tolerance > 0, "edgelets.detect.tolerance_px must be positive");
+  CASCADE_INPUT_CHECK(colour_weight >= 0 && colour_weight <= 1 && colour_hue_tolerance > 0,
+                      "edgelets.detect: colour_weight in [0, 1], colour_hue_tolerance_deg > 0");
   CASCADE_INPUT_CHECK(clutter_weight >= 0 && clutter_weight <= 1,
                       "edgelets.detect.clutter_weight must lie in [0, 1]");
   CASCADE_INPUT_CHECK(refine_rounds >= 0 && refine_rounds <= 100,
@@ -58,6 +60,9 @@ using Complex = std::complex<double>;
 
 // The local search's tolerance, as a multiple of the verification's.
 constexpr double kSearchWidening = 3.0;
+// A colour with saturation and value at least these (8-bit HSV) has a hue to compare.
+constexpr int kSaturated = 64;
+constexpr int kBright = 40;
 
 struct ClusterKey {
   uint64_t value;
@@ -107,6 +112,40 @@ double PointScore(const EdgeletView& view, const EdgeletImage& image, double ax,
   return view.points.empty() ? 0.0 : score / view.points.size();
 }
 
+// The interior points of a view under a similarity: the fraction on scene edges (within `tol`)
+// and the fraction whose image colour agrees with the model's.
+struct InteriorScores {
+  double clutter = 0.0, colour = 0.0;
+};
+InteriorScores ScoreInterior(const EdgeletView& view, const cv::Mat& hsv, const cv::Mat& any_edge,
+                             double ax, double ay, double rotation, double scale, double tol,
+                             int hue_tolerance) {
+  const double c = scale * std::cos(rotation), s = scale * std::sin(rotation);
+  int on_edge = 0, inside = 0, agree = 0;
+  for (size_t k = 0; k < view.interior.size(); ++k) {
+    const EdgePoint& p = view.interior[k];
+    const int xi = static_cast<int>(std::lround(ax + c * p.x - s * p.y));
+    const int yi = static_cast<int>(std::lround(ay + s * p.x + c * p.y));
+    if (xi < 0 || yi < 0 || xi >= hsv.cols || yi >= hsv.rows) continue;
+    ++inside;
+    on_edge += any_edge.at<float>(yi, xi) <= tol;
+    const HsvColor& model = view.interior_color[k];
+    const cv::Vec3b& seen = hsv.at<cv::Vec3b>(yi, xi);
+    if (model.s >= kSaturated && model.v >= kBright) {
+      const int dh = std::abs(static_cast<int>(seen[0]) - model.h);
+      agree += seen[1] >= kSaturated / 2 && std::min(dh, 180 - dh) <= hue_tolerance;
+    } else {
+      agree += seen[1] < kSaturated || seen[2] < kBright;
+    }
+  }
+  InteriorScores out;
+  if (inside) {
+    out.clutter = static_cast<double>(on_edge) / inside;
+    out.colour = static_cast<double>(agree) / inside;
+  }
+  return out;
+}
+
 }  // namespace
 
 std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, const cv::Mat& bgr,
@@ -126,6 +165,10 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
   const double tolerance = options.tolerance * scale;
   const EdgeletImage image =
       ExtractEdgeletImage(bgr, trained.edgelets, kSearchWidening * tolerance + 1.0);
+  cv::Mat hsv;
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  const int hue_tolerance =
+      static_cast<int>(std::lround(options.colour_hue_tolerance * 90 / M_PI));  // 0-179 units
   // Distance to any scene edge, for the interior test.
   cv::Mat any_edge;
   cv::distanceTransform(~image.edges.edges, any_edge, cv::DIST_L2, cv::DIST_MASK_3, CV_32F);
@@ -254,8 +297,8 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
   std::vector<std::pair<double, size_t>> screened(ranked.size());
 #pragma omp parallel for schedule(static)
   for (size_t i = 0; i < ranked.size(); ++i) {
-    // Each view that voted for the place (at most the 8 of most votes) at the mean similarity;
-    // the best one is verified.
+    // Each view that voted for the place (at most the 8 of most votes) at the mean similarity,
+    // its point score times its colour agreement; the best one is verified.
     Cluster& cl = ranked[i].second;
     std::vector<std::pair<int, int>> views = cl.views;
     std::sort(views.begin(), views.end(), [](const auto& a, const auto& b) {
@@ -263,10 +306,17 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
     });
     if (views.size() > 8) views.resize(8);
     double best = -1;
+    const double ax = cl.sx / cl.votes, ay = cl.sy / cl.votes;
+    const double rot = std::atan2(cl.ssin, cl.scos), sc = std::exp(cl.slog / cl.votes);
     for (const auto& [v, n] : views) {
-      const double score = PointScore(codebook.objects[cl.object].views[v], image, cl.sx / cl.votes,
-                                      cl.sy / cl.votes, std::atan2(cl.ssin, cl.scos),
-                                      std::exp(cl.slog / cl.votes), wide);
+      const EdgeletView& view = codebook.objects[cl.object].views[v];
+      double score = PointScore(view, image, ax, ay, rot, sc, wide);
+      if (options.colour_weight > 0)
+        score *=
+            1.0 -
+            options.colour_weight *
+                (1.0 -
+                 ScoreInterior(view, hsv, any_edge, ax, ay, rot, sc, wide, hue_tolerance).colour);
       if (score > best) best = score, cl.chosen = v;
     }
     screened[i] = {-best, i};
@@ -331,16 +381,12 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
     d.scale = sc;
     d.coverage = score_at(ax, ay, rot, sc, tolerance);
     const double c = sc * std::cos(rot), s = sc * std::sin(rot);
-    int on_edge = 0, inside = 0;
-    for (const EdgePoint& p : view.interior) {
-      const int xi = static_cast<int>(std::lround(ax + c * p.x - s * p.y));
-      const int yi = static_cast<int>(std::lround(ay + s * p.x + c * p.y));
-      if (xi < 0 || yi < 0 || xi >= size.width || yi >= size.height) continue;
-      ++inside;
-      on_edge += any_edge.at<float>(yi, xi) <= tolerance;
-    }
-    d.clutter = inside ? static_cast<double>(on_edge) / inside : 0.0;
-    d.score = d.coverage * std::max(0.0, 1.0 - options.clutter_weight * d.clutter);
+    const InteriorScores interior =
+        ScoreInterior(view, hsv, any_edge, ax, ay, rot, sc, tolerance, hue_tolerance);
+    d.clutter = interior.clutter;
+    d.colour = interior.colour;
+    d.score = d.coverage * std::max(0.0, 1.0 - options.clutter_weight * d.clutter) *
+              (1.0 - options.colour_weight * (1.0 - d.colour));
 
     // The box: of the view's edge points (the silhouette's among them) under the similarity.
     double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;

@@ -190,6 +190,11 @@ struct CodebookEntry {
   std::array<int16_t, 2 * kMaxConstellation> mid{};  // x, y per edgelet, px * 4 (quarter px)
 };
 
+// A colour as OpenCV's 8-bit HSV (hue 0-179).
+struct HsvColor {
+  uint8_t h = 0, s = 0, v = 0;
+};
+
 struct EdgeletView {
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // cam_from_model, model on the axis
   double distance = 0.0;          // mm, the model origin's camera z (one per training size)
@@ -197,7 +202,8 @@ struct EdgeletView {
   // Points inside the silhouette away from every model edge (relative to the anchor): where a
   // texture-less object shows no edge, and clutter does.
   std::vector<EdgePoint> interior;
-  cv::Rect box;  // the silhouette's box, relative to the anchor
+  std::vector<HsvColor> interior_color;  // the model's colour (albedo) at each interior point
+  cv::Rect box;                          // the silhouette's box, relative to the anchor
   int edgelets = 0;
 };
 
@@ -271,12 +277,12 @@ EdgeletCodebook ReadEdgeletCodebook(const std::filesystem::path& path);
 struct EdgeletDetectOptions {
   // Hypotheses of one (object, view) within cluster_cell px (at 320x240) of anchor, cluster_scale
   // in ln(scale) and cluster_angle in rotation vote together. The max_screened places of most
-  // votes are screened by their point score at the mean similarity, and the max_verified best of
-  // those verified.
+  // votes are screened by their point score and colour agreement at the mean similarity, and the
+  // max_verified best of those verified.
   double cluster_cell = 6.0;
   double cluster_scale = 0.15;
   double cluster_angle = 15.0 * M_PI / 180;
-  int max_screened = 20000;
+  int max_screened = 8000;
   int max_verified = 600;
   int min_votes = 2;
   // Verification: the view's points moved by the similarity, each scored 1 - d / tolerance on the
@@ -287,8 +293,13 @@ struct EdgeletDetectOptions {
   // The score: the mean point score times (1 - clutter_weight x the fraction of the interior
   // points with a scene edge within the tolerance).
   double clutter_weight = 0.5;
-  double min_score = 0.5;  // detections below are dropped
-  double nms_iou = 0.5;    // boxes of one object overlapping more are suppressed
+  // And times (1 - colour_weight x the fraction of interior points whose image colour disagrees
+  // with the model's: hue within colour_hue_tolerance where the model is saturated, unsaturated
+  // where it is not; the cascade's test V on the RGB).
+  double colour_weight = 0.5;
+  double colour_hue_tolerance = 20.0 * M_PI / 180;  // rad
+  double min_score = 0.5;                           // detections below are dropped
+  double nms_iou = 0.5;  // boxes of one object overlapping more are suppressed
   // Boxes of different objects overlapping more than this: the lower score is suppressed.
   double nms_iou_objects = 0.8;
   double min_scale = 0.25, max_scale = 4.0;  // of the training size
@@ -305,6 +316,7 @@ struct EdgeletDetection {
   double score = 0.0;     // verification, [0, 1]
   double coverage = 0.0;  // mean point score of the view's edge points
   double clutter = 0.0;   // fraction of the interior points on scene edges
+  double colour = 0.0;    // fraction of the interior points whose colour agrees
   int votes = 0;
   cv::Rect bbox;           // px
   cv::Point2f anchor;      // where the model origin projects

@@ -311,6 +311,8 @@ void BindEdgeletDetect(const ConfigSection& d, EdgeletDetectOptions* o) {
   d.Get("tolerance_px", &o->tolerance);
   d.Get("refine_rounds", &o->refine_rounds);
   d.Get("clutter_weight", &o->clutter_weight);
+  d.Get("colour_weight", &o->colour_weight);
+  d.GetDegrees("colour_hue_tolerance_deg", &o->colour_hue_tolerance);
   d.Get("min_score", &o->min_score);
   d.Get("nms_iou", &o->nms_iou);
   d.Get("nms_iou_objects", &o->nms_iou_objects);
