@@ -1,6 +1,7 @@
 // The edgelet stage (Appendix B): edgelet sampling, the Hough index against the exhaustive
 // stripe, the descriptor's similarity invariance, deterministic tracing, the codebook file, and
-// detection of a rendered part at a pose between the training views.
+// detection of a rendered part at a pose between the training views, and the ape on real LM-O
+// frames.
 #include "edgelets/edgelets.h"
 
 #include <gtest/gtest.h>
@@ -16,6 +17,7 @@
 
 #include "core/errors.h"
 #include "core/image_ops.h"
+#include "io/io.h"
 #include "render/render.h"
 #include "synth/synth.h"
 
@@ -23,6 +25,9 @@ namespace cascade {
 namespace {
 
 namespace fs = std::filesystem;
+
+// Measured: 9 of the 17 instances (bench_edgelets' ape row: 47 % at 1 FPPI over all 40 frames).
+constexpr int kApeBoxedAtLeast = 6;
 
 fs::path OutDir(const std::string& name) {
   const fs::path dir = fs::path(CASCADE_TEST_OUTPUT_DIR) / "edgelets" / name;
@@ -242,6 +247,39 @@ TEST(Detect, FindsAPartTurnedBetweenTrainingViews) {
   // rotation is not checked).
   EXPECT_NEAR(hit->cam_from_model.translation.norm(), pose.translation.norm(),
               0.25 * pose.translation.norm());
+}
+
+// Real LM-O RGB frames: the ape (obj 1) alone in the codebook; its instances at least half visible
+// in the first 20 frames, and how many of them the best-scoring ape detection of the frame boxes.
+TEST(Detect, FindsTheApeOnRealLmoFrames) {
+  const fs::path root = fs::path(CASCADE_SHARED_DATA_DIR) / "lmo";
+  if (!fs::exists(root / "test")) GTEST_SKIP() << "no LM-O data under " << root;
+  const BopDataset data(root);
+  const std::vector<ObjectModel> ape = LoadObjectModels(root / "models", {1});
+  const EdgeletCodebook book =
+      TrainEdgeletCodebook(ape, ReadCameraJson(root / "camera.json"), EdgeletTrainOptions{});
+  EdgeletDetectOptions options;
+  options.min_score = 0.2;
+  int instances = 0, boxed = 0;
+  for (int scene_id : data.SceneIds()) {
+    const SceneData scene = data.ReadScene(scene_id);
+    int frames = 0;
+    for (const auto& [im_id, gt] : scene.gt) {
+      if (++frames > 20) break;
+      const auto& info = scene.gt_info.at(im_id);
+      cv::Rect truth;
+      for (size_t k = 0; k < gt.size(); ++k)
+        if (gt[k].obj_id == 1 && info[k].visib_fract >= 0.5) truth = info[k].bbox_visib;
+      if (truth.empty()) continue;
+      ++instances;
+      const RgbdFrame frame = data.LoadFrame(scene_id, im_id, scene);
+      const auto found = DetectEdgelets(book, frame.rgb, frame.camera, options);
+      if (!found.empty() && BoxIoU(found[0].bbox, truth) >= 0.5) ++boxed;
+    }
+  }
+  ASSERT_GT(instances, 10);
+  std::printf("ape boxed first in %d of %d frames\n", boxed, instances);
+  EXPECT_GE(boxed, kApeBoxedAtLeast) << "of " << instances;
 }
 
 }  // namespace
