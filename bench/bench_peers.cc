@@ -19,8 +19,8 @@
 // memory is the child's ru_maxrss (training or loading, the frames and the detection);
 // --no-isolate runs in this process and reports the growth of this process's peak instead.
 // The cascade's and LINEMOD's templates cover the hemisphere (the frames are upright) unless
-// --views sphere asks for every pose. --synth-only writes the dataset and prints its path. Outputs in --out: peers.csv, peers.md,
-// scaling.png.
+// --views sphere asks for every pose. --synth-only writes the dataset and prints its path. Outputs
+// in --out: peers.csv, peers.md, scaling.png.
 #include <omp.h>
 #include <spawn.h>
 #include <sys/resource.h>
@@ -85,7 +85,7 @@ int Spawn(const std::vector<std::string>& args, long* peak_rss_kb) {
 
 int main(int argc, char** argv) {
   fs::path dataset, out = "peers_out", models_dir = "../shared/data/lmo/models",
-                    cache = "bench_cache", config_path, child_result;
+                    cache = "bench_cache", config_path, child_result, frame_folder;
   std::string objects_text, scaling_text = "1,4,8", methods_text, child_method,
                             radius_text = "500,1100,100", inplane_text = "0,0,10",
                             views_text = "hemisphere";
@@ -95,6 +95,10 @@ int main(int argc, char** argv) {
   CLI::App app{"Peers side by side: cv::linemod, PPF and the cascade on the same frames."};
   bench::ShowDefaults(&app);
   app.add_option("--dataset", dataset, "BOP dataset (default: a cached synthetic one)");
+  app.add_option("--frame-folder", frame_folder,
+                 "one frame folder (rgb.png, depth.png, camera.json and BOP's scene_gt.json, as "
+                 "../shared/data/real/lm_cat0), made into a one-image BOP dataset under --cache "
+                 "with the --models meshes");
   app.add_option("--objects", objects_text, "object ids (default: every model)");
   app.add_option("--out", out, "output folder: peers.csv, peers.md, plot");
   app.add_option("--frames", frames, "frames of the table");
@@ -126,8 +130,31 @@ int main(int argc, char** argv) {
   isolate = !no_isolate;
   omp_set_num_threads(threads);
   cv::setNumThreads(threads);
-  const bool child = !child_method.empty();
   try {
+    // A frame folder becomes a BOP dataset of one image (its scene_gt.json is the ground truth);
+    // a child process gets that dataset's path.
+    const bool child = !child_method.empty();
+    if (!frame_folder.empty() && !child) {
+      CASCADE_INPUT_CHECK(dataset.empty(), "--frame-folder and --dataset exclude each other");
+      const RgbdFrame frame = ReadFrameFolder(frame_folder);
+      CASCADE_INPUT_CHECK(fs::exists(frame_folder / "scene_gt.json"),
+                          (frame_folder / "scene_gt.json").string()
+                              << ": missing (the ground truth)");
+      dataset = cache / ("frame_" + frame_folder.filename().string());
+      const fs::path scene = dataset / "test" / "000000";
+      {
+        fs::remove_all(dataset);
+        fs::create_directories(scene / "rgb");
+        fs::create_directories(scene / "depth");
+        fs::copy_file(frame_folder / "rgb.png", scene / "rgb" / "000000.png");
+        fs::copy_file(frame_folder / "depth.png", scene / "depth" / "000000.png");
+        fs::copy_file(frame_folder / "scene_gt.json", scene / "scene_gt.json");
+        WriteSceneCamera(scene / "scene_camera.json", {{0, frame.camera}});
+        CASCADE_INPUT_CHECK(fs::is_directory(models_dir),
+                            models_dir.string() << ": models folder not found (give --models)");
+        fs::create_directory_symlink(fs::absolute(models_dir), dataset / "models");
+      }
+    }
     // Objects and their models.
     const fs::path models_path = dataset.empty() ? models_dir : dataset / "models";
     std::vector<ObjectModel> models = LoadObjectModels(models_path, ParseIds(objects_text));
@@ -230,8 +257,18 @@ int main(int argc, char** argv) {
         std::vector<PeerRun> runs;
         if (isolate) {
           const fs::path result = out / ("run_" + ToString(method) + "_" + std::to_string(n));
-          std::vector<std::string> args(argv, argv + argc);
-          args[0] = fs::canonical("/proc/self/exe").string();
+          // The child gets this run's dataset (the given one, the synthetic one, or the one made
+          // of --frame-folder) in place of the command line's.
+          std::vector<std::string> args = {fs::canonical("/proc/self/exe").string()};
+          for (int a = 1; a < argc; ++a) {
+            const std::string arg = argv[a];
+            if (arg == "--dataset" || arg == "--frame-folder") {
+              ++a;
+              continue;
+            }
+            if (arg.rfind("--dataset=", 0) == 0 || arg.rfind("--frame-folder=", 0) == 0) continue;
+            args.push_back(arg);
+          }
           for (const std::string& s :
                {std::string("--dataset"), dataset.string(), std::string("--child"),
                 ToString(method), std::string("--child-loaded"), std::to_string(n),

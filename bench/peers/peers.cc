@@ -13,6 +13,7 @@
 #include <opencv2/surface_matching.hpp>
 #include <opencv2/surface_matching/ppf_helpers.hpp>
 #include <optional>
+#include <random>
 #include <sstream>
 
 #include "core/errors.h"
@@ -180,8 +181,28 @@ cv::Mat DepthU16(const cv::Mat& depth_mm) {
   return out;
 }
 
+// The camera distances the frames' ground truth spans, for the loaded objects (min, max, mm);
+// {0, 0} without ground truth.
+std::pair<double, double> FrameDistances(const std::vector<PeerFrame>& frames,
+                                         const std::vector<ObjectModel>& loaded) {
+  double lo = 0, hi = 0;
+  for (const PeerFrame& f : frames)
+    for (const GtInstance& g : f.gt) {
+      if (std::none_of(loaded.begin(), loaded.end(),
+                       [&](const ObjectModel& m) { return m.id == g.obj_id; }))
+        continue;
+      const double z = g.cam_from_model.translation.norm();
+      lo = lo > 0 ? std::min(lo, z) : z;
+      hi = std::max(hi, z);
+    }
+  return {lo, hi};
+}
+
+// `three_distances`: every view also at the nearest and farthest distance of the frames (their
+// ground truth's range), as LINEMOD's users train it; else at the cascade's Z_t alone.
 std::vector<PeerRun> RunLinemod(const std::vector<ObjectModel>& loaded,
-                                const std::vector<PeerFrame>& frames, const PeerOptions& options) {
+                                const std::vector<PeerFrame>& frames, const PeerOptions& options,
+                                bool three_distances) {
   const Camera camera = frames.empty() ? Camera::KinectV1() : frames[0].frame.camera;
   Timer setup;
   cv::Ptr<cv::linemod::Detector> lm = cv::linemod::getDefaultLINEMOD();
@@ -191,8 +212,7 @@ std::vector<PeerRun> RunLinemod(const std::vector<ObjectModel>& loaded,
   std::map<std::string, int> obj_of;
   std::vector<std::string> class_ids;
   const std::vector<Viewpoint> views = SampleViewpoints(options.training.viewpoints);
-  const int size = options.training.template_size + 2 * options.linemod_render_border;
-  const Camera crop(camera.fx(), camera.fy(), (size - 1) / 2.0, (size - 1) / 2.0, size, size);
+  const auto [near_z, far_z] = FrameDistances(frames, loaded);
   RenderOptions ro;
   ro.outputs = kRenderDepth | kRenderMask | kRenderColor;
   for (const ObjectModel& m : loaded) {
@@ -201,46 +221,53 @@ std::vector<PeerRun> RunLinemod(const std::vector<ObjectModel>& loaded,
     class_ids.push_back(class_id);
     obj_of[class_id] = m.id;
     // The cascade's training distance: the object fills the 108 px template in every view.
-    const double z_t = TrainingDistance(m, camera, options.training.template_size, views);
+    const double z_0 = TrainingDistance(m, camera, options.training.template_size, views);
+    std::vector<double> distances = {z_0};
+    if (three_distances && near_z > 0) distances = {near_z, std::sqrt(near_z * far_z), far_z};
     std::vector<LinemodView>& infos = views_of[class_id];
-    for (size_t begin = 0; begin < views.size(); begin += 256) {
-      const size_t end = std::min(views.size(), begin + 256);
-      std::vector<Rigid3d> poses;
-      for (size_t i = begin; i < end; ++i) poses.push_back(TemplatePose(m, views[i], z_t));
-      const std::vector<Rendering> r =
-          renderer.RenderBatch(render_index.back(), poses, crop, RenderRegion::Full(), ro);
-      for (size_t i = 0; i < r.size(); ++i) {
-        cv::Rect box;
-        const int id =
-            lm->addTemplate({r[i].color, DepthU16(r[i].depth)}, class_id, r[i].mask, &box);
-        if (id < 0) continue;
-        if (static_cast<int>(infos.size()) <= id) infos.resize(id + 1);
-        LinemodView& v = infos[id];
-        v.rotation = poses[i].rotation;
-        v.z_t = z_t;
-        v.model_center = poses[i].Inverse() * Eigen::Vector3d(0, 0, z_t);
-        v.center_offset = {crop.cx() - box.x, crop.cy() - box.y};
-        for (const cv::linemod::Template& t : lm->getTemplates(class_id, id)) {
-          if (t.pyramid_level != 0 || t.features.empty()) continue;
-          // Modality 1 (depth normals) is the second level-0 template.
-          if (&t != &lm->getTemplates(class_id, id)[1]) continue;
-          for (const cv::linemod::Feature& f : t.features) {
-            const float d = r[i].depth.at<float>(box.y + f.y, box.x + f.x);
-            if (d <= 0) continue;
-            v.depth_points.emplace_back(f.x, f.y);
-            v.depth_values.push_back(d);
+    for (const double z_t : distances)
+      for (size_t begin = 0; begin < views.size(); begin += 256) {
+        // The crop holds the object at this distance (it fills template_size px at Z_t).
+        const int size = static_cast<int>(std::ceil(options.training.template_size * z_0 / z_t)) +
+                         2 * options.linemod_render_border;
+        const Camera crop(camera.fx(), camera.fy(), (size - 1) / 2.0, (size - 1) / 2.0, size, size);
+        const size_t end = std::min(views.size(), begin + 256);
+        std::vector<Rigid3d> poses;
+        for (size_t i = begin; i < end; ++i) poses.push_back(TemplatePose(m, views[i], z_t));
+        const std::vector<Rendering> r =
+            renderer.RenderBatch(render_index.back(), poses, crop, RenderRegion::Full(), ro);
+        for (size_t i = 0; i < r.size(); ++i) {
+          cv::Rect box;
+          const int id =
+              lm->addTemplate({r[i].color, DepthU16(r[i].depth)}, class_id, r[i].mask, &box);
+          if (id < 0) continue;
+          if (static_cast<int>(infos.size()) <= id) infos.resize(id + 1);
+          LinemodView& v = infos[id];
+          v.rotation = poses[i].rotation;
+          v.z_t = z_t;
+          v.model_center = poses[i].Inverse() * Eigen::Vector3d(0, 0, z_t);
+          v.center_offset = {crop.cx() - box.x, crop.cy() - box.y};
+          for (const cv::linemod::Template& t : lm->getTemplates(class_id, id)) {
+            if (t.pyramid_level != 0 || t.features.empty()) continue;
+            // Modality 1 (depth normals) is the second level-0 template.
+            if (&t != &lm->getTemplates(class_id, id)[1]) continue;
+            for (const cv::linemod::Feature& f : t.features) {
+              const float d = r[i].depth.at<float>(box.y + f.y, box.x + f.x);
+              if (d <= 0) continue;
+              v.depth_points.emplace_back(f.x, f.y);
+              v.depth_values.push_back(d);
+            }
           }
         }
       }
-    }
   }
   PeerRun plain, refined;
-  plain.method = "linemod";
-  refined.method = "linemod+pso";
+  plain.method = three_distances ? "linemod-3z" : "linemod";
+  refined.method = plain.method + "+pso";
   plain.loaded = refined.loaded = ModelIds(loaded);
   plain.setup_s = refined.setup_s = setup.ElapsedMs() / 1000;
   std::vector<std::vector<PoseEstimate>> est_plain(frames.size()), est_refined(frames.size());
-  ProgressBar bar("linemod", frames.size(), options.progress);
+  ProgressBar bar(plain.method, frames.size(), options.progress);
   for (size_t f = 0; f < frames.size(); ++f) {
     const RgbdFrame& frame = frames[f].frame;
     Timer timer;
@@ -328,9 +355,44 @@ cv::Matx44d ToMatx(const Rigid3d& pose) {
   return m;
 }
 
+// The dominant plane of a cloud by RANSAC (seeded): the indices of the points off it, all of them
+// when no plane holds at least min_fraction of the points within `threshold` mm.
+std::vector<int> OffDominantPlane(const std::vector<Eigen::Vector3d>& points, double threshold,
+                                  double min_fraction, int iterations) {
+  std::vector<int> all(points.size());
+  for (size_t i = 0; i < points.size(); ++i) all[i] = static_cast<int>(i);
+  if (points.size() < 3) return all;
+  std::mt19937 rng(1);
+  std::uniform_int_distribution<size_t> pick(0, points.size() - 1);
+  Eigen::Vector3d best_n = Eigen::Vector3d::Zero();
+  double best_d = 0;
+  size_t best_count = 0;
+  for (int it = 0; it < iterations; ++it) {
+    const Eigen::Vector3d& a = points[pick(rng)];
+    const Eigen::Vector3d& b = points[pick(rng)];
+    const Eigen::Vector3d& c = points[pick(rng)];
+    Eigen::Vector3d n = (b - a).cross(c - a);
+    if (n.norm() < 1e-6) continue;
+    n.normalize();
+    const double d = -n.dot(a);
+    size_t count = 0;
+    for (const Eigen::Vector3d& p : points) count += std::abs(n.dot(p) + d) <= threshold;
+    if (count > best_count) best_count = count, best_n = n, best_d = d;
+  }
+  if (best_count < min_fraction * points.size()) return all;
+  std::vector<int> off;
+  for (size_t i = 0; i < points.size(); ++i)
+    if (std::abs(best_n.dot(points[i]) + best_d) > threshold) off.push_back(static_cast<int>(i));
+  return off;
+}
+
+// `drost`: Drost et al.'s model sampling (0.05 d) and the scene's dominant plane (the table)
+// removed before matching; else the bench's faster sampling on the whole scene.
 std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
-                            const std::vector<PeerFrame>& frames, const PeerOptions& options) {
+                            const std::vector<PeerFrame>& frames, const PeerOptions& options,
+                            bool drost) {
   namespace ppf = cv::ppf_match_3d;
+  const double sampling_step = drost ? options.ppf_drost_sampling_step : options.ppf_sampling_step;
   Timer setup;
   std::vector<std::unique_ptr<ppf::PPF3DDetector>> detectors;
   std::vector<cv::Mat> model_clouds;
@@ -343,8 +405,7 @@ std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
         pc.at<float>(i, k) = mesh.vertices[i][k];
         pc.at<float>(i, 3 + k) = mesh.normals[i][k];
       }
-    auto d =
-        std::make_unique<ppf::PPF3DDetector>(options.ppf_sampling_step, options.ppf_distance_step);
+    auto d = std::make_unique<ppf::PPF3DDetector>(sampling_step, options.ppf_distance_step);
     // OpenCV's own pose clustering is switched off (threshold 0: every vote's pose stays a
     // cluster of its own) and done by ClusterVotedPoses: its defaults are not usable (the
     // position threshold is the relative sampling step read as millimetres, 0.07 mm, and the
@@ -360,7 +421,7 @@ std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
     model_clouds.push_back(sub);
   }
   PeerRun run;
-  run.method = ToString(PeerMethod::kPpf);
+  run.method = ToString(drost ? PeerMethod::kPpfDrost : PeerMethod::kPpf);
   run.loaded = ModelIds(loaded);
   run.setup_s = setup.ElapsedMs() / 1000;
   std::vector<std::vector<PoseEstimate>> estimates(frames.size());
@@ -368,17 +429,24 @@ std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
   for (size_t f = 0; f < frames.size(); ++f) {
     const RgbdFrame& frame = frames[f].frame;
     Timer timer;
-    cv::Mat points;
+    std::vector<Eigen::Vector3d> cloud;
     const int s = std::max(1, options.ppf_pixel_stride);
     for (int y = 0; y < frame.depth.rows; y += s)
       for (int x = 0; x < frame.depth.cols; x += s) {
         const float z = frame.depth.at<float>(y, x);
-        if (z <= 0) continue;
-        const Eigen::Vector3d p = frame.camera.Backproject(x, y, z);
-        const float row[3] = {static_cast<float>(p.x()), static_cast<float>(p.y()),
-                              static_cast<float>(p.z())};
-        points.push_back(cv::Mat(1, 3, CV_32F, const_cast<float*>(row)));
+        if (z > 0) cloud.push_back(frame.camera.Backproject(x, y, z));
       }
+    std::vector<int> keep(cloud.size());
+    for (size_t i = 0; i < cloud.size(); ++i) keep[i] = static_cast<int>(i);
+    if (drost) keep = OffDominantPlane(cloud, options.ppf_plane_threshold, 0.2, 300);
+    cv::Mat points(static_cast<int>(keep.size()), 3, CV_32F);
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30), hi = -lo;
+    for (size_t i = 0; i < keep.size(); ++i) {
+      for (int k = 0; k < 3; ++k) points.at<float>(static_cast<int>(i), k) = cloud[keep[i]][k];
+      lo = lo.cwiseMin(cloud[keep[i]]);
+      hi = hi.cwiseMax(cloud[keep[i]]);
+    }
+    const double scene_diagonal = keep.empty() ? 0.0 : (hi - lo).norm();
     if (points.rows >= 10) {
       cv::Mat scene;
       ppf::computeNormalsPC3d(points, scene, options.ppf_normal_neighbours, true,
@@ -388,32 +456,44 @@ std::vector<PeerRun> RunPpf(const std::vector<ObjectModel>& loaded,
       std::vector<std::optional<PoseEstimate>> found(detectors.size());
 #pragma omp parallel for schedule(dynamic, 1)
       for (int k = 0; k < static_cast<int>(detectors.size()); ++k) {
-        std::vector<ppf::Pose3DPtr> results;
-        detectors[k]->match(scene, results, options.ppf_scene_sample_step,
-                            options.ppf_scene_distance);
-        std::vector<VotedPose> voted;
-        for (const ppf::Pose3DPtr& p : results)
-          voted.push_back({FromMatx(p->pose), static_cast<double>(p->numVotes)});
-        voted =
-            ClusterVotedPoses(std::move(voted), options.ppf_cluster_position * loaded[k].diameter,
-                              options.ppf_cluster_rotation);
-        results.clear();
-        for (const VotedPose& v : voted) {
-          if (static_cast<int>(results.size()) >= std::max(1, options.ppf_icp_poses)) break;
-          cv::Matx44d m = ToMatx(v.pose);
-          auto pose = cv::makePtr<ppf::Pose3D>(0.0, 0, static_cast<size_t>(v.votes));
-          pose->updatePose(m);
-          results.push_back(pose);
+        try {
+          std::vector<ppf::Pose3DPtr> results;
+          // OpenCV samples the scene relative to its bounding box; Drost et al. sample it as the
+          // model (sampling step x the object's diameter).
+          const double scene_distance =
+              drost ? sampling_step * loaded[k].diameter / std::max(1.0, scene_diagonal)
+                    : options.ppf_scene_distance;
+          detectors[k]->match(scene, results, options.ppf_scene_sample_step, scene_distance);
+          std::vector<VotedPose> voted;
+          for (const ppf::Pose3DPtr& p : results)
+            voted.push_back({FromMatx(p->pose), static_cast<double>(p->numVotes)});
+          voted =
+              ClusterVotedPoses(std::move(voted), options.ppf_cluster_position * loaded[k].diameter,
+                                options.ppf_cluster_rotation);
+          results.clear();
+          for (const VotedPose& v : voted) {
+            if (static_cast<int>(results.size()) >= std::max(1, options.ppf_icp_poses)) break;
+            cv::Matx44d m = ToMatx(v.pose);
+            auto pose = cv::makePtr<ppf::Pose3D>(0.0, 0, static_cast<size_t>(v.votes));
+            pose->updatePose(m);
+            results.push_back(pose);
+          }
+          if (results.empty()) continue;
+          ppf::ICP icp(options.ppf_icp_iterations, 0.005f, 2.5f, 8);
+          icp.registerModelToScene(model_clouds[k], scene, results);
+          const ppf::Pose3DPtr best = *std::min_element(
+              results.begin(), results.end(), [](const ppf::Pose3DPtr& a, const ppf::Pose3DPtr& b) {
+                return a->residual < b->residual;
+              });
+          found[k] = MakeEstimate(frames[f], loaded[k].id, static_cast<double>(best->numVotes),
+                                  FromMatx(best->pose));
+        } catch (const cv::Exception& e) {
+          // OpenCV's matcher asserts on some clouds (an empty sampled scene for FLANN): no
+          // pose for this object in this frame.
+#pragma omp critical
+          std::fprintf(stderr, "ppf: frame %d, object %d: %s\n", frames[f].im_id, loaded[k].id,
+                       e.what());
         }
-        if (results.empty()) continue;
-        ppf::ICP icp(options.ppf_icp_iterations, 0.005f, 2.5f, 8);
-        icp.registerModelToScene(model_clouds[k], scene, results);
-        const ppf::Pose3DPtr best = *std::min_element(
-            results.begin(), results.end(), [](const ppf::Pose3DPtr& a, const ppf::Pose3DPtr& b) {
-              return a->residual < b->residual;
-            });
-        found[k] = MakeEstimate(frames[f], loaded[k].id, static_cast<double>(best->numVotes),
-                                FromMatx(best->pose));
       }
       for (const auto& e : found)
         if (e) estimates[f].push_back(*e);
@@ -533,6 +613,10 @@ std::string ToString(PeerMethod method) {
       return "linemod";
     case PeerMethod::kPpf:
       return "ppf";
+    case PeerMethod::kLinemod3:
+      return "linemod-3z";
+    case PeerMethod::kPpfDrost:
+      return "ppf-drost";
   }
   return "?";
 }
@@ -540,12 +624,17 @@ std::string ToString(PeerMethod method) {
 PeerMethod ParsePeerMethod(const std::string& text) {
   for (PeerMethod m : AllPeerMethods())
     if (ToString(m) == text) return m;
-  throw InputError("unknown method '" + text + "' (cascade, cascade-pyramid, linemod, ppf)");
+  throw InputError("unknown method '" + text +
+                   "' (cascade, cascade-pyramid, linemod, linemod-3z, ppf, ppf-drost)");
 }
 
 std::vector<PeerMethod> AllPeerMethods() {
-  return {PeerMethod::kCascadeHashing, PeerMethod::kCascadePyramid, PeerMethod::kLinemod,
-          PeerMethod::kPpf};
+  return {PeerMethod::kCascadeHashing,
+          PeerMethod::kCascadePyramid,
+          PeerMethod::kLinemod,
+          PeerMethod::kLinemod3,
+          PeerMethod::kPpf,
+          PeerMethod::kPpfDrost};
 }
 
 std::vector<PeerRun> RunPeerMethod(PeerMethod method, const std::vector<ObjectModel>& loaded,
@@ -558,9 +647,13 @@ std::vector<PeerRun> RunPeerMethod(PeerMethod method, const std::vector<ObjectMo
     case PeerMethod::kCascadePyramid:
       return RunCascade(true, loaded, frames, options);
     case PeerMethod::kLinemod:
-      return RunLinemod(loaded, frames, options);
+      return RunLinemod(loaded, frames, options, false);
+    case PeerMethod::kLinemod3:
+      return RunLinemod(loaded, frames, options, true);
     case PeerMethod::kPpf:
-      return RunPpf(loaded, frames, options);
+      return RunPpf(loaded, frames, options, false);
+    case PeerMethod::kPpfDrost:
+      return RunPpf(loaded, frames, options, true);
   }
   return {};
 }

@@ -51,8 +51,12 @@ std::vector<PeerFrame> LoadPeerFrames(const std::filesystem::path& dataset,
                                       const std::vector<int>& objects, int max_frames,
                                       const std::string& split = "test");
 
-enum class PeerMethod { kCascadeHashing, kCascadePyramid, kLinemod, kPpf };
-// "cascade", "cascade-pyramid", "linemod" (its run also yields "linemod+pso"), "ppf".
+enum class PeerMethod { kCascadeHashing, kCascadePyramid, kLinemod, kPpf, kLinemod3, kPpfDrost };
+// "cascade", "cascade-pyramid", "linemod" (its run also yields "linemod+pso"), "ppf",
+// "linemod-3z" (every view at three distances: the nearest and farthest of the frames' ground
+// truth and their geometric mean; also "linemod-3z+pso"), "ppf-drost" (Drost et al.'s sampling:
+// 0.05 d for the model and the scene alike, every 5th scene point a reference point; the scene's
+// dominant plane removed by RANSAC).
 std::string ToString(PeerMethod method);
 PeerMethod ParsePeerMethod(const std::string& text);
 std::vector<PeerMethod> AllPeerMethods();
@@ -93,6 +97,10 @@ struct PeerOptions {
   double ppf_cluster_rotation = 2.0 * 3.14159265358979323846 / 30.0;
   int ppf_icp_poses = 5;
   int ppf_icp_iterations = 50;
+  // ppf-drost: Drost et al.'s model sampling (fraction of the diameter), and scene points within
+  // ppf_plane_threshold of the dominant plane removed (mm).
+  double ppf_drost_sampling_step = 0.05;
+  double ppf_plane_threshold = 10.0;
   // Recognition threshold (fraction of the diameter).
   double km = 0.10;
   // Trained cascade DBs and pyramids are read from / written to this folder (empty: no cache).

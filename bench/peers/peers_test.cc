@@ -91,6 +91,7 @@ TEST(Peers, EveryMethodReturnsPosesAndTheReportIsWritten) {
   o.detector.min_score = 0.5;
   o.ppf_pixel_stride = 4;
   o.ppf_sampling_step = 0.1;  // training at 0.05 takes ~30 s per object
+  o.ppf_drost_sampling_step = 0.1;
 
   std::vector<PeerRun> runs;
   for (PeerMethod m : AllPeerMethods()) {
@@ -116,8 +117,8 @@ TEST(Peers, EveryMethodReturnsPosesAndTheReportIsWritten) {
     EXPECT_EQ(back.correct, r.correct);
     EXPECT_EQ(back.frame_ms.size(), r.frame_ms.size());
   }
-  EXPECT_EQ(names,
-            (std::set<std::string>{"cascade", "cascade-pyramid", "linemod", "linemod+pso", "ppf"}));
+  EXPECT_EQ(names, (std::set<std::string>{"cascade", "cascade-pyramid", "linemod", "linemod+pso",
+                                          "linemod-3z", "linemod-3z+pso", "ppf", "ppf-drost"}));
 
   WritePeerReport(root / "out", runs, "test");
   for (const char* file : {"peers.csv", "peers.md", "scaling.png"})
