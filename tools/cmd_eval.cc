@@ -323,14 +323,16 @@ CASCADE_REGISTER_COMMAND(eval, 30) {
   sub->add_option("--refine", flags->refine, "pose refinement: none (default), pso, pso+ceres");
   sub->add_option("--candidates", flags->candidates,
                   "candidate generation: hashing (default), pyramid or exhaustive (flat LINE2D); "
-                  "the last two need --pyramid");
+                  "the last two need --pyramid; --task 2d runs edgelets (the only one it takes)");
   sub->add_option("--pyramid", flags->pyramid,
                   "folder of template pyramids written by `cascade train --pyramid`");
   sub->add_option("--pyramid-levels", flags->pyramid_levels, "pyramid search height (default 3)");
-  sub->add_option("--min-score", flags->min_score,
-                  "score threshold: with --refine the final score's (default final.min_score "
-                  "0.4), without it m / 4's (default detect.min_score 0.8); precision and false "
-                  "positives are counted at it");
+  sub->add_option(
+      "--min-score", flags->min_score,
+      "score threshold: with --refine the final score's (default final.min_score "
+      "0.4), without it m / 4's (default detect.min_score 0.8); precision and false "
+      "positives are counted at it. --task 2d: the lowest score kept (default 0.2; the curves "
+      "sweep above it)");
   sub->add_option("--out", flags->out, "output folder")->required();
   sub->add_flag("--resume", flags->resume,
                 "keep the images already in DIR's outputs and run only the others");

@@ -185,9 +185,11 @@ CASCADE_REGISTER_COMMAND(train, 10) {
   sub->add_option("--objects", flags->objects, "comma-separated object ids (default: all)");
   sub->add_option("--out", flags->out,
                   "template DB file to write (needed unless only --edgelets is trained)");
-  sub->add_option("--edgelets", flags->edgelets,
-                  "also (or only) write the edgelet codebook for `detect --candidates edgelets` "
-                  "(RGB-only): views over the sphere, --step-deg apart (default 15)");
+  sub->add_option(
+      "--edgelets", flags->edgelets,
+      "also (or only) write the edgelet codebook for `detect --candidates edgelets` "
+      "(RGB-only): view directions over the sphere, --step-deg apart (default 15), each at "
+      "two sizes");
   sub->add_option("--camera", flags->camera,
                   "camera.json of the test camera (default: camera.json next to the models "
                   "folder, else Kinect v1)");
