@@ -2,8 +2,19 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
+#include <string>
+#include <vector>
 
 namespace cascade::bench {
+
+// The first of `candidates` that exists (the shared data seen from the repository or the build
+// folder), else an empty string.
+inline std::string FirstExisting(const std::vector<std::string>& candidates) {
+  for (const std::string& c : candidates)
+    if (std::filesystem::exists(c)) return c;
+  return "";
+}
 
 // Shows each option's default value in --help; call before adding the options.
 inline void ShowDefaults(CLI::App* app) { app->option_defaults()->always_capture_default(); }

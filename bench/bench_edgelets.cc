@@ -30,12 +30,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string FirstExisting(const std::vector<std::string>& candidates) {
-  for (const std::string& c : candidates)
-    if (fs::exists(c)) return c;
-  return "";
-}
-
 struct Frame2d {
   int key = 0;
   cv::Mat bgr;
@@ -299,7 +293,8 @@ int main(int argc, char** argv) {
   app.add_flag("--diagnose", diagnose,
                "real: where the true detections rank and how they score against false ones");
   if (int rc = bench::ParseFlags(&app, argc, argv); rc >= 0) return rc;
-  if (lmo_dir.empty()) lmo_dir = FirstExisting({"../shared/data/lmo", "../../shared/data/lmo"});
+  if (lmo_dir.empty())
+    lmo_dir = bench::FirstExisting({"../shared/data/lmo", "../../shared/data/lmo"});
   try {
     std::printf("threads %d, OMP_WAIT_POLICY=%s\n", omp_get_max_threads(),
                 std::getenv("OMP_WAIT_POLICY") ? std::getenv("OMP_WAIT_POLICY") : "(unset)");

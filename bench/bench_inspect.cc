@@ -67,12 +67,6 @@ double RocArea(const std::vector<double>& pos, const std::vector<double>& neg) {
   return wins / (pos.size() * neg.size());
 }
 
-std::string FirstExisting(const std::vector<std::string>& candidates) {
-  for (const std::string& c : candidates)
-    if (fs::exists(c)) return c;
-  return "";
-}
-
 struct SynthRow {
   std::string name;
   std::vector<double> err[3];  // |measured - true| per angle, deg
@@ -174,7 +168,8 @@ int main(int argc, char** argv) {
                "real: also print each case's best distance against the ground truth's (the ground "
                "truth's rotation, position and scale searched)");
   if (int rc = bench::ParseFlags(&app, argc, argv); rc >= 0) return rc;
-  if (lmo_dir.empty()) lmo_dir = FirstExisting({"../shared/data/lmo", "../../shared/data/lmo"});
+  if (lmo_dir.empty())
+    lmo_dir = bench::FirstExisting({"../shared/data/lmo", "../../shared/data/lmo"});
   try {
     InspectOptions options;
     if (weight_power >= 0) options.match.weight_power = weight_power;

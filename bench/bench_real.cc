@@ -57,13 +57,6 @@ namespace {
 constexpr int kCatId = 6;
 const std::vector<int> kLmoIds = {1, 5, 6, 8, 9, 10, 11, 12};
 
-// The first of `candidates` that exists, else empty.
-fs::path FirstExisting(const std::vector<const char*>& candidates) {
-  for (const char* c : candidates)
-    if (fs::exists(c)) return c;
-  return {};
-}
-
 // Frame folders under `root` (folders holding camera.json and rgb.png), sorted by name.
 std::vector<fs::path> FindFrameFolders(const fs::path& root) {
   std::vector<fs::path> dirs;
@@ -195,9 +188,10 @@ int main(int argc, char** argv) {
   omp_set_num_threads(threads);
   try {
     if (data_dir.empty())
-      data_dir = FirstExisting({"../shared/data/real", "../../shared/data/real"});
+      data_dir = bench::FirstExisting({"../shared/data/real", "../../shared/data/real"});
     if (models_dir.empty())
-      models_dir = FirstExisting({"../shared/data/lmo/models", "../../shared/data/lmo/models"});
+      models_dir =
+          bench::FirstExisting({"../shared/data/lmo/models", "../../shared/data/lmo/models"});
     CASCADE_INPUT_CHECK(!data_dir.empty() && fs::is_directory(data_dir),
                         "no real-data folder: give --data DIR");
     CASCADE_INPUT_CHECK(!models_dir.empty() && fs::is_directory(models_dir),

@@ -152,6 +152,8 @@ EdgeletCodebook TrainEdgeletCodebook(const std::vector<ObjectModel>& models, con
         inside &= ~near_edge;
         std::vector<cv::Point> pixels;
         cv::findNonZero(inside, pixels);
+        cv::Mat hsv;
+        cv::cvtColor(r.color, hsv, cv::COLOR_BGR2HSV);
         if (!pixels.empty()) {
           const double step = std::max(
               1.0, std::sqrt(static_cast<double>(pixels.size()) / options.interior_points));
@@ -167,10 +169,7 @@ EdgeletCodebook TrainEdgeletCodebook(const std::vector<ObjectModel>& models, con
             q.x = static_cast<int16_t>(p.x - anchor.x);
             q.y = static_cast<int16_t>(p.y - anchor.y);
             view.interior.push_back(q);
-            const cv::Vec3b bgr = r.color.at<cv::Vec3b>(p);
-            cv::Mat one(1, 1, CV_8UC3, cv::Scalar(bgr[0], bgr[1], bgr[2])), hsv;
-            cv::cvtColor(one, hsv, cv::COLOR_BGR2HSV);
-            const cv::Vec3b c = hsv.at<cv::Vec3b>(0, 0);
+            const cv::Vec3b c = hsv.at<cv::Vec3b>(p);
             view.interior_color.push_back({c[0], c[1], c[2]});
           }
         }
