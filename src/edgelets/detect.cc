@@ -60,6 +60,8 @@ using Complex = std::complex<double>;
 
 // The local search's tolerance, as a multiple of the verification's.
 constexpr double kSearchWidening = 3.0;
+// Fixed-point units of the vote sums (per px, per unit of ln(scale), cos and sin).
+constexpr double kFixed = 65536.0;
 // A colour with saturation and value at least these (8-bit HSV) has a hue to compare.
 constexpr int kSaturated = 64;
 constexpr int kBright = 40;
@@ -78,7 +80,16 @@ struct ClusterHash {
 struct Cluster {
   int object = 0;
   int votes = 0;
-  double sx = 0, sy = 0, slog = 0, scos = 0, ssin = 0;
+  // Sums of the votes' anchor, ln(scale), cos and sin of the rotation in fixed point (kFixed
+  // units), so that they do not depend on the order the threads add them in.
+  int64_t sx = 0, sy = 0, slog = 0, scos = 0, ssin = 0;
+
+  double X() const { return static_cast<double>(sx) / kFixed / votes; }
+  double Y() const { return static_cast<double>(sy) / kFixed / votes; }
+  double Scale() const { return std::exp(static_cast<double>(slog) / kFixed / votes); }
+  double Rotation() const {
+    return std::atan2(static_cast<double>(ssin), static_cast<double>(scos));
+  }
   std::vector<std::pair<int, int>> views;  // (view, votes)
   int chosen = -1;  // the view verified (screening's best), -1 before screening
 
@@ -254,11 +265,11 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
         cl.object = entry.object;
         cl.AddView(entry.view, 1);
         ++cl.votes;
-        cl.sx += a.real();
-        cl.sy += a.imag();
-        cl.slog += std::log(s);
-        cl.scos += std::cos(angle);
-        cl.ssin += std::sin(angle);
+        cl.sx += std::llround(a.real() * kFixed);
+        cl.sy += std::llround(a.imag() * kFixed);
+        cl.slog += std::llround(std::log(s) * kFixed);
+        cl.scos += std::llround(std::cos(angle) * kFixed);
+        cl.ssin += std::llround(std::sin(angle) * kFixed);
       }
     }
   }
@@ -306,8 +317,7 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
     });
     if (views.size() > 8) views.resize(8);
     double best = -1;
-    const double ax = cl.sx / cl.votes, ay = cl.sy / cl.votes;
-    const double rot = std::atan2(cl.ssin, cl.scos), sc = std::exp(cl.slog / cl.votes);
+    const double ax = cl.X(), ay = cl.Y(), rot = cl.Rotation(), sc = cl.Scale();
     for (const auto& [v, n] : views) {
       const EdgeletView& view = codebook.objects[cl.object].views[v];
       double score = PointScore(view, image, ax, ay, rot, sc, wide);
@@ -342,10 +352,9 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
     d.obj_id = codebook.objects[cl.object].obj_id;
     d.view = cl.chosen;
     d.votes = cl.votes;
-    d.anchor =
-        cv::Point2f(static_cast<float>(cl.sx / cl.votes), static_cast<float>(cl.sy / cl.votes));
-    d.scale = std::exp(cl.slog / cl.votes);
-    d.rotation = std::atan2(cl.ssin, cl.scos);
+    d.anchor = cv::Point2f(static_cast<float>(cl.X()), static_cast<float>(cl.Y()));
+    d.scale = cl.Scale();
+    d.rotation = cl.Rotation();
     // The score of a similarity, then a local search from the cluster's mean (the views are
     // view_step apart and the votes quantised): coordinate steps in position, rotation and scale,
     // halved when none improves.

@@ -5,6 +5,7 @@
 #include "edgelets/edgelets.h"
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -235,6 +236,19 @@ TEST(Detect, FindsAPartTurnedBetweenTrainingViews) {
   cv::imwrite((OutDir("detect") / "overlay.png").string(), overlay);
   ASSERT_FALSE(found.empty()) << summary.edgelets << " edgelets, " << summary.matches
                               << " matches, " << summary.clusters << " clusters";
+  // The same output for any thread count (the votes are summed in fixed point).
+  {
+    const int threads = omp_get_max_threads();
+    omp_set_num_threads(1);
+    const std::vector<EdgeletDetection> one = DetectEdgelets(book, bgr, camera, options);
+    omp_set_num_threads(threads);
+    ASSERT_EQ(one.size(), found.size());
+    for (size_t k = 0; k < one.size(); ++k) {
+      EXPECT_EQ(one[k].obj_id, found[k].obj_id);
+      EXPECT_EQ(one[k].score, found[k].score);
+      EXPECT_EQ(one[k].bbox, found[k].bbox);
+    }
+  }
   // The part is among the three best, boxed (a view up to 7.5 deg off the part's holds about half
   // of its edge points within the tolerance, so the score stays moderate).
   const EdgeletDetection* hit = nullptr;
