@@ -250,6 +250,38 @@ edgelets:                      # edgelets/edgelets.h: RGB-only edgelet constella
     min_score: 0.3
     max_detections: 100
 
+inspect:                       # chamfer/chamfer.h InspectOptions: cascade inspect (von Bank, Woehler et al.)
+  tolerance_deg: 1.5           # verdict: every relative angle within this of the reference
+  tolerance_mm: 2.0            # and the x and y position within this
+  templates:                   # edge templates rendered from CAD
+    crease_angle_deg: 30       # a crease: neighbouring normals differ by more
+    depth_jump_mm: 10.0        # a self-occlusion edge: neighbouring depths differ by more
+    texture_edges: false       # Canny edges of the vertex colours as well
+    texture_canny_low: 30.0
+    texture_canny_high: 70.0
+    max_points: 200            # edge points per template
+    min_points: 20             # fewer: the view is refused
+  tree:                        # the template hierarchy (Gavrila & Philomin)
+    branching: 8
+    max_top_nodes: 64
+    annealing_moves_per_node: 40
+    initial_temperature: 0.5   # px of the objective
+    cooling: 0.95
+    seed: 1
+  match:
+    truncation_px: 12.0        # distances truncated here (clutter)
+    search_radius_mm: 10.0     # the part within this of the reference spot
+    distance_tolerance: 0.03   # the distance known to 3 % (paper)
+    top_step_px: 4             # position grid of the top level, halved per level
+    num_best: 30               # n_b of the pose interpolation (paper: 30)
+    weight_power: 2.0          # interpolation weights 1 / distance^p
+    max_distance_px: 4.0       # not found beyond
+    prune_factor: 1.0
+    edges:                     # Canny of the image, each colour channel
+      blur_sigma: 1.0
+      canny_low: 40.0
+      canny_high: 90.0
+
 synth:                         # synth/synth.h SynthOptions (cascade synth)
   num_scenes: 1
   frames_per_scene: 10

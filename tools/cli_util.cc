@@ -12,7 +12,7 @@ namespace cascade::tools {
 void LoadOptionsFile(const std::string& path, TrainingOptions* training, HashingOptions* hashing,
                      DetectorOptions* detector, SynthOptions* synth, EvalOptions* eval,
                      PyramidOptions* pyramid, EdgeletTrainOptions* edgelets,
-                     EdgeletDetectOptions* edgelet_detect) {
+                     EdgeletDetectOptions* edgelet_detect, InspectOptions* inspect) {
   CascadeOptions o;
   if (training) o.training = *training;
   if (hashing) o.hashing = *hashing;
@@ -22,7 +22,9 @@ void LoadOptionsFile(const std::string& path, TrainingOptions* training, Hashing
   if (pyramid) o.pyramid = *pyramid;
   if (edgelets) o.edgelets = *edgelets;
   if (edgelet_detect) o.edgelet_detect = *edgelet_detect;
+  if (inspect) o.inspect = *inspect;
   LoadOptions(path, &o);
+  if (inspect) *inspect = o.inspect;
   if (edgelets) *edgelets = o.edgelets;
   if (edgelet_detect) *edgelet_detect = o.edgelet_detect;
   if (training) *training = o.training;

@@ -19,7 +19,8 @@ namespace cascade::tools {
 void LoadOptionsFile(const std::string& path, TrainingOptions* training, HashingOptions* hashing,
                      DetectorOptions* detector, SynthOptions* synth, EvalOptions* eval = nullptr,
                      PyramidOptions* pyramid = nullptr, EdgeletTrainOptions* edgelets = nullptr,
-                     EdgeletDetectOptions* edgelet_detect = nullptr);
+                     EdgeletDetectOptions* edgelet_detect = nullptr,
+                     InspectOptions* inspect = nullptr);
 
 // File name of an object's template pyramid in a pyramid folder: obj_NNNNNN.pyr.
 std::string PyramidFileName(int obj_id);

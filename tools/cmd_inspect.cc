@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "chamfer/chamfer.h"
+#include "cli_util.h"
 #include "commands.h"
 #include "core/errors.h"
 #include "core/progress.h"
@@ -38,6 +39,9 @@ struct InspectFlags {
   std::string out;
   std::string overlay;
   CommonFlags common;
+  // Which of the flags that override the config were given.
+  bool distance_tolerance_given = false, tolerance_deg_given = false, tolerance_mm_given = false,
+       search_mm_given = false, seed_given = false;
 };
 
 std::vector<double> Vec(const Eigen::Vector3d& v, double f = 1.0) {
@@ -46,15 +50,19 @@ std::vector<double> Vec(const Eigen::Vector3d& v, double f = 1.0) {
 
 void RunInspect(const InspectFlags& f) {
   ApplyCommonFlags(f.common);
-  CASCADE_INPUT_CHECK(f.common.config.empty(),
-                      "--config: inspect takes its settings from its flags (see --help)");
   InspectOptions options;
-  options.match.distance_tolerance = f.distance_tolerance;
-  options.match.search_radius_mm = f.search_mm;
-  options.tolerance = f.tolerance_deg * kDeg;
-  options.tolerance_mm = f.tolerance_mm;
-  options.tree.seed = f.common.seed;
-  options.templates.texture_edges = f.texture_edges;
+  if (!f.common.config.empty())
+    LoadOptionsFile(f.common.config, nullptr, nullptr, nullptr, nullptr, nullptr, nullptr, nullptr,
+                    nullptr, &options);
+  // Flags given on the command line override the config.
+  if (f.distance_tolerance_given || f.common.config.empty())
+    options.match.distance_tolerance = f.distance_tolerance;
+  if (f.search_mm_given || f.common.config.empty()) options.match.search_radius_mm = f.search_mm;
+  if (f.tolerance_deg_given || f.common.config.empty()) options.tolerance = f.tolerance_deg * kDeg;
+  if (f.tolerance_mm_given || f.common.config.empty()) options.tolerance_mm = f.tolerance_mm;
+  if (f.seed_given || f.common.config.empty())
+    options.tree.seed = static_cast<unsigned>(f.common.seed);
+  if (f.texture_edges) options.templates.texture_edges = true;
   options.Check();
   const PoseRanges ranges = ParsePoseRanges(f.ranges, "--ranges");
 
@@ -221,7 +229,19 @@ CASCADE_REGISTER_COMMAND(inspect, 25) {
                   "write a PNG with the reference contour (blue) and the measured one (green ok, "
                   "red fault)");
   AddCommonFlags(sub, &flags->common);
-  sub->callback([flags] { RunInspect(*flags); });
+  sub->get_option("--config")
+      ->description(
+          "YAML file: its `inspect` section (templates, tree, match, tolerances) sets the "
+          "options; other sections are ignored here; flags given on the command line override "
+          "it");
+  sub->callback([flags, sub] {
+    flags->distance_tolerance_given = sub->get_option("--distance-tolerance")->count() > 0;
+    flags->tolerance_deg_given = sub->get_option("--tolerance-deg")->count() > 0;
+    flags->tolerance_mm_given = sub->get_option("--tolerance-mm")->count() > 0;
+    flags->search_mm_given = sub->get_option("--search-mm")->count() > 0;
+    flags->seed_given = sub->get_option("--seed")->count() > 0;
+    RunInspect(*flags);
+  });
 }
 
 }  // namespace cascade::tools

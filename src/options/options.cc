@@ -373,6 +373,41 @@ void BindEdgelets(const Config& config, EdgeletTrainOptions* t, EdgeletDetectOpt
   c.Get("max_detections", &candidates->max_detections);
 }
 
+// `inspect` (chamfer/chamfer.h InspectOptions; von Bank, Wöhler et al.).
+void BindInspect(const Config& config, InspectOptions* o) {
+  const ConfigSection s = config.Section("inspect");
+  s.GetDegrees("tolerance_deg", &o->tolerance);
+  s.Get("tolerance_mm", &o->tolerance_mm);
+  const ConfigSection t = s.Section("templates");
+  t.GetDegrees("crease_angle_deg", &o->templates.crease_angle);
+  t.Get("depth_jump_mm", &o->templates.depth_jump);
+  t.Get("texture_edges", &o->templates.texture_edges);
+  t.Get("texture_canny_low", &o->templates.texture_canny_low);
+  t.Get("texture_canny_high", &o->templates.texture_canny_high);
+  t.Get("max_points", &o->templates.max_points);
+  t.Get("min_points", &o->templates.min_points);
+  const ConfigSection r = s.Section("tree");
+  r.Get("branching", &o->tree.branching);
+  r.Get("max_top_nodes", &o->tree.max_top_nodes);
+  r.Get("annealing_moves_per_node", &o->tree.annealing_moves_per_node);
+  r.Get("initial_temperature", &o->tree.initial_temperature);
+  r.Get("cooling", &o->tree.cooling);
+  r.Get("seed", &o->tree.seed);
+  const ConfigSection m = s.Section("match");
+  m.Get("truncation_px", &o->match.truncation);
+  m.Get("search_radius_mm", &o->match.search_radius_mm);
+  m.Get("distance_tolerance", &o->match.distance_tolerance);
+  m.Get("top_step_px", &o->match.top_step_px);
+  m.Get("num_best", &o->match.num_best);
+  m.Get("weight_power", &o->match.weight_power);
+  m.Get("max_distance_px", &o->match.max_distance);
+  m.Get("prune_factor", &o->match.prune_factor);
+  const ConfigSection e = m.Section("edges");
+  e.Get("blur_sigma", &o->match.edges.blur_sigma);
+  e.Get("canny_low", &o->match.edges.canny_low);
+  e.Get("canny_high", &o->match.edges.canny_high);
+}
+
 }  // namespace
 
 void CascadeOptions::Check() const {
@@ -382,6 +417,7 @@ void CascadeOptions::Check() const {
   detector.Check();
   edgelets.Check();
   edgelet_detect.Check();
+  inspect.Check();
   synth.Check();
   eval.Check();
 }
@@ -392,6 +428,7 @@ void ApplyConfig(const Config& config, CascadeOptions* options) {
   BindPyramid(config, &options->pyramid);
   BindDetector(config, &options->detector);
   BindEdgelets(config, &options->edgelets, &options->edgelet_detect, &options->detector.edgelets);
+  BindInspect(config, &options->inspect);
   BindSynth(config, &options->synth);
   BindEval(config, &options->eval);
 }

@@ -1,8 +1,8 @@
 // One place binds a YAML configuration to the options of every stage (in the spirit of COLMAP's
 // option manager). configs/default.yaml lists every key with its default, unit and paper section:
 // its sections are `training`, `hashing`, `pyramid`, `scales`, `prefilter`, `verify`, `nms`,
-// `detect`, `final`, `pso` (with `polish`), `edgelets`, `synth`, `noise` and `eval`; keys are the
-// Options fields, angles with a _deg suffix in degrees.
+// `detect`, `final`, `pso` (with `polish`), `edgelets`, `inspect`, `synth`, `noise` and `eval`;
+// keys are the Options fields, angles with a _deg suffix in degrees.
 #pragma once
 
 #include <filesystem>
@@ -31,8 +31,9 @@ struct CascadeOptions {
   // the same section with edgelets.candidates' min_score and max_detections.
   EdgeletTrainOptions edgelets;
   EdgeletDetectOptions edgelet_detect;
-  SynthOptions synth;  // synth, noise
-  EvalOptions eval;    // eval
+  InspectOptions inspect;  // inspect (chamfer inspection)
+  SynthOptions synth;      // synth, noise
+  EvalOptions eval;        // eval
 
   void Check() const;
 };

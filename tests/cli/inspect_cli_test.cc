@@ -145,6 +145,24 @@ TEST_F(InspectCli, FaultIsReportedAndStrictExitsThree) {
   EXPECT_EQ(RunCascade(Args("ok.png", "--strict --quiet")).code, 0);
 }
 
+TEST_F(InspectCli, ConfigSetsTheOptionsAndGivenFlagsOverrideIt) {
+  const fs::path dir = Out("config");
+  const fs::path strict_config = dir / "strict.yaml", loose = dir / "loose.yaml",
+                 bad = dir / "bad.yaml";
+  std::ofstream(strict_config) << "inspect:\n  match:\n    max_distance_px: 0.01\n";
+  std::ofstream(loose) << "inspect:\n  tolerance_deg: 10\n";
+  std::ofstream(bad) << "inspect:\n  match:\n    num_bets: 3\n";
+  // The config's max distance makes the part not found.
+  EXPECT_EQ(RunCascade(Args("ok.png", "--strict --quiet --config " + strict_config.string())).code,
+            4);
+  // --tolerance-deg 2.5 (in Args) overrides the config's 10 deg: the fault stays a fault.
+  EXPECT_EQ(RunCascade(Args("fault.png", "--strict --quiet --config " + loose.string())).code, 3);
+  // A misspelt key is refused by name.
+  const CommandResult r = RunCascade(Args("ok.png", "--config " + bad.string()));
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("inspect.match.num_bets"), std::string::npos) << r.output;
+}
+
 TEST_F(InspectCli, MissingPartIsNotFoundAndStrictExitsFour) {
   const fs::path dir = Out("missing");
   cv::Mat empty(480, 640, CV_8UC3, cv::Scalar(100, 110, 120));

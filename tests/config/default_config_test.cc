@@ -299,7 +299,7 @@ TEST(DefaultConfig, EveryStageIsBoundInOnePlace) {
   }
 }
 
-TEST(DefaultConfig, EdgeletSectionEqualsTheDefaults) {
+TEST(DefaultConfig, EdgeletAndInspectSectionsEqualTheDefaults) {
   const Config config = Config::Load(CASCADE_DEFAULT_CONFIG);
   CascadeOptions o;
   // Values that differ from the defaults, so a key missing from the file shows.
@@ -312,6 +312,12 @@ TEST(DefaultConfig, EdgeletSectionEqualsTheDefaults) {
   o.edgelet_detect.tolerance = 9;
   o.edgelet_detect.clutter_weight = 0;
   o.detector.edgelets.min_score = 0.9;
+  o.inspect.tolerance = 1;
+  o.inspect.match.truncation = 1;
+  o.inspect.match.num_best = 1;
+  o.inspect.tree.branching = 2;
+  o.inspect.templates.max_points = 11;
+  o.inspect.templates.crease_angle = 1;
   ApplyConfig(config, &o);
   const EdgeletTrainOptions t;
   EXPECT_NEAR(o.edgelets.views.view_step, t.views.view_step, 1e-12);
@@ -330,6 +336,14 @@ TEST(DefaultConfig, EdgeletSectionEqualsTheDefaults) {
   EXPECT_EQ(o.detector.edgelets.min_score, EdgeletCandidateDefaults().min_score);
   EXPECT_EQ(o.detector.edgelets.tolerance, d.tolerance);
   EXPECT_NO_THROW(o.Check());
+  // The inspect section.
+  const InspectOptions i;
+  EXPECT_NEAR(o.inspect.tolerance, i.tolerance, 1e-12);
+  EXPECT_EQ(o.inspect.match.truncation, i.match.truncation);
+  EXPECT_EQ(o.inspect.match.num_best, i.match.num_best);
+  EXPECT_EQ(o.inspect.tree.branching, i.tree.branching);
+  EXPECT_EQ(o.inspect.templates.max_points, i.templates.max_points);
+  EXPECT_NEAR(o.inspect.templates.crease_angle, i.templates.crease_angle, 1e-12);
   // A bad value fails the check.
   ApplyConfig(Config::FromString("edgelets: {tracing: {path_deg: [10]}}", "bad.yaml"), &o);
   EXPECT_THROW(o.Check(), InputError);
