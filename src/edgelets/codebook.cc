@@ -175,8 +175,6 @@ EdgeletCodebook TrainEdgeletCodebook(const std::vector<ObjectModel>& models, con
         }
       }
       view.edgelets = static_cast<int>(edgelets[v].size());
-      const cv::Rect box = cv::boundingRect(r.mask);
-      view.box = cv::Rect(box.x - anchor.x, box.y - anchor.y, box.width, box.height);
     }
     // Tracing runs in parallel inside; views one after another keep the order deterministic.
     for (int v = 0; v < nv; ++v) {
@@ -318,10 +316,6 @@ void WriteEdgeletCodebook(const std::filesystem::path& path, const EdgeletCodebo
       w.Vector(v.points);
       w.Vector(v.interior);
       w.Vector(v.interior_color);
-      w.Pod<int32_t>(v.box.x);
-      w.Pod<int32_t>(v.box.y);
-      w.Pod<int32_t>(v.box.width);
-      w.Pod<int32_t>(v.box.height);
       w.Pod<int32_t>(v.edgelets);
     }
   }
@@ -372,14 +366,8 @@ EdgeletCodebook ReadEdgeletCodebook(const std::filesystem::path& path) {
       v.interior_color = r.Vector<HsvColor>(2000);
       if (v.interior_color.size() != v.interior.size())
         r.Fail("a view's interior colours do not match its interior points");
-      v.box.x = r.Pod<int32_t>();
-      v.box.y = r.Pod<int32_t>();
-      v.box.width = r.Pod<int32_t>();
-      v.box.height = r.Pod<int32_t>();
       v.edgelets = r.Pod<int32_t>();
-      if (std::abs(v.box.x) > 100000 || std::abs(v.box.y) > 100000 || v.box.width < 0 ||
-          v.box.height < 0 || v.box.width > 100000 || v.box.height > 100000)
-        r.Fail("a view's box is out of range");
+      if (v.edgelets < 0) r.Fail("a view's edgelet count is negative");
     }
     book.objects.push_back(std::move(o));
   }

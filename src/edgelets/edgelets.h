@@ -203,7 +203,6 @@ struct EdgeletView {
   // texture-less object shows no edge, and clutter does.
   std::vector<EdgePoint> interior;
   std::vector<HsvColor> interior_color;  // the model's colour (albedo) at each interior point
-  cv::Rect box;                          // the silhouette's box, relative to the anchor
   int edgelets = 0;
 };
 
