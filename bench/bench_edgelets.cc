@@ -143,15 +143,7 @@ MethodResult RunEdgelets(const EdgeletCodebook& book, const std::vector<Frame2d>
         const EdgeletDetection& d = found[i];
         const cv::Scalar colour = i == 0 ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 160, 255);
         cv::rectangle(out, d.bbox, colour, 2);
-        if (i < 5) {
-          const EdgeletObject* o = book.FindObject(d.obj_id);
-          const double c = d.scale * std::cos(d.rotation), sn = d.scale * std::sin(d.rotation);
-          for (const EdgePoint& p : o->views[d.view].points)
-            cv::circle(out,
-                       cv::Point(static_cast<int>(d.anchor.x + c * p.x - sn * p.y),
-                                 static_cast<int>(d.anchor.y + sn * p.x + c * p.y)),
-                       1, colour, cv::FILLED);
-        }
+        if (i < 5) DrawEdgeletContour(out, book, d, colour);
         char label[64];
         std::snprintf(label, sizeof(label), "%d %.2f", d.obj_id, d.score);
         cv::putText(out, label, d.bbox.tl() + cv::Point(2, 14), cv::FONT_HERSHEY_SIMPLEX, 0.45,

@@ -93,19 +93,6 @@ cv::Scalar OverlayColor(int i) {
   return kColors[i % 8];
 }
 
-// The view's edge points under a detection's similarity (its contour and creases).
-void DrawEdgeletContour(cv::Mat& image, const EdgeletCodebook& book, const EdgeletDetection& d,
-                        const cv::Scalar& color) {
-  const EdgeletObject* object = book.FindObject(d.obj_id);
-  if (!object) return;
-  const double c = d.scale * std::cos(d.rotation), s = d.scale * std::sin(d.rotation);
-  for (const EdgePoint& p : object->views[d.view].points) {
-    const cv::Point q(static_cast<int>(std::lround(d.anchor.x + c * p.x - s * p.y)),
-                      static_cast<int>(std::lround(d.anchor.y + s * p.x + c * p.y)));
-    cv::circle(image, q, 1, color, cv::FILLED);
-  }
-}
-
 // RGB only (no depth, or no template DB): the edgelet detections are the output, 2D boxes with a
 // coarse pose.
 void RunEdgeletsRgb(const DetectFlags& f, const DetectorOptions& options, const RgbdFrame& frame) {

@@ -54,6 +54,18 @@ Rigid3d EdgeletPose(const EdgeletCodebook& codebook, int object, int view,
   return Rigid3d(turn_ray * inplane * o.views.at(view).rotation, ray * range);
 }
 
+void DrawEdgeletContour(cv::Mat& bgr, const EdgeletCodebook& codebook, const EdgeletDetection& d,
+                        const cv::Scalar& color) {
+  const EdgeletObject* object = codebook.FindObject(d.obj_id);
+  if (!object || d.view < 0 || d.view >= static_cast<int>(object->views.size())) return;
+  const double c = d.scale * std::cos(d.rotation), s = d.scale * std::sin(d.rotation);
+  for (const EdgePoint& p : object->views[d.view].points) {
+    const cv::Point q(static_cast<int>(std::lround(d.anchor.x + c * p.x - s * p.y)),
+                      static_cast<int>(std::lround(d.anchor.y + s * p.x + c * p.y)));
+    cv::circle(bgr, q, 1, color, cv::FILLED);
+  }
+}
+
 namespace {
 
 using Complex = std::complex<double>;

@@ -345,6 +345,11 @@ std::vector<EdgeletDetection> DetectEdgelets(const EdgeletCodebook& codebook, co
 
 // The coarse pose of a similarity hypothesis: view rotation turned in-plane by `rotation`, turned
 // with the viewing ray through `anchor`, at distance / scale.
+// Draws the matched view's edge points under a detection's similarity (its contour and creases)
+// into `bgr` (overlays).
+void DrawEdgeletContour(cv::Mat& bgr, const EdgeletCodebook& codebook, const EdgeletDetection& d,
+                        const cv::Scalar& color);
+
 // `object` indexes codebook.objects; the distance follows the focal lengths of both cameras.
 Rigid3d EdgeletPose(const EdgeletCodebook& codebook, int object, int view,
                     const cv::Point2f& anchor, double scale, double rotation, const Camera& camera);
