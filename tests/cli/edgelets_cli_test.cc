@@ -63,7 +63,12 @@ TEST(EdgeletsCli, TrainsOnlyTheCodebookAndDetectsWithoutDepth) {
   const auto& first = j["detections"][0];
   EXPECT_TRUE(first["obj_id"] == 1 || first["obj_id"] == 5);
   EXPECT_EQ(first["bbox"].size(), 4u);
-  EXPECT_TRUE(first.contains("score_parts"));
+  // The score is its parts combined by the default rule (edgelets.detect: clutter and colour
+  // weights 0.5).
+  const auto& parts = first["score_parts"];
+  const double coverage = parts["coverage"], clutter = parts["clutter"], colour = parts["colour"];
+  EXPECT_NEAR(first["score"].get<double>(),
+              coverage * (1 - 0.5 * clutter) * (1 - 0.5 * (1 - colour)), 1e-6);
   EXPECT_GT(fs::file_size(out / "ov.png"), 1000u);
 }
 
