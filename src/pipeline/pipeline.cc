@@ -667,26 +667,21 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
   // Deterministic: candidates are in window order, ties broken by template id.
   const bool alternatives = options_.hypotheses.per_place > 1 &&
                             options_.refine != RefineMode::kNone && options_.final_verify.enabled;
-  std::vector<Candidate> all;
-  if (alternatives) all = candidates;
-  std::vector<Candidate> kept = NonMaximaSuppression(std::move(candidates), options_.nms);
-  kept.erase(std::remove_if(kept.begin(), kept.end(),
-                            [&](const Candidate& c) { return c.score < options_.min_score; }),
-             kept.end());
-  if (options_.max_detections > 0 && static_cast<int>(kept.size()) > options_.max_detections)
-    kept.resize(options_.max_detections);
-  stats->after_nms = static_cast<long long>(kept.size());
+  std::vector<NmsPlace> places =
+      SuppressToPlaces(std::move(candidates), options_.min_score, options_.nms, alternatives);
+  if (options_.max_detections > 0 && static_cast<int>(places.size()) > options_.max_detections)
+    places.resize(options_.max_detections);
+  stats->after_nms = static_cast<long long>(places.size());
   auto pose_of = [&](const Candidate& c) {
     const Template& t = c.verify_template ? *c.verify_template : db_->templates[c.template_id];
     return InitialPose(t, db_->FindObject(c.obj_id)->center, c.placement, c.measured_distance,
                        frame.camera);
   };
-  // Alternatives: the candidates at a winner's place, best NMS score first.
-  std::stable_sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) {
-    return a.nms_score > b.nms_score;
-  });
   std::vector<Detection> detections;
-  for (const Candidate& c : kept) {
+  for (const NmsPlace& place : places) {
+    // With alternatives, a place's first hypothesis is its best verified candidate: the NMS
+    // winner has the best m a s, which favours large views over the right rotation.
+    const Candidate& c = place.members.empty() ? place.winner : place.members.front();
     Detection d;
     d.obj_id = c.obj_id;
     d.score = d.verify_score = c.score;
@@ -698,11 +693,8 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
     d.initial_cam_from_model = pose_of(c);
     d.cam_from_model = d.initial_cam_from_model;
     std::vector<Eigen::Matrix3d> taken{d.initial_cam_from_model.rotation};
-    for (const Candidate& a : all) {
+    for (const Candidate& a : place.members) {
       if (static_cast<int>(taken.size()) >= options_.hypotheses.per_place) break;
-      if (a.obj_id != c.obj_id || a.score < options_.min_score ||
-          BoxIoU(a.bbox, c.bbox) < options_.nms.iou_threshold)
-        continue;
       const Rigid3d pose = pose_of(a);
       bool distinct = true;
       for (const Eigen::Matrix3d& r : taken)

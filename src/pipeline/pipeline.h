@@ -42,12 +42,13 @@ std::string ToString(RefineMode mode);
 RefineMode ParseRefineMode(const std::string& text);
 
 // Several hypotheses per place (with refinement and the final verification): where a wrong
-// rotation wins the NMS, PSO from that one template cannot fix it. Besides the NMS winner, up to
-// per_place - 1 of the candidates it suppressed (same object, its box) are refined, each turned
-// at least min_rotation from the winner and from each other (different views, not neighbours),
-// best first; the one of the best final score is kept. Refinement stops at the first hypothesis
-// whose final score reaches stop_score. A hypothesis whose final score at its initial pose (the
-// template's, before refinement) is below min_initial_score is not refined (refinement budget).
+// rotation wins the NMS, PSO from that one template cannot fix it. A place is the NMS winner and
+// the candidates of its object it suppressed (verify.h NmsPlace); up to per_place of them are
+// refined, best verification score first, each turned at least min_rotation from those before
+// (different views, not neighbours); the one of the best final score is kept. Refinement stops at
+// the first hypothesis whose final score reaches stop_score. A hypothesis whose final score at its
+// initial pose (the template's, before refinement) is below min_initial_score is not refined
+// (refinement budget).
 struct HypothesisOptions {
   int per_place = 3;                      // 1 = the NMS winner only (the paper)
   double min_rotation = 30 * M_PI / 180;  // rad
@@ -119,7 +120,8 @@ struct Detection {
   std::optional<RefineResult> refine;
   std::optional<FinalScores> final;  // the parts of the final score
   // The other hypotheses at its place, best first (HypothesisOptions); after refinement, which
-  // of them (0 = the NMS winner, k = alternatives[k - 1]) gave the detection, and how many ran.
+  // of them (0 = the first, the place's best verified candidate; k = alternatives[k - 1]) gave
+  // the detection, and how many ran.
   std::vector<Hypothesis> alternatives;
   int hypothesis = 0;
   int hypotheses_refined = 0;
@@ -248,7 +250,7 @@ class Detector {
   // score kept, `hsv` as for FinalVerification), else the NMS winner only.
   void Refine(const cv::Mat& hsv, const RefineScene& scene, std::vector<Detection>* detections,
               StageStats* stats) const;
-  // The hypotheses of one place (the NMS winner and its alternatives), screened, refined and
+  // The hypotheses of one place (the first and its alternatives), screened, refined and
   // compared; *screened counts those screened out.
   void RefinePlace(const FinalScene& final_scene, const RefineScene& scene, bool polish,
                    double screen, Detection* detection, int* screened) const;

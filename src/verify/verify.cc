@@ -396,6 +396,16 @@ Candidate MakeCandidate(const Template& t, int obj_id, uint32_t template_id,
   return c;
 }
 
+bool Suppresses(const Candidate& kept, const Candidate& other, const NmsOptions& options) {
+  const bool same_object = kept.obj_id == other.obj_id;
+  if (!options.across_objects && !same_object) return false;
+  const cv::Rect& a = kept.bbox;
+  const cv::Rect& b = other.bbox;
+  return BoxIoU(a, b) >= options.iou_threshold ||
+         (options.containment > 0 && same_object &&
+          (a & b).area() >= options.containment * std::min(a.area(), b.area()));
+}
+
 std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
                                             const NmsOptions& options) {
   std::stable_sort(candidates.begin(), candidates.end(),
@@ -410,16 +420,36 @@ std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
     kept.push_back(candidates[i]);
     for (size_t j = i + 1; j < candidates.size(); ++j) {
       if (removed[j]) continue;
-      if (!options.across_objects && candidates[j].obj_id != candidates[i].obj_id) continue;
-      const cv::Rect& a = candidates[i].bbox;
-      const cv::Rect& b = candidates[j].bbox;
-      if (BoxIoU(a, b) >= options.iou_threshold ||
-          (options.containment > 0 && candidates[j].obj_id == candidates[i].obj_id &&
-           (a & b).area() >= options.containment * std::min(a.area(), b.area())))
-        removed[j] = true;
+      if (Suppresses(candidates[i], candidates[j], options)) removed[j] = true;
     }
   }
   return kept;
+}
+
+std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double min_score,
+                                       const NmsOptions& options, bool with_members) {
+  candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
+                                  [&](const Candidate& c) { return c.score < min_score; }),
+                   candidates.end());
+  std::vector<Candidate> all;
+  if (with_members) {
+    all = candidates;
+    std::stable_sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) {
+      if (a.score != b.score) return a.score > b.score;
+      return a.nms_score > b.nms_score;
+    });
+  }
+  std::vector<NmsPlace> places;
+  for (Candidate& winner : NonMaximaSuppression(std::move(candidates), options)) {
+    NmsPlace place;
+    if (with_members)
+      for (const Candidate& c : all)
+        // The winner is among them (a box has IoU 1 with itself).
+        if (c.obj_id == winner.obj_id && Suppresses(winner, c, options)) place.members.push_back(c);
+    place.winner = std::move(winner);
+    places.push_back(std::move(place));
+  }
+  return places;
 }
 
 Rigid3d InitialPose(const Template& t, const Eigen::Vector3d& model_center,

@@ -145,6 +145,10 @@ struct NmsOptions {
   void Check() const;
 };
 
+// Whether NMS removes `other` for `kept`: boxes overlapping by IoU >= iou_threshold (objects
+// alike unless !across_objects), or, of one object, by containment.
+bool Suppresses(const Candidate& kept, const Candidate& other, const NmsOptions& options);
+
 // Greedy NMS by nms_score, highest first. Returns the kept candidates in that order.
 std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
                                             const NmsOptions& options);
@@ -152,6 +156,19 @@ std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
 // Initial 6D pose of a verified candidate (Sec. III-D): the template's rotation turned by the
 // rotation that takes the optical axis onto the viewing ray of the object centre, and the centre
 // placed on that ray at the measured distance (a depth: camera z).
+// A place of the NMS: its winner and, with members, the candidates of the winner's object that
+// it suppressed and the winner itself, best verification score (m / 4) first (ties: best NMS
+// score first, then the order they came in).
+struct NmsPlace {
+  Candidate winner;
+  std::vector<Candidate> members;
+};
+
+// Candidates below min_score (m / 4) are dropped first, so that none below it suppresses one
+// above; then NonMaximaSuppression. `with_members`: each place's members are filled in.
+std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double min_score,
+                                       const NmsOptions& options, bool with_members);
+
 Rigid3d InitialPose(const Template& t, const Eigen::Vector3d& model_center,
                     const WindowPlacement& placement, double measured_distance,
                     const Camera& camera);

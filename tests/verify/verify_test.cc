@@ -103,6 +103,41 @@ TEST(Verify, NmsKeepsBestAndSuppressesOverlaps) {
   EXPECT_THROW(o.Check(), InputError);
 }
 
+// The score threshold runs before the NMS: a large view below it (best m a s) must not remove
+// the smaller one above it. A place's members are the candidates of its object it suppressed,
+// itself included, best m / 4 first.
+TEST(Verify, PlacesThresholdFirstAndListTheirMembersByScore) {
+  auto candidate = [](int obj, uint32_t id, cv::Rect box, double score, double nms_score) {
+    Candidate c;
+    c.obj_id = obj;
+    c.template_id = id;
+    c.bbox = box;
+    c.score = score;
+    c.nms_score = nms_score;
+    return c;
+  };
+  const std::vector<Candidate> input = {
+      candidate(1, 0, {0, 0, 120, 120}, 0.75, 9.0),  // large, below the threshold
+      candidate(1, 1, {10, 10, 100, 100}, 0.85, 5.0),
+      candidate(1, 2, {30, 30, 50, 50}, 0.95, 2.0),    // inside the winner: a member
+      candidate(2, 3, {12, 12, 100, 100}, 0.99, 1.0),  // another object: removed, no member
+      candidate(1, 4, {400, 0, 100, 100}, 0.9, 4.0),   // a place of its own
+  };
+  NmsOptions o;
+  const std::vector<NmsPlace> places = SuppressToPlaces(input, 0.8, o, true);
+  ASSERT_EQ(places.size(), 2u);
+  EXPECT_EQ(places[0].winner.template_id, 1u);
+  std::vector<uint32_t> members;
+  for (const Candidate& c : places[0].members) members.push_back(c.template_id);
+  EXPECT_EQ(members, (std::vector<uint32_t>{2, 1}));
+  EXPECT_EQ(places[1].winner.template_id, 4u);
+  ASSERT_EQ(places[1].members.size(), 1u);
+  // Thresholded after the NMS, the large view would have removed both and left one place.
+  std::vector<Candidate> kept = NonMaximaSuppression(input, o);
+  EXPECT_EQ(kept[0].template_id, 0u);
+  EXPECT_TRUE(SuppressToPlaces(input, 0.8, o, false)[0].members.empty());
+}
+
 // Boxes of one object that lie mostly inside each other suppress each other whatever their IoU;
 // those of another object only by IoU.
 TEST(Verify, NmsRemovesTheSameObjectInsideItself) {
