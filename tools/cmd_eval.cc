@@ -1,5 +1,6 @@
 // cascade eval: detection (and refinement) on every target image of a BOP-style split, pose errors,
 // recognition rate vs k_m, BOP'19 recalls, false detections, timing and a report.
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -40,6 +41,7 @@ struct EvalFlags {
   double min_score = -1;
   bool resume = false;
   bool no_vsd = false;
+  bool explain = false;
   int max_images = 0;
   std::string task = "6d";
   std::string edgelets;
@@ -83,6 +85,7 @@ void Run2dEval(const EvalFlags& f) {
                       "edgelets (or leave it out)");
   CASCADE_INPUT_CHECK(!f.edgelets.empty(),
                       "--task 2d needs --edgelets FILE (from `cascade train --edgelets`)");
+  CASCADE_INPUT_CHECK(!f.explain, "--explain explains the misses of --task 6d");
   std::error_code ec;
   CASCADE_INPUT_CHECK(fs::is_directory(f.dataset, ec), f.dataset << ": dataset folder not found");
   const EdgeletCodebook book = ReadEdgeletCodebook(f.edgelets);
@@ -234,6 +237,7 @@ void RunEval(const EvalFlags& f) {
   batch.objects = ParseIdList(f.objects, "--objects");
   batch.out = f.out;
   batch.resume = f.resume;
+  batch.explain = f.explain;
   batch.max_images = f.max_images;
   batch.progress = !f.common.quiet;
   batch.loaded_objects = ParseIdList(f.loaded_objects, "--loaded-objects");
@@ -285,6 +289,15 @@ void RunEval(const EvalFlags& f) {
   std::printf("  detections %d: precision %s, %.2f false positives per image\n", s.detections,
               Pct(s.precision).c_str(), s.false_positives_per_image);
   std::printf("  mean detection time %.0f ms per image\n", s.mean_detect_ms);
+  if (batch.explain) {
+    std::array<int, kNumMissCauses> total{};
+    for (const auto& [obj, counts] : s.misses)
+      for (int c = 0; c < kNumMissCauses; ++c) total[c] += counts[c];
+    std::printf("  missed targets:");
+    for (int c = 0; c < kNumMissCauses; ++c)
+      std::printf("%s %s %d", c ? "," : "", ToString(static_cast<MissCause>(c)).c_str(), total[c]);
+    std::printf(" (misses.csv)\n");
+  }
   for (const auto& e : s.loaded_objects)
     std::printf("  %d objects loaded: recall %s, %.0f ms per frame (%d images)\n", e.count,
                 Pct(e.recall).c_str(), e.mean_ms, e.images);
@@ -337,6 +350,12 @@ CASCADE_REGISTER_COMMAND(eval, 30) {
   sub->add_flag("--resume", flags->resume,
                 "keep the images already in DIR's outputs and run only the others");
   sub->add_flag("--no-vsd", flags->no_vsd, "skip VSD (two renders per estimate)");
+  sub->add_flag("--explain", flags->explain,
+                "say why each missed target was missed, from its image's verified candidates "
+                "at their initial poses: no candidate near it, none with the right rotation, the "
+                "right ones below detect.min_score, a wrong one best, or lost in refinement or "
+                "the final score; writes misses.csv and a table in report.md (--task 6d, not "
+                "with --resume)");
   sub->add_option("--loaded-objects", flags->loaded_objects,
                   "also measure recall and time per frame with this many "
                   "objects' templates "

@@ -153,13 +153,14 @@ class SceneCache {
 struct ImageResult {
   std::vector<PoseEstimate> estimates;
   ImageEvaluation evaluation;
+  std::vector<MissRecord> misses;  // explain only
   ImageRecord record;
   std::string failure;
 };
 
 ImageResult RunImage(const ImageJob& job, const BopDataset& dataset, SceneCache& scenes,
                      const Detector& detector, const EvalModelSet& models,
-                     const EvalOptions& eval_options) {
+                     const EvalOptions& eval_options, const MissOptions* explain) {
   ImageResult r;
   r.record.scene_id = job.scene_id;
   r.record.im_id = job.im_id;
@@ -184,6 +185,22 @@ ImageResult RunImage(const ImageJob& job, const BopDataset& dataset, SceneCache&
     r.evaluation = EvaluateImage(job.targets, gt == scene.gt.end() ? kNoGt : gt->second,
                                  info == scene.gt_info.end() ? kNoInfo : info->second, r.estimates,
                                  frame.depth, frame.camera, models, eval_options);
+    if (explain) {
+      std::vector<CandidatePose> candidates;
+      candidates.reserve(out.verified.size());
+      for (const VerifiedPose& v : out.verified)
+        candidates.push_back({v.obj_id, v.verify_score, v.cam_from_model});
+      const double km = eval_options.km_highlight;
+      for (const TargetRecord& t : r.evaluation.targets) {
+        if (t.pose_error < km * t.diameter || t.gt_index < 0) continue;
+        const EvalModel* model = models.Find(t.obj_id);
+        if (!model || gt == scene.gt.end() || t.gt_index >= static_cast<int>(gt->second.size()))
+          continue;
+        r.misses.push_back(
+            {t.scene_id, t.im_id, t.obj_id, t.gt_index, t.visib_fract,
+             ExplainMiss(*model, gt->second[t.gt_index].cam_from_model, candidates, *explain)});
+      }
+    }
     ImageRecord& rec = r.record;
     rec.detections = r.evaluation.detections;
     rec.true_positives = r.evaluation.true_positives;
@@ -312,6 +329,7 @@ std::set<ImageKey> PrepareOutputs(const BatchOptions& options, BatchSummary* sum
   summary->report_md = options.out / "report.md";
   summary->detections_csv = options.out / "detections.csv";
   summary->precision_recall_png = options.out / "precision_recall.png";
+  summary->misses_csv = options.out / "misses.csv";
 
   // Temporaries of whole-file writes that an earlier run was killed in (never under a final
   // name) are removed.
@@ -319,6 +337,8 @@ std::set<ImageKey> PrepareOutputs(const BatchOptions& options, BatchSummary* sum
     if (e.is_regular_file(ec) && e.path().filename().string().find(".tmp.") != std::string::npos)
       fs::remove(e.path(), ec);
 
+  // misses.csv belongs to one run with explain (which refuses resume).
+  fs::remove(summary->misses_csv, ec);
   std::set<ImageKey> done;
   const fs::path* files[] = {&summary->results_csv, &summary->errors_csv, &summary->timing_csv,
                              &summary->detections_csv};
@@ -355,11 +375,39 @@ struct ImageRunner {
   const BopDataset& dataset;
   SceneCache& scenes;
   const EvalModelSet& models;
+  const MissOptions* explain = nullptr;  // explain misses (BatchOptions::explain)
 
   ImageResult Run(const ImageJob& job, const Detector& detector, const EvalOptions& eval) const {
-    return RunImage(job, dataset, scenes, detector, models, eval);
+    return RunImage(job, dataset, scenes, detector, models, eval, explain);
   }
 };
+
+// The report's table of why targets were missed (explain), empty without it.
+std::string MissesSection(const BatchSummary& summary, const std::map<int, std::string>& names) {
+  if (summary.misses_csv.empty() || !fs::exists(summary.misses_csv)) return "";
+  std::string md =
+      "\n## Why targets were missed\n\nEach target not found at the highlighted k_m, judged "
+      "from its image's verified candidates at their initial poses (before the NMS): within 0.25 "
+      "x diameter of it and turned less than 15 degrees from it (modulo its symmetries) is a "
+      "right one ([misses.csv](misses.csv)).\n\n| object |";
+  for (int c = 0; c < kNumMissCauses; ++c) md += " " + ToString(static_cast<MissCause>(c)) + " |";
+  md += "\n|---|";
+  for (int c = 0; c < kNumMissCauses; ++c) md += "---:|";
+  md += "\n";
+  std::array<int, kNumMissCauses> total{};
+  for (const auto& [obj, counts] : summary.misses) {
+    const auto name = names.find(obj);
+    md += "| " + (name != names.end() ? name->second : "obj " + std::to_string(obj)) + " |";
+    for (int c = 0; c < kNumMissCauses; ++c) {
+      md += " " + std::to_string(counts[c]) + " |";
+      total[c] += counts[c];
+    }
+    md += "\n";
+  }
+  md += "| **all** |";
+  for (int c = 0; c < kNumMissCauses; ++c) md += " **" + std::to_string(total[c]) + "** |";
+  return md + "\n";
+}
 
 // Correct (pose error below km x diameter) and total target instances.
 struct RecallCount {
@@ -407,6 +455,14 @@ void RunImages(const BatchOptions& options, const std::vector<ImageJob>& jobs,
     AppendErrorsCsv(summary->errors_csv, r.evaluation.targets, options.eval.vsd_taus);
     AppendScoredCsv(summary->detections_csv, r.evaluation.scored);
     AppendTimingCsv(summary->timing_csv, {r.record});
+    if (runner.explain) {
+      AppendMissesCsv(summary->misses_csv, r.misses);
+      for (const MissRecord& m : r.misses) {
+        auto [it, fresh] = summary->misses.try_emplace(m.obj_id);
+        if (fresh) it->second.fill(0);
+        ++it->second[static_cast<int>(m.cause)];
+      }
+    }
     ++summary->images_run;
     recall.Add(r.evaluation.targets, km);
     char suffix[96];
@@ -739,8 +795,13 @@ BatchSummary RunBatchEvaluation(const BatchOptions& options, std::shared_ptr<con
   const std::set<ImageKey> done = PrepareOutputs(options, &summary);
 
   // Detector and evaluation models.
+  CASCADE_INPUT_CHECK(!(options.explain && options.resume),
+                      "eval: --explain runs every image; it cannot be combined with --resume");
   DetectorOptions det_options = detector_options;
   det_options.objects = choice.objects;
+  det_options.keep_verified = options.explain;
+  MissOptions miss_options;
+  miss_options.min_score = detector_options.min_score;
   const std::vector<ObjectModel> eval_models = EvaluatedModels(models, choice.objects);
   const EvalModelSet eval_set(eval_models, options.eval);
   const std::map<int, std::string> names = DisplayNames(eval_models);
@@ -748,7 +809,7 @@ BatchSummary RunBatchEvaluation(const BatchOptions& options, std::shared_ptr<con
   if (!options.pyramids.empty()) detector.SetPyramids(options.pyramids);
 
   SceneCache scenes(dataset);
-  const ImageRunner runner{dataset, scenes, eval_set};
+  const ImageRunner runner{dataset, scenes, eval_set, options.explain ? &miss_options : nullptr};
   RunImages(options, plan.jobs, done, runner, detector, &summary);
   const Aggregates aggregates = AggregateOutputs(options.eval, &summary);
   if (!options.loaded_objects.empty())
@@ -765,7 +826,8 @@ BatchSummary RunBatchEvaluation(const BatchOptions& options, std::shared_ptr<con
           final_score ? detector_options.final_verify.min_score : detector_options.min_score));
   const ReportInput report{options,           detector_options, *db,     choice.objects,
                            plan.targets_name, aggregates,       table_md};
-  WriteTextAtomic(summary.report_md, ReportHead(report, summary) + ReportTail(report, summary));
+  WriteTextAtomic(summary.report_md, ReportHead(report, summary) + ReportTail(report, summary) +
+                                         MissesSection(summary, names));
   return summary;
 }
 

@@ -10,7 +10,9 @@
 // uninterrupted one.
 #pragma once
 
+#include <array>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -41,6 +43,9 @@ struct BatchOptions {
   std::vector<int> loaded_objects;
   int loaded_objects_max_images = 20;  // images per count (0 = all)
   EvalOptions eval;
+  // Why each missed target was missed (eval/eval.h ExplainMiss): misses.csv and a table in the
+  // report. Not with resume (the reasons of the resumed images are not kept).
+  bool explain = false;
   std::string templates_name;  // for the report
   // Template pyramids for DetectorOptions::candidates pyramid / exhaustive (one per object).
   std::vector<std::shared_ptr<const TemplatePyramid>> pyramids;
@@ -65,8 +70,10 @@ struct BatchSummary {
     int images = 0;
   };
   std::vector<LoadedObjects> loaded_objects;
+  // explain: the missed targets per object and cause (MissCause order).
+  std::map<int, std::array<int, kNumMissCauses>> misses;
   std::filesystem::path results_csv, errors_csv, recognition_csv, recognition_md, plot_png,
-      timing_csv, report_md, detections_csv, precision_recall_png;
+      timing_csv, report_md, detections_csv, precision_recall_png, misses_csv;
   // False when resuming a folder without detections.csv (then no precision_recall.png).
   bool precision_recall_complete = true;
 };

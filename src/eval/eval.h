@@ -214,6 +214,49 @@ ImageEvaluation EvaluateImage(const std::vector<Target>& targets, const std::vec
                               const cv::Mat& scene_depth, const Camera& camera,
                               const EvalModelSet& models, const EvalOptions& options);
 
+// --------------------------------------------------------------------------------------- Misses
+
+// Why a target was missed (`cascade eval --explain`), judged from the verified candidates of its
+// image at their initial poses (before the NMS, refinement and the final verification):
+// none of its object lies within near_fraction x diameter of it (translation, modulo the
+// symmetries); candidates are near but none is turned less than max_rotation from it; the right
+// ones all score below min_score (detect.min_score); the best-scoring candidate near it is a
+// wrong one; else the right candidate was there and best, and refinement or the final score lost
+// it.
+enum class MissCause { kNoCandidate, kWrongRotation, kBelowThreshold, kNotBest, kRefinement };
+inline constexpr int kNumMissCauses = 5;
+// "no candidate", "wrong rotation", "below threshold", "not best", "refinement or final".
+std::string ToString(MissCause cause);
+
+struct CandidatePose {
+  int obj_id = 0;
+  double score = 0.0;  // m / 4
+  Rigid3d cam_from_model;
+};
+
+struct MissOptions {
+  double near_fraction = 0.25;            // of the diameter
+  double max_rotation = 15 * M_PI / 180;  // rad
+  double min_score = 0.8;                 // detect.min_score
+};
+
+// A missed target and why (misses.csv).
+struct MissRecord {
+  int scene_id = 0;
+  int im_id = 0;
+  int obj_id = 0;
+  int gt_index = -1;
+  double visib_fract = -1.0;
+  MissCause cause = MissCause::kNoCandidate;
+};
+// Appends rows to misses.csv (scene_id, im_id, obj_id, gt_index, visib_fract, cause), with the
+// header when the file is new.
+void AppendMissesCsv(const std::filesystem::path& path, const std::vector<MissRecord>& rows);
+
+// `candidates`: the image's verified candidates (any objects; those of other objects are ignored).
+MissCause ExplainMiss(const EvalModel& model, const Rigid3d& truth,
+                      const std::vector<CandidatePose>& candidates, const MissOptions& options);
+
 // --------------------------------------------------------------------------------------- Scores
 
 struct RecognitionRow {

@@ -268,6 +268,15 @@ std::vector<ImageRecord> ReadTimingCsv(const fs::path& path) {
 
 constexpr const char* kScoredHeader = "scene_id,im_id,obj_id,score,true_positive";
 
+void AppendMissesCsv(const fs::path& path, const std::vector<MissRecord>& rows) {
+  std::string text;
+  for (const MissRecord& r : rows)
+    text += std::to_string(r.scene_id) + "," + std::to_string(r.im_id) + "," +
+            std::to_string(r.obj_id) + "," + std::to_string(r.gt_index) + "," + Num(r.visib_fract) +
+            "," + ToString(r.cause) + "\n";
+  AppendText(path, "scene_id,im_id,obj_id,gt_index,visib_fract,cause", text);
+}
+
 void AppendScoredCsv(const fs::path& path, const std::vector<ScoredDetection>& rows) {
   std::string text;
   char score[32];

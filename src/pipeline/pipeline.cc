@@ -662,6 +662,12 @@ std::vector<Candidate> Detector::VerifyVotes(const SceneFeatures& scene,
   return all;
 }
 
+Rigid3d Detector::InitialPoseOf(const Candidate& c, const RgbdFrame& frame) const {
+  const Template& t = c.verify_template ? *c.verify_template : db_->templates[c.template_id];
+  return InitialPose(t, db_->FindObject(c.obj_id)->center, c.placement, c.measured_distance,
+                     frame.camera);
+}
+
 std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidates,
                                                  const RgbdFrame& frame, StageStats* stats) const {
   // Deterministic: candidates are in window order, ties broken by template id.
@@ -672,11 +678,7 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
   if (options_.max_detections > 0 && static_cast<int>(places.size()) > options_.max_detections)
     places.resize(options_.max_detections);
   stats->after_nms = static_cast<long long>(places.size());
-  auto pose_of = [&](const Candidate& c) {
-    const Template& t = c.verify_template ? *c.verify_template : db_->templates[c.template_id];
-    return InitialPose(t, db_->FindObject(c.obj_id)->center, c.placement, c.measured_distance,
-                       frame.camera);
-  };
+  auto pose_of = [&](const Candidate& c) { return InitialPoseOf(c, frame); };
   std::vector<Detection> detections;
   for (const NmsPlace& place : places) {
     // With alternatives, a place's first hypothesis is its best verified candidate: the NMS
@@ -862,6 +864,11 @@ DetectionOutput Detector::Detect(const RgbdFrame& frame) const {
     verified = PyramidCandidates(frame, scene.features, &stats);
   }
   timer.Restart();
+  if (options_.keep_verified) {
+    out.verified.reserve(verified.size());
+    for (const Candidate& c : verified)
+      out.verified.push_back({c.obj_id, c.score, InitialPoseOf(c, frame)});
+  }
   out.detections = SuppressAndPose(std::move(verified), frame, &stats);
   stats.nms_ms = timer.ElapsedMs();
   if (!out.detections.empty() && options_.refine != RefineMode::kNone) {

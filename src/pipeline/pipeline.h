@@ -92,6 +92,9 @@ struct DetectorOptions {
   // pso+ceres), without it the output score is m / 4.
   FinalVerifyOptions final_verify;
   HypothesisOptions hypotheses;
+  // Keep every verified candidate's initial pose in DetectionOutput::verified (for explaining
+  // misses: `cascade eval --explain`).
+  bool keep_verified = false;
 
   void Check() const;
 };
@@ -154,8 +157,16 @@ struct StageStats {
   std::string Summary(double frames = 1) const;
 };
 
+// A verified candidate at its initial pose (DetectorOptions::keep_verified).
+struct VerifiedPose {
+  int obj_id = 0;
+  double verify_score = 0.0;  // m / 4
+  Rigid3d cam_from_model;
+};
+
 struct DetectionOutput {
-  std::vector<Detection> detections;  // best first
+  std::vector<Detection> detections;   // best first
+  std::vector<VerifiedPose> verified;  // keep_verified: every verified candidate, before the NMS
   StageStats stats;
   std::vector<double> scales;         // the scales scanned
   std::vector<std::string> warnings;  // e.g. a frame without valid depth
@@ -244,6 +255,8 @@ class Detector {
   std::vector<Candidate> EdgeletCandidates(const RgbdFrame& frame, const SceneFeatures& scene,
                                            StageStats* stats) const;
   // NMS, the score threshold and the initial pose of each kept candidate.
+  // The initial pose of a candidate.
+  Rigid3d InitialPoseOf(const Candidate& c, const RgbdFrame& frame) const;
   std::vector<Detection> SuppressAndPose(std::vector<Candidate> candidates, const RgbdFrame& frame,
                                          StageStats* stats) const;
   // Refines each detection; with the final verification on, also its alternatives (best final

@@ -131,6 +131,45 @@ TEST(EvalBatch, CommandWritesEveryOutputWithPlausibleRecall) {
     EXPECT_NE(text.str().find(link), std::string::npos) << link;
 }
 
+// --explain: one row of misses.csv per missed target (errors.csv's rows not within 0.1 d), a
+// table in the report; refused with --resume.
+TEST(EvalBatch, ExplainSaysWhyEachMissedTargetWasMissed) {
+  const fs::path dir = TempDir("explain");
+  const TinySet set = MakeTinySet(dir, 2, 2);
+  const fs::path out = dir / "out";
+  const std::string args = "eval --dataset " + set.dataset.string() + " --templates " +
+                           set.db_path.string() + " --refine pso --no-vsd --explain --out " +
+                           out.string();
+  const Result r = RunCascade(args);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("missed targets: no candidate"), std::string::npos) << r.output;
+  int missed = 0;
+  for (const TargetRecord& row : ReadErrorsCsv(out / "errors.csv"))
+    missed += !(row.pose_error < 0.1 * row.diameter);
+  std::ifstream csv(out / "misses.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "scene_id,im_id,obj_id,gt_index,visib_fract,cause");
+  int rows = 0;
+  while (std::getline(csv, line)) {
+    ++rows;
+    bool known = false;
+    for (int c = 0; c < kNumMissCauses; ++c)
+      known |= line.size() > ToString(static_cast<MissCause>(c)).size() &&
+               line.ends_with("," + ToString(static_cast<MissCause>(c)));
+    EXPECT_TRUE(known) << line;
+  }
+  EXPECT_EQ(rows, missed);
+  std::ifstream report(out / "report.md");
+  std::stringstream text;
+  text << report.rdbuf();
+  EXPECT_NE(text.str().find("## Why targets were missed"), std::string::npos);
+
+  const Result resumed = RunCascade(args + " --resume");
+  EXPECT_EQ(resumed.code, 2) << resumed.output;
+  EXPECT_NE(resumed.output.find("--explain"), std::string::npos) << resumed.output;
+}
+
 TEST(EvalBatch, BadInputExitsWithTwoAndNamesIt) {
   const fs::path dir = TempDir("bad");
   Result r = RunCascade("eval --dataset " + (dir / "missing").string() +

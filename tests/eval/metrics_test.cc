@@ -186,6 +186,41 @@ TEST(PoseErrors, VsdIsZeroForIdenticalPosesAndGrowsWithDepthOffset) {
   for (double v : none) EXPECT_EQ(v, 1.0);
 }
 
+// Each cause of a miss, from hand-placed candidates around an asymmetric part's true pose; a
+// symmetric part's candidate turned by its symmetry is a right one.
+TEST(Misses, EachCauseFromHandPlacedCandidates) {
+  const EvalModel& bracket = Eval(kBracket);
+  const Rigid3d truth = SomePose();
+  const double d = bracket.diameter();
+  auto moved = [&](double mm, double turn_deg) {
+    Rigid3d p = truth;
+    p.rotation = truth.rotation *
+                 Eigen::AngleAxisd(turn_deg * M_PI / 180, Eigen::Vector3d::UnitX()).matrix();
+    p.translation += Eigen::Vector3d(mm, 0, 0);
+    return p;
+  };
+  MissOptions o;  // 0.25 d, 15 degrees, score 0.8
+  auto cause = [&](const std::vector<CandidatePose>& c) {
+    return ExplainMiss(bracket, truth, c, o);
+  };
+  EXPECT_EQ(cause({}), MissCause::kNoCandidate);
+  EXPECT_EQ(cause({{kBracket, 0.9, moved(0.5 * d, 0)}, {kHexNut, 0.9, truth}}),
+            MissCause::kNoCandidate);  // too far, and another object's
+  EXPECT_EQ(cause({{kBracket, 0.9, moved(0.1 * d, 40)}}), MissCause::kWrongRotation);
+  EXPECT_EQ(cause({{kBracket, 0.7, moved(0.1 * d, 5)}, {kBracket, 0.9, moved(0, 90)}}),
+            MissCause::kBelowThreshold);
+  EXPECT_EQ(cause({{kBracket, 0.85, moved(0.1 * d, 5)}, {kBracket, 0.9, moved(0, 90)}}),
+            MissCause::kNotBest);
+  EXPECT_EQ(cause({{kBracket, 0.95, moved(0.1 * d, 5)}, {kBracket, 0.9, moved(0, 90)}}),
+            MissCause::kRefinement);
+  EXPECT_EQ(ToString(MissCause::kRefinement), "refinement or final");
+
+  const EvalModel& nut = Eval(kHexNut);
+  Rigid3d turned = truth;  // a sixth of a turn about the nut's axis: the same pose
+  turned.rotation = truth.rotation * Eigen::AngleAxisd(M_PI / 3, Eigen::Vector3d::UnitZ()).matrix();
+  EXPECT_EQ(ExplainMiss(nut, truth, {{kHexNut, 0.9, turned}}, o), MissCause::kRefinement);
+}
+
 TEST(Matching, GreedyByScoreTakesTheLowestErrorLeft) {
   // Estimate 0 (best score) takes gt 1; estimate 1 would prefer gt 1 too and gets gt 0; estimate 2
   // finds nothing left.
