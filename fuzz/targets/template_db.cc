@@ -13,7 +13,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (data[0] & 1) {
     fuzz::WriteBytes(path, rest);
   } else {
-    const BinaryFormat format{"CSCDTDB", kTemplateDbVersion, "template DB", "", ""};
+    const BinaryFormat format{"CSCDTDB",
+                              kTemplateDbVersion,
+                              "template DB",
+                              "",
+                              "",
+                              /*word_checksum=*/true};
     WriteBinaryFile(path, format, std::string(rest));
   }
   fuzz::Expect([&] {

@@ -20,6 +20,28 @@ uint64_t Fnv1a64(const void* data, size_t size, uint64_t hash) {
   return hash;
 }
 
+uint64_t WordChecksum64(const void* data, size_t size) {
+  constexpr uint64_t kMul = 0x9e3779b97f4a7c15ull, kMix = 0xc2b2ae3d27d4eb4full;
+  const auto* p = static_cast<const uint8_t*>(data);
+  uint64_t lane[4] = {0x243f6a8885a308d3ull, 0x13198a2e03707344ull, 0xa4093822299f31d0ull,
+                      0x082efa98ec4e6c89ull};
+  size_t i = 0;
+  for (; i + 32 <= size; i += 32) {
+    for (int k = 0; k < 4; ++k) {
+      uint64_t w;
+      std::memcpy(&w, p + i + 8 * k, 8);
+      const uint64_t x = lane[k] + w * kMix;
+      lane[k] = ((x << 31) | (x >> 33)) * kMul;
+    }
+  }
+  uint64_t h = size;
+  for (int k = 0; k < 4; ++k) {
+    h ^= lane[k];
+    h = ((h << 27) | (h >> 37)) * kMul + kMix;
+  }
+  return Fnv1a64(p + i, size - i, h);
+}
+
 void WriteBinaryFile(const fs::path& path, const BinaryFormat& format, const std::string& payload) {
   const std::string kind = format.kind;
   std::string header(format.magic, 8);
@@ -27,7 +49,8 @@ void WriteBinaryFile(const fs::path& path, const BinaryFormat& format, const std
   append(format.version);
   append(uint32_t{0});
   append(static_cast<uint64_t>(payload.size()));
-  const uint64_t checksum = Fnv1a64(payload.data(), payload.size());
+  const uint64_t checksum = format.word_checksum ? WordChecksum64(payload.data(), payload.size())
+                                                 : Fnv1a64(payload.data(), payload.size());
 
   fs::path tmp = path;
   tmp += ".tmp." + std::to_string(::getpid());
@@ -129,8 +152,9 @@ BinaryPayload ReadBinaryFile(const fs::path& path, const BinaryFormat& format) {
                            << " bytes after the end of the " << kind << ")");
   uint64_t stored;
   std::memcpy(&stored, data + header + payload_size, 8);
-  CASCADE_INPUT_CHECK(Fnv1a64(data + header, payload_size) == stored,
-                      name << ": corrupted " << kind << " (checksum mismatch)");
+  const uint64_t computed = format.word_checksum ? WordChecksum64(data + header, payload_size)
+                                                 : Fnv1a64(data + header, payload_size);
+  CASCADE_INPUT_CHECK(computed == stored, name << ": corrupted " << kind << " (checksum mismatch)");
   file.data_ += header;
   file.size_ = payload_size;
   return file;

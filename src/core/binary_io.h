@@ -23,6 +23,10 @@ namespace cascade {
 
 // 64-bit FNV-1a.
 uint64_t Fnv1a64(const void* data, size_t size, uint64_t hash = 0xcbf29ce484222325ull);
+// A checksum of four independent 64-bit lanes over 8-byte words (multiply, rotate, xor), the
+// tail by FNV-1a: the same corruption cover as a word hash at several GB/s, for payloads that
+// are read in place (BinaryFormat::word_checksum).
+uint64_t WordChecksum64(const void* data, size_t size);
 
 // Bytes of the container header: magic, version, reserved, payload size.
 inline constexpr size_t kBinaryHeaderSize = 8 + 4 + 4 + 8;
@@ -49,6 +53,11 @@ class BinaryWriter {
   }
   void Vector3(const Eigen::Vector3d& v) {
     for (int i = 0; i < 3; ++i) Pod<double>(v[i]);
+  }
+  // Zero bytes until the payload offset is a multiple of `alignment` in the file (the payload
+  // starts after the kBinaryHeaderSize-byte header).
+  void Align(size_t alignment) {
+    while ((kBinaryHeaderSize + buf_.size()) % alignment != 0) buf_.push_back('\0');
   }
   std::string& buffer() { return buf_; }
 
@@ -100,6 +109,22 @@ class BinaryReader {
     Need(n);
     pos_ += n;
   }
+  // Skips the writer's Align padding.
+  void Align(size_t alignment) {
+    while ((kBinaryHeaderSize + pos_) % alignment != 0) Skip(1);
+  }
+  // `n` elements of T stored in place at the current position (which must be aligned for T in
+  // memory), not copied: valid while the payload is.
+  template <typename T>
+  const T* View(uint64_t n) {
+    static_assert(std::is_trivially_destructible_v<T>);
+    if (n > (size_ - pos_) / sizeof(T)) Fail("array length out of range");
+    const char* p = data_ + pos_;
+    if (reinterpret_cast<uintptr_t>(p) % alignof(T) != 0) Fail("array not aligned");
+    pos_ += n * sizeof(T);
+    return reinterpret_cast<const T*>(p);
+  }
+  size_t position() const { return pos_; }
   bool AtEnd() const { return pos_ == size_; }
   [[noreturn]] void Fail(const std::string& what) const {
     throw InputError(file_ + ": corrupted " + kind_ + " (" + what + ")");
@@ -123,6 +148,7 @@ struct BinaryFormat {
   const char* kind = "";        // names the file in errors: "template DB"
   const char* written_by = "";  // the wrong-magic hint: "`cascade train`"
   const char* remedy = "";      // for another version: "retrain it with `cascade train`"
+  bool word_checksum = false;   // WordChecksum64 instead of Fnv1a64
 };
 
 // Writes the container (header, payload, checksum) to a temporary file beside `path` and renames

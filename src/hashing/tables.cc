@@ -428,23 +428,25 @@ HashTables FillHashTables(const std::vector<TableSpec>& specs,
     // Keys of template t: keys[first[t] .. first[t + 1]).
     std::vector<uint16_t> keys;
     std::vector<uint32_t> first(templates.size() + 1, 0);
-    table.offsets.assign(num_bins + 1, 0);
+    std::vector<uint32_t> offsets(num_bins + 1, 0);
     uint16_t own[kMaxKeysPerTable];
     for (size_t t = 0; t < templates.size(); ++t) {
       const int n = EntryKeys(table.spec, depth_bins, templates[t].grid.data(), entry_depth_margin,
                               entry_normal_margin, own);
       for (int i = 0; i < n; ++i) {
         keys.push_back(own[i]);
-        ++table.offsets[own[i] + 1];
+        ++offsets[own[i] + 1];
       }
       first[t + 1] = static_cast<uint32_t>(keys.size());
     }
-    for (uint32_t k = 0; k < num_bins; ++k) table.offsets[k + 1] += table.offsets[k];
-    table.ids.resize(table.offsets[num_bins]);
-    std::vector<uint32_t> fill(table.offsets.begin(), table.offsets.end() - 1);
+    for (uint32_t k = 0; k < num_bins; ++k) offsets[k + 1] += offsets[k];
+    std::vector<uint32_t> ids(offsets[num_bins]);
+    std::vector<uint32_t> fill(offsets.begin(), offsets.end() - 1);
     for (size_t t = 0; t < templates.size(); ++t)
       for (uint32_t i = first[t]; i < first[t + 1]; ++i)
-        table.ids[fill[keys[i]]++] = static_cast<uint32_t>(t);
+        ids[fill[keys[i]]++] = static_cast<uint32_t>(t);
+    table.offsets = std::move(offsets);
+    table.ids = std::move(ids);
   }
   return HashTables(grid_size, depth_bins, std::move(tables),
                     static_cast<uint32_t>(templates.size()));

@@ -25,9 +25,11 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "core/shared_array.h"
 #include "templates/templates.h"
 
 namespace cascade {
@@ -80,9 +82,11 @@ struct TableSpec {
 
 struct HashTable {
   TableSpec spec;
-  // Bin k holds ids[offsets[k] .. offsets[k + 1]).
-  std::vector<uint32_t> offsets;
-  std::vector<uint32_t> ids;
+  // Bin k holds ids[offsets[k] .. offsets[k + 1]). Owned when trained; views into the file
+  // mapping when loaded from a DB (`storage` keeps it alive).
+  SharedArray<uint32_t> offsets;
+  SharedArray<uint32_t> ids;
+  std::shared_ptr<const void> storage;
 };
 
 // Template ids within each bin are ascending (FillHashTables and the DB loader keep that order;

@@ -91,7 +91,7 @@ int MinVotesFor(const VoteOptions& options, int tables_entered) {
                   static_cast<int>(std::lround(options.votes_per_table * tables_entered)));
 }
 
-std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<GridSample>& grid,
+std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSample> grid,
                                 const VoteOptions& options, VoteScratch* scratch,
                                 const VoteFilter* filter) {
   CASCADE_CHECK(static_cast<int>(grid.size()) == tables.grid_size() * tables.grid_size(),
@@ -153,7 +153,7 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<Grid
   auto count_key = [&](size_t t, uint16_t key) {
     const uint32_t* ids = tables.tables()[t].ids.data();
     if (object_bins == nullptr) {
-      const std::vector<uint32_t>& offsets = tables.tables()[t].offsets;
+      const SharedArray<uint32_t>& offsets = tables.tables()[t].offsets;
       count_bin(ids + offsets[key], ids + offsets[key + 1]);
       return;
     }
@@ -267,8 +267,8 @@ VoteBreakdown& VoteBreakdown::operator+=(const VoteBreakdown& o) {
   return *this;
 }
 
-VoteBreakdown ExplainVote(const HashTables& tables, const std::vector<GridSample>& window,
-                          const std::vector<GridSample>& templ, const HashingOptions& trained,
+VoteBreakdown ExplainVote(const HashTables& tables, std::span<const GridSample> window,
+                          std::span<const GridSample> templ, const HashingOptions& trained,
                           const VoteOptions& options) {
   const size_t points = static_cast<size_t>(tables.grid_size()) * tables.grid_size();
   CASCADE_CHECK(window.size() == points && templ.size() == points,

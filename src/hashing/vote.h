@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <utility>
 #include <vector>
 
@@ -114,7 +115,7 @@ int MinVotesFor(const VoteOptions& options, int tables_entered);
 // up to options.max_candidates templates with at least MinVotesFor(options, tables it is in)
 // votes, most votes first (ties: lower id first); with a filter, only templates of allowed
 // objects compete.
-std::vector<VoteCandidate> Vote(const HashTables& tables, const std::vector<GridSample>& grid,
+std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSample> grid,
                                 const VoteOptions& options, VoteScratch* scratch = nullptr,
                                 const VoteFilter* filter = nullptr);
 
@@ -135,8 +136,8 @@ struct VoteBreakdown {
   VoteBreakdown& operator+=(const VoteBreakdown& o);
 };
 // `trained`: the tables' training settings (the entry margins say which bins hold the template).
-VoteBreakdown ExplainVote(const HashTables& tables, const std::vector<GridSample>& window,
-                          const std::vector<GridSample>& templ, const HashingOptions& trained,
+VoteBreakdown ExplainVote(const HashTables& tables, std::span<const GridSample> window,
+                          std::span<const GridSample> templ, const HashingOptions& trained,
                           const VoteOptions& options);
 
 }  // namespace cascade

@@ -2,9 +2,12 @@
 #include <sys/mman.h>
 
 #include <algorithm>
+#include <array>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <set>
 
 #include "core/binary_io.h"
@@ -15,8 +18,57 @@ namespace cascade {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr BinaryFormat kFormat{"CSCDTDB", kTemplateDbVersion, "template DB", "`cascade train`",
-                               "retrain it with `cascade train`"};
+constexpr BinaryFormat kFormat{"CSCDTDB",
+                               kTemplateDbVersion,
+                               "template DB",
+                               "`cascade train`",
+                               "retrain it with `cascade train`",
+                               /*word_checksum=*/true};
+
+// The bulk arrays are stored as they lie in memory (read in place), each 64-byte aligned in the
+// file. Their layout is recorded in the file and must match this build's.
+constexpr size_t kBulkAlignment = 64;
+static_assert(std::endian::native == std::endian::little, "the DB's bulk arrays are little-endian");
+
+template <typename T, typename C, typename M>
+uint32_t OffsetOf(M C::*member) {
+  const T probe{};
+  return static_cast<uint32_t>(reinterpret_cast<const char*>(&(probe.*member)) -
+                               reinterpret_cast<const char*>(&probe));
+}
+
+// sizeof and the field offsets of the three bulk element types.
+std::vector<uint32_t> BulkLayout() {
+  return {sizeof(NormalFeature),
+          OffsetOf<NormalFeature>(&NormalFeature::x),
+          OffsetOf<NormalFeature>(&NormalFeature::y),
+          OffsetOf<NormalFeature>(&NormalFeature::bin),
+          OffsetOf<NormalFeature>(&NormalFeature::depth),
+          OffsetOf<NormalFeature>(&NormalFeature::hsv),
+          sizeof(FeaturePoint),
+          OffsetOf<FeaturePoint>(&FeaturePoint::x),
+          OffsetOf<FeaturePoint>(&FeaturePoint::y),
+          OffsetOf<FeaturePoint>(&FeaturePoint::bin),
+          sizeof(GridSample),
+          OffsetOf<GridSample>(&GridSample::depth),
+          OffsetOf<GridSample>(&GridSample::normal_bin),
+          OffsetOf<GridSample>(&GridSample::valid),
+          OffsetOf<GridSample>(&GridSample::alt_normal_bin),
+          OffsetOf<GridSample>(&GridSample::normal_turn)};
+}
+
+// One element's bytes as it lies in memory, padding zeroed (so the file does not depend on
+// what the padding held).
+template <typename T, typename F>
+void PutRecord(std::string& out, const F& fill) {
+  char bytes[sizeof(T)] = {};
+  fill(bytes);
+  out.append(bytes, sizeof(T));
+}
+template <typename T, typename C, typename M>
+void PutField(char* bytes, M C::*member, const M& value) {
+  std::memcpy(bytes + OffsetOf<T>(member), &value, sizeof(M));
+}
 using Writer = BinaryWriter;
 using Reader = BinaryReader;
 
@@ -144,27 +196,45 @@ void WriteTemplate(Writer& w, const Template& t) {
   }
   w.Pod<int32_t>(t.depth_edge_count);
   w.Pod<float>(t.median_depth);
+  // The arrays follow all templates (WriteBulk); here their lengths.
   w.Pod<uint32_t>(static_cast<uint32_t>(t.normal_features.size()));
-  for (const NormalFeature& f : t.normal_features) {
-    w.Pod(f.x);
-    w.Pod(f.y);
-    w.Pod(f.bin);
-    w.Pod(f.depth);
-    w.Bytes(&f.hsv[0], 3);
-  }
   w.Pod<uint32_t>(static_cast<uint32_t>(t.gradient_features.size()));
-  for (const FeaturePoint& f : t.gradient_features) {
-    w.Pod(f.x);
-    w.Pod(f.y);
-    w.Pod(f.bin);
-  }
   w.Pod<uint32_t>(static_cast<uint32_t>(t.grid.size()));
-  for (const GridSample& g : t.grid) {
-    w.Pod(g.depth);
-    w.Pod(g.normal_bin);
-    w.Pod<uint8_t>(g.valid ? 1 : 0);
-    w.Pod(g.normal_turn);
-  }
+}
+
+// Every template's normal features, then gradient features, then grid samples, each array
+// aligned, as they lie in memory.
+void WriteBulk(Writer& w, const std::vector<Template>& templates) {
+  std::string& out = w.buffer();
+  w.Align(kBulkAlignment);
+  for (const Template& t : templates)
+    for (const NormalFeature& f : t.normal_features)
+      PutRecord<NormalFeature>(out, [&](char* b) {
+        PutField<NormalFeature>(b, &NormalFeature::x, f.x);
+        PutField<NormalFeature>(b, &NormalFeature::y, f.y);
+        PutField<NormalFeature>(b, &NormalFeature::bin, f.bin);
+        PutField<NormalFeature>(b, &NormalFeature::depth, f.depth);
+        PutField<NormalFeature>(b, &NormalFeature::hsv, f.hsv);
+      });
+  w.Align(kBulkAlignment);
+  for (const Template& t : templates)
+    for (const FeaturePoint& f : t.gradient_features)
+      PutRecord<FeaturePoint>(out, [&](char* b) {
+        PutField<FeaturePoint>(b, &FeaturePoint::x, f.x);
+        PutField<FeaturePoint>(b, &FeaturePoint::y, f.y);
+        PutField<FeaturePoint>(b, &FeaturePoint::bin, f.bin);
+      });
+  w.Align(kBulkAlignment);
+  for (const Template& t : templates)
+    for (const GridSample& g : t.grid)
+      PutRecord<GridSample>(out, [&](char* b) {
+        PutField<GridSample>(b, &GridSample::depth, g.depth);
+        PutField<GridSample>(b, &GridSample::normal_bin, g.normal_bin);
+        const uint8_t valid = g.valid ? 1 : 0;
+        std::memcpy(b + OffsetOf<GridSample>(&GridSample::valid), &valid, 1);
+        PutField<GridSample>(b, &GridSample::alt_normal_bin, kInvalidBin);
+        PutField<GridSample>(b, &GridSample::normal_turn, g.normal_turn);
+      });
 }
 
 // Masks of all templates are decoded into one large image (one allocation, backed by huge
@@ -192,7 +262,8 @@ class MaskStorage {
   cv::Mat all_;
 };
 
-void ReadTemplate(Reader& r, Template& t, bool with_masks, MaskStorage& storage, size_t index) {
+void ReadTemplate(Reader& r, Template& t, bool with_masks, MaskStorage& storage, size_t index,
+                  uint32_t counts[3]) {
   t.obj_id = r.Pod<int32_t>();
   t.view_index = r.Pod<int32_t>();
   t.view.azimuth = r.Pod<double>();
@@ -233,32 +304,38 @@ void ReadTemplate(Reader& r, Template& t, bool with_masks, MaskStorage& storage,
   t.mask_box.height = r.Pod<int32_t>();
   t.depth_edge_count = r.Pod<int32_t>();
   t.median_depth = r.Pod<float>();
-  const uint32_t nn = r.Pod<uint32_t>();
-  if (nn > 100000) r.Fail("feature count out of range");
-  t.normal_features.resize(nn);
-  for (NormalFeature& f : t.normal_features) {
-    f.x = r.Pod<int16_t>();
-    f.y = r.Pod<int16_t>();
-    f.bin = r.Pod<uint8_t>();
-    f.depth = r.Pod<float>();
-    for (int c = 0; c < 3; ++c) f.hsv[c] = r.Pod<uint8_t>();
+  for (int k = 0; k < 3; ++k) {
+    counts[k] = r.Pod<uint32_t>();
+    if (counts[k] > 100000) r.Fail("feature count out of range");
   }
-  const uint32_t ng = r.Pod<uint32_t>();
-  if (ng > 100000) r.Fail("feature count out of range");
-  t.gradient_features.resize(ng);
-  for (FeaturePoint& f : t.gradient_features) {
-    f.x = r.Pod<int16_t>();
-    f.y = r.Pod<int16_t>();
-    f.bin = r.Pod<uint8_t>();
-  }
-  const uint32_t gs = r.Pod<uint32_t>();
-  if (gs > 100000) r.Fail("grid size out of range");
-  t.grid.resize(gs);
-  for (GridSample& g : t.grid) {
-    g.depth = r.Pod<float>();
-    g.normal_bin = r.Pod<uint8_t>();
-    g.valid = r.Pod<uint8_t>() != 0;
-    g.normal_turn = r.Pod<uint8_t>();
+}
+
+// Views of the bulk arrays (WriteBulk) for every template, after checking the layout and the
+// bytes that must hold a bool.
+void ReadBulk(Reader& r, std::vector<Template>& templates,
+              const std::vector<std::array<uint32_t, 3>>& counts,
+              const std::shared_ptr<const void>& storage) {
+  uint64_t total[3] = {0, 0, 0};
+  for (const auto& c : counts)
+    for (int k = 0; k < 3; ++k) total[k] += c[k];
+  r.Align(kBulkAlignment);
+  const NormalFeature* normals = r.View<NormalFeature>(total[0]);
+  r.Align(kBulkAlignment);
+  const FeaturePoint* gradients = r.View<FeaturePoint>(total[1]);
+  r.Align(kBulkAlignment);
+  const GridSample* grid = r.View<GridSample>(total[2]);
+  const size_t valid_at = OffsetOf<GridSample>(&GridSample::valid);
+  for (uint64_t i = 0; i < total[2]; ++i)
+    if (reinterpret_cast<const uint8_t*>(grid + i)[valid_at] > 1) r.Fail("grid flag out of range");
+  for (size_t i = 0; i < templates.size(); ++i) {
+    Template& t = templates[i];
+    t.normal_features = SharedArray<NormalFeature>::View(normals, counts[i][0]);
+    t.gradient_features = SharedArray<FeaturePoint>::View(gradients, counts[i][1]);
+    t.grid = SharedArray<GridSample>::View(grid, counts[i][2]);
+    t.storage = storage;
+    normals += counts[i][0];
+    gradients += counts[i][1];
+    grid += counts[i][2];
   }
 }
 
@@ -314,7 +391,10 @@ void CheckTemplates(const Reader& r, const TemplateDb& db) {
         fail("pose out of range");
       if (t.size.width <= 0 || t.size.height <= 0) fail("empty template");
       const cv::Rect inside(0, 0, t.size.width, t.size.height);
-      if (t.mask_box.width < 0 || t.mask_box.height < 0 ||
+      // Sizes first: the area of an arbitrary box overflows an int.
+      if (t.mask_box.width < 0 || t.mask_box.height < 0 || t.mask_box.width > t.size.width ||
+          t.mask_box.height > t.size.height || t.mask_box.x < 0 || t.mask_box.y < 0 ||
+          t.mask_box.x > t.size.width || t.mask_box.y > t.size.height ||
           (t.mask_box.area() > 0 && (t.mask_box & inside) != t.mask_box))
         fail("mask box outside the template");
       if (t.area < 0 || t.area > t.size.area()) fail("mask area out of range");
@@ -392,8 +472,9 @@ void SaveTemplateDb(const fs::path& path, const TemplateDb& db) {
   Writer w;
   size_t estimate = 4096;
   for (const Template& t : db.templates) {
-    estimate += 512 + 16 * t.normal_features.size() + 6 * t.gradient_features.size() +
-                6 * t.grid.size() + 8 * static_cast<size_t>(t.mask.rows);
+    estimate += 512 + sizeof(NormalFeature) * t.normal_features.size() +
+                sizeof(FeaturePoint) * t.gradient_features.size() +
+                sizeof(GridSample) * t.grid.size() + 8 * static_cast<size_t>(t.mask.rows);
   }
   for (const HashTable& h : db.tables.tables())
     estimate += 4 * (h.offsets.size() + h.ids.size()) + 64;
@@ -421,7 +502,9 @@ void SaveTemplateDb(const fs::path& path, const TemplateDb& db) {
     w.Pod<int32_t>(o.min_depth_edge_count);
   }
   w.Pod<uint64_t>(db.templates.size());
+  for (uint32_t x : BulkLayout()) w.Pod<uint32_t>(x);
   for (const Template& t : db.templates) WriteTemplate(w, t);
+  WriteBulk(w, db.templates);
   w.Pod<int32_t>(db.tables.grid_size());
   w.Pod<int32_t>(db.tables.depth_bins());
   w.Pod<uint32_t>(db.tables.num_templates());
@@ -430,16 +513,21 @@ void SaveTemplateDb(const fs::path& path, const TemplateDb& db) {
     for (int p : h.spec.points) w.Pod<int32_t>(p);
     w.Vector(h.spec.bounds2);
     w.Vector(h.spec.bounds3);
-    w.Vector(h.offsets);
-    w.Vector(h.ids);
+    // Offsets and ids as they lie in memory (read in place).
+    for (const SharedArray<uint32_t>* a : {&h.offsets, &h.ids}) {
+      w.Pod<uint64_t>(a->size());
+      w.Align(kBulkAlignment);
+      w.Bytes(a->data(), a->size() * sizeof(uint32_t));
+    }
   }
   WriteBinaryFile(path, kFormat, w.buffer());
 }
 
 TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
-  const BinaryPayload payload = ReadBinaryFile(path, kFormat);
-  const size_t payload_size = payload.size();
-  Reader r = payload.Reader();
+  // The mapping stays alive with the DB: the bulk arrays are read in place.
+  const auto payload = std::make_shared<const BinaryPayload>(ReadBinaryFile(path, kFormat));
+  const size_t payload_size = payload->size();
+  Reader r = payload->Reader();
   TemplateDb db;
   db.training = ReadTrainingOptions(r);
   db.hashing = ReadHashingOptions(r);
@@ -471,12 +559,17 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
   const uint64_t num_templates = r.Pod<uint64_t>();
   if (num_templates > payload_size / kMinTemplateBytes || num_templates > kMaxTemplates)
     r.Fail("template count out of range");
+  for (uint32_t x : BulkLayout())
+    if (r.Pod<uint32_t>() != x)
+      r.Fail("its arrays have another memory layout (written on another platform); retrain it");
   db.templates.resize(num_templates);
   const int mask_size = db.training.template_size;
   MaskStorage storage(with_masks ? num_templates : 0, mask_size, mask_size);
+  std::vector<std::array<uint32_t, 3>> counts(num_templates);
   for (size_t i = 0; i < db.templates.size(); ++i) {
-    ReadTemplate(r, db.templates[i], with_masks, storage, i);
+    ReadTemplate(r, db.templates[i], with_masks, storage, i, counts[i].data());
   }
+  ReadBulk(r, db.templates, counts, payload);
   const int grid_size = r.Pod<int32_t>(), depth_bins = r.Pod<int32_t>();
   const uint32_t table_templates = r.Pod<uint32_t>();
   const uint32_t num_tables = r.Pod<uint32_t>();
@@ -493,8 +586,12 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
     }
     h.spec.bounds2 = r.Vector<float>();
     h.spec.bounds3 = r.Vector<float>();
-    h.offsets = r.Vector<uint32_t>();
-    h.ids = r.Vector<uint32_t>();
+    for (SharedArray<uint32_t>* a : {&h.offsets, &h.ids}) {
+      const uint64_t n = r.Pod<uint64_t>();
+      r.Align(kBulkAlignment);
+      *a = SharedArray<uint32_t>::View(r.View<uint32_t>(n), n);
+    }
+    h.storage = payload;
     if (h.offsets.size() != num_bins + 1 || h.offsets.back() != h.ids.size()) {
       r.Fail("hash table offsets inconsistent");
     }

@@ -4,10 +4,11 @@
 // LoadTemplateDb) and the check whether a DB was trained with given settings (TrainedWith).
 //
 // File layout (little-endian, core/binary_io.h): magic "CSCDTDB\0" (8 bytes), uint32 format
-// version, uint32 0, uint64 payload size, payload, uint64 FNV-1a (64-bit) checksum of the
+// version, uint32 0, uint64 payload size, payload, uint64 word checksum (WordChecksum64) of the
 // payload. The payload holds the training and hashing options, the camera, theta_e, the objects,
-// the templates (masks run-length encoded) and the hash tables. Written to a temporary file and
-// renamed.
+// the bulk records' layout, the templates (masks run-length encoded), then the features, grids
+// and hash tables as they lie in memory, 64-byte aligned. Written to a temporary file and
+// renamed; loaded zero-copy: the arrays are views into the file's mapping, which the DB keeps.
 #pragma once
 
 #include <Eigen/Core>
@@ -24,9 +25,11 @@
 
 namespace cascade {
 
-// Version 4: the viewpoint options' view_step and use_symmetries, the hashing options'
+// Version 5: the features, grids and hash tables stored as they lie in memory, aligned, and read
+// in place from the mapped file (zero-copy: processes that load one DB share its pages); a word
+// checksum. Version 4: the viewpoint options' view_step and use_symmetries, the hashing options'
 // reachability settings, the objects' symmetries.
-constexpr uint32_t kTemplateDbVersion = 4;
+constexpr uint32_t kTemplateDbVersion = 5;
 // The most templates one DB holds (T-LESS's 30 objects at the default sphere: 0.5 M); training
 // and loading refuse more.
 constexpr size_t kMaxTemplates = 1'000'000;

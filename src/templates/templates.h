@@ -16,6 +16,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -24,6 +25,7 @@
 #include "core/image_ops.h"
 #include "core/object_model.h"
 #include "core/rigid3.h"
+#include "core/shared_array.h"
 
 namespace cascade {
 
@@ -200,9 +202,12 @@ struct Template {
   cv::Rect mask_box;          // bounding box of the mask in the template
   int depth_edge_count = 0;   // DepthEdges pixels at theta_e
   float median_depth = 0.0f;  // median rendered depth over the mask, mm
-  std::vector<NormalFeature> normal_features;
-  std::vector<FeaturePoint> gradient_features;
-  std::vector<GridSample> grid;  // grid_size^2, row-major
+  // Owned when trained; views into the file mapping when loaded from a DB (`storage` keeps it
+  // alive, shared by every template of the DB).
+  SharedArray<NormalFeature> normal_features;
+  SharedArray<FeaturePoint> gradient_features;
+  SharedArray<GridSample> grid;  // grid_size^2, row-major
+  std::shared_ptr<const void> storage;
 
   // Identical content (for round-trip tests).
   bool operator==(const Template& other) const;

@@ -246,7 +246,7 @@ TEST(Hashing, MultiEntryMatchesValuesAcrossABoundary) {
   vote.min_votes = 1;
   vote.votes_per_table = 0;
   vote.max_bin_fraction = 1.0;
-  auto votes = [&](const HashTables& tables, const std::vector<GridSample>& window) {
+  auto votes = [&](const HashTables& tables, std::span<const GridSample> window) {
     std::vector<int> out(2, 0);
     for (const VoteCandidate& c : Vote(tables, window, vote)) out[c.template_id] = c.votes;
     return out;
@@ -333,7 +333,7 @@ TEST_F(TrainedDb, ExplainVoteAccountsForEveryVote) {
     EXPECT_EQ(own.window_valid, own.tables);
     EXPECT_EQ(own.votes, own.tables);
     EXPECT_EQ(own.point_normal_misses, 0);
-    std::vector<GridSample> window = t.grid;
+    std::vector<GridSample> window = t.grid.ToVector();
     for (size_t g = 0; g < window.size(); ++g) {
       if (!window[g].valid) continue;
       window[g].depth += noise(rng);
@@ -371,7 +371,7 @@ TEST_F(TrainedDb, FilteredVoteCountsTheIdsOfTheAllowedRangesOnly) {
   int short_bins = 0, long_bins = 0;
   VoteScratch scratch;
   for (size_t i = 0; i < db_->templates.size(); i += 29) {
-    const std::vector<GridSample>& grid = db_->templates[i].grid;
+    const SharedArray<GridSample>& grid = db_->templates[i].grid;
     for (const HashTable& h : db_->tables.tables()) {
       const uint16_t key = HashKey(h.spec, db_->tables.depth_bins(), grid.data());
       if (key == kInvalidKey) continue;
@@ -416,7 +416,7 @@ TEST_F(TrainedDb, ObjectBinsVoteCountsTheAllowedObjectsOnly) {
   VoteScratch scratch;
   int compared = 0;
   for (size_t i = 0; i < db_->templates.size(); i += 23) {
-    const std::vector<GridSample>& grid = db_->templates[i].grid;
+    const SharedArray<GridSample>& grid = db_->templates[i].grid;
     std::vector<int> all(n, 0);
     for (const VoteCandidate& c : Vote(db_->tables, grid, vote, &scratch))
       all[c.template_id] = c.votes;
@@ -448,7 +448,7 @@ TEST_F(TrainedDb, CandidatesBelowTheVoteRatioAreDropped) {
   VoteScratch scratch;
   int dropped = 0, kept = 0;
   for (size_t i = 0; i < db_->templates.size(); i += 31) {
-    const std::vector<GridSample>& grid = db_->templates[i].grid;
+    const SharedArray<GridSample>& grid = db_->templates[i].grid;
     const std::vector<VoteCandidate> full = Vote(db_->tables, grid, all, &scratch);
     if (full.empty()) continue;
     std::vector<VoteCandidate> expected;
@@ -506,7 +506,8 @@ TEST(Hashing, LargeBinsDoNotVote) {
     const int num_bins =
         kDepthBins * kDepthBins * kHashNormalBins * kHashNormalBins * kHashNormalBins;
     h.offsets.assign(num_bins + 1, 0);
-    for (int b = key + 1; b <= num_bins; ++b) h.offsets[b] = static_cast<uint32_t>(bins[k].size());
+    for (int b = key + 1; b <= num_bins; ++b)
+      h.offsets.Mutable()[b] = static_cast<uint32_t>(bins[k].size());
     h.ids = bins[k];
   }
   const HashTables db(12, kDepthBins, tables, 100);
@@ -561,12 +562,13 @@ TEST(Hashing, TemplatesInManyTablesNeedMoreVotes) {
     ASSERT_LT(key + 1, num_bins);
     h.offsets.assign(num_bins + 1, 0);
     if (k < 3) {
-      h.ids = {0, 1};
-      for (int b = key + 1; b <= num_bins; ++b) h.offsets[b] = 2;
+      h.ids = std::vector<uint32_t>{0, 1};
+      for (int b = key + 1; b <= num_bins; ++b) h.offsets.Mutable()[b] = 2;
     } else {
       // Template 0 in bin key + 1; template 1 (tables 3 and 4 only) in bin key + 1 too.
       h.ids = k < 5 ? std::vector<uint32_t>{0, 1} : std::vector<uint32_t>{0};
-      for (int b = key + 2; b <= num_bins; ++b) h.offsets[b] = static_cast<uint32_t>(h.ids.size());
+      for (int b = key + 2; b <= num_bins; ++b)
+        h.offsets.Mutable()[b] = static_cast<uint32_t>(h.ids.size());
     }
   }
   const HashTables db(12, kDepthBins, tables, 2);

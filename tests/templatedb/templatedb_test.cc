@@ -209,19 +209,62 @@ TEST(CountTrainingViews, IsWhatTrainingRenders) {
   EXPECT_TRUE(db.objects[1].views_cut);
 }
 
-TEST_F(DbFile, Version3IsRefused) {
-  const fs::path path = Path("version3.tdb");
+TEST_F(DbFile, Version4IsRefused) {
+  const fs::path path = Path("version4.tdb");
   SaveTemplateDb(path, *db_);
   std::string bytes = Read(path);
-  ASSERT_EQ(kTemplateDbVersion, 4u);
-  const uint32_t three = 3;
-  std::memcpy(&bytes[8], &three, 4);
+  ASSERT_EQ(kTemplateDbVersion, 5u);
+  const uint32_t four = 4;
+  std::memcpy(&bytes[8], &four, 4);
   Write(path, bytes);
   const std::string e = LoadError(path);
-  EXPECT_NE(e.find(path.string() + ": template DB format version 3, this build reads version 4; "
+  EXPECT_NE(e.find(path.string() + ": template DB format version 4, this build reads version 5; "
                                    "retrain it with `cascade train`"),
             std::string::npos)
       << e;
+}
+
+// The loaded DB reads its features, grids and hash tables in place from the file's mapping
+// (zero-copy), identical to what was saved; a copy of a template keeps the mapping alive after
+// the DB is gone, and writing to a loaded array copies it first.
+TEST_F(DbFile, BulkArraysAreReadInPlaceAndOutliveTheDb) {
+  const fs::path path = Path("in_place.tdb");
+  SaveTemplateDb(path, *db_);
+  Template kept;
+  {
+    const TemplateDb loaded = LoadTemplateDb(path);
+    ASSERT_EQ(loaded.templates.size(), db_->templates.size());
+    for (const Template& t : loaded.templates) {
+      EXPECT_TRUE(t.normal_features.is_view());
+      EXPECT_TRUE(t.gradient_features.is_view());
+      EXPECT_TRUE(t.grid.is_view());
+      EXPECT_NE(t.storage, nullptr);
+    }
+    for (const HashTable& h : loaded.tables.tables()) {
+      EXPECT_TRUE(h.ids.is_view());
+      EXPECT_TRUE(h.offsets.is_view());
+      EXPECT_EQ(reinterpret_cast<uintptr_t>(h.ids.data()) % alignof(uint32_t), 0u);
+    }
+    EXPECT_TRUE(loaded.tables == db_->tables);
+    kept = loaded.templates[5];
+  }
+  EXPECT_TRUE(kept == db_->templates[5]);  // the mapping is still there
+  SharedArray<GridSample> grid = kept.grid;
+  GridSample changed = grid[0];
+  changed.depth += 1.0f;
+  grid.Set(0, changed);
+  EXPECT_FALSE(grid.is_view());
+  EXPECT_FLOAT_EQ(grid[0].depth, kept.grid[0].depth + 1.0f);  // the view is untouched
+  EXPECT_EQ(grid.size(), kept.grid.size());
+}
+
+// The file does not depend on what the padding of the in-memory records held: two saves of
+// one DB are byte-identical.
+TEST_F(DbFile, SavesAreByteIdentical) {
+  const fs::path a = Path("a.tdb"), b = Path("b.tdb");
+  SaveTemplateDb(a, *db_);
+  SaveTemplateDb(b, LoadTemplateDb(a));
+  EXPECT_EQ(Read(a), Read(b));
 }
 
 }  // namespace
