@@ -152,10 +152,11 @@ detect:
   pyramid_levels: 3            # pyramid search height (pyramid paper: 3)
 
 hypotheses:                    # pipeline/pipeline.h HypothesisOptions (with refinement and final verification)
-  per_place: 3                 # up to 3 candidates of a place refined, best m first
+  per_place: 3                 # the NMS winner and up to 2 suppressed candidates of its place refined
   min_rotation_deg: 30         # each at least this far in rotation from the others
   stop_score: 0.75             # no further hypothesis once one's final score reaches this
   min_initial_score: 0.2       # not refined when the final score at the template's pose is below (at most final.min_score)
+  by_verify_score: false       # true: threshold before the NMS, a place's candidates best m first (more found on synthetic frames, more false on real clutter)
 
 final:                         # final/final.h FinalVerifyOptions: final verification at the output pose (after Vidal et al. 2018)
   enabled: true                # runs after refinement (--refine pso or pso+ceres)

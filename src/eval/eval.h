@@ -221,11 +221,11 @@ ImageEvaluation EvaluateImage(const std::vector<Target>& targets, const std::vec
 // none of its object lies within near_fraction x diameter of it (translation, modulo the
 // symmetries); candidates are near but none is turned less than max_rotation from it; the right
 // ones all score below min_score (detect.min_score); the best-scoring candidate near it is a
-// wrong one; else the right candidate was there and best, and refinement or the final score lost
-// it.
-enum class MissCause { kNoCandidate, kWrongRotation, kBelowThreshold, kNotBest, kRefinement };
+// wrong one; else the right candidate was there and best, and the NMS (a larger view below the
+// threshold, by default), refinement or the final score lost it.
+enum class MissCause { kNoCandidate, kWrongRotation, kBelowThreshold, kNotBest, kLater };
 inline constexpr int kNumMissCauses = 5;
-// "no candidate", "wrong rotation", "below threshold", "not best", "refinement or final".
+// "no candidate", "wrong rotation", "below threshold", "not best", "nms, refinement or final".
 std::string ToString(MissCause cause);
 
 struct CandidatePose {

@@ -13,8 +13,8 @@ std::string ToString(MissCause cause) {
       return "below threshold";
     case MissCause::kNotBest:
       return "not best";
-    case MissCause::kRefinement:
-      return "refinement or final";
+    case MissCause::kLater:
+      return "nms, refinement or final";
   }
   return "?";
 }
@@ -42,7 +42,7 @@ MissCause ExplainMiss(const EvalModel& model, const Rigid3d& truth,
   if (!right) return MissCause::kWrongRotation;
   if (!right_above) return MissCause::kBelowThreshold;
   if (!best_right) return MissCause::kNotBest;
-  return MissCause::kRefinement;
+  return MissCause::kLater;
 }
 
 }  // namespace cascade

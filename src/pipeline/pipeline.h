@@ -42,18 +42,22 @@ std::string ToString(RefineMode mode);
 RefineMode ParseRefineMode(const std::string& text);
 
 // Several hypotheses per place (with refinement and the final verification): where a wrong
-// rotation wins the NMS, PSO from that one template cannot fix it. A place is the NMS winner and
-// the candidates of its object it suppressed (verify.h NmsPlace); up to per_place of them are
-// refined, best verification score first, each turned at least min_rotation from those before
-// (different views, not neighbours); the one of the best final score is kept. Refinement stops at
-// the first hypothesis whose final score reaches stop_score. A hypothesis whose final score at its
-// initial pose (the template's, before refinement) is below min_initial_score is not refined
-// (refinement budget).
+// rotation wins the NMS, PSO from that one template cannot fix it. Besides the NMS winner, up to
+// per_place - 1 of the candidates it suppressed (same object, IoU with its box) are refined, best
+// NMS score first, each turned at least min_rotation from those before (different views, not
+// neighbours); the one of the best final score is kept. With by_verify_score, detect.min_score
+// runs before the NMS, a place is what its winner suppressed (verify.h SuppressToPlaces,
+// containment too) and its candidates are refined best verification score first: more right
+// rotations on synthetic frames, more false detections on real clutter (docs/DECISIONS.md).
+// Refinement stops at the first hypothesis whose final score reaches stop_score. A hypothesis whose
+// final score at its initial pose (the template's, before refinement) is below min_initial_score is
+// not refined (refinement budget).
 struct HypothesisOptions {
   int per_place = 3;                      // 1 = the NMS winner only (the paper)
   double min_rotation = 30 * M_PI / 180;  // rad
   double stop_score = 0.75;               // final score (m / 4 x agreement) that ends the search
   double min_initial_score = 0.2;  // final.min_score when lower; 0 = every hypothesis refined
+  bool by_verify_score = false;
 
   void Check() const;
 };
@@ -123,8 +127,8 @@ struct Detection {
   std::optional<RefineResult> refine;
   std::optional<FinalScores> final;  // the parts of the final score
   // The other hypotheses at its place, best first (HypothesisOptions); after refinement, which
-  // of them (0 = the first, the place's best verified candidate; k = alternatives[k - 1]) gave
-  // the detection, and how many ran.
+  // of them (0 = the first: the NMS winner, or with by_verify_score the place's best verified
+  // candidate; k = alternatives[k - 1]) gave the detection, and how many ran.
   std::vector<Hypothesis> alternatives;
   int hypothesis = 0;
   int hypotheses_refined = 0;

@@ -276,7 +276,8 @@ TEST(DefaultConfig, EveryStageIsBoundInOnePlace) {
       "eval: {vsd_delta: 5, km: [0.1, 0.2]}\n"
       "pyramid: {features: {edges: thick}, search: {num_levels: 2}}\n"
       "hashing: {num_tables: 50, min_votes: 4}\n"
-      "pso: {particles: 8, polish: {rounds: 2}}\n",
+      "pso: {particles: 8, polish: {rounds: 2}}\n"
+      "hypotheses: {by_verify_score: true}\n",
       "all.yaml");
   CascadeOptions o;
   ApplyConfig(config, &o);
@@ -289,6 +290,7 @@ TEST(DefaultConfig, EveryStageIsBoundInOnePlace) {
   EXPECT_EQ(o.detector.vote.min_votes, 4);  // detection time, same section
   EXPECT_EQ(o.detector.pso.swarm.particles, 8);
   EXPECT_EQ(o.detector.pso.polish.rounds, 2);
+  EXPECT_TRUE(o.detector.hypotheses.by_verify_score);
   EXPECT_NO_THROW(o.Check());
   // A bad enumerated value names its key.
   try {

@@ -212,13 +212,13 @@ TEST(Misses, EachCauseFromHandPlacedCandidates) {
   EXPECT_EQ(cause({{kBracket, 0.85, moved(0.1 * d, 5)}, {kBracket, 0.9, moved(0, 90)}}),
             MissCause::kNotBest);
   EXPECT_EQ(cause({{kBracket, 0.95, moved(0.1 * d, 5)}, {kBracket, 0.9, moved(0, 90)}}),
-            MissCause::kRefinement);
-  EXPECT_EQ(ToString(MissCause::kRefinement), "refinement or final");
+            MissCause::kLater);
+  EXPECT_EQ(ToString(MissCause::kLater), "nms, refinement or final");
 
   const EvalModel& nut = Eval(kHexNut);
   Rigid3d turned = truth;  // a sixth of a turn about the nut's axis: the same pose
   turned.rotation = truth.rotation * Eigen::AngleAxisd(M_PI / 3, Eigen::Vector3d::UnitZ()).matrix();
-  EXPECT_EQ(ExplainMiss(nut, truth, {{kHexNut, 0.9, turned}}, o), MissCause::kRefinement);
+  EXPECT_EQ(ExplainMiss(nut, truth, {{kHexNut, 0.9, turned}}, o), MissCause::kLater);
 }
 
 TEST(Matching, GreedyByScoreTakesTheLowestErrorLeft) {
