@@ -33,31 +33,25 @@ class SharedArray {
   SharedArray(SharedArray&& other) noexcept { *this = std::move(other); }
   SharedArray& operator=(const SharedArray& other) {
     if (this == &other) return *this;
-    view_ = other.view_;
-    if (view_) {
-      owned_.clear();
-      data_ = other.data_;
-      size_ = other.size_;
+    if (other.view_) {
+      TakeView(other);
     } else {
       owned_ = other.owned_;
+      view_ = false;
       Point();
     }
     return *this;
   }
   SharedArray& operator=(SharedArray&& other) noexcept {
     if (this == &other) return *this;
-    view_ = other.view_;
-    if (view_) {
-      owned_.clear();
-      data_ = other.data_;
-      size_ = other.size_;
+    if (other.view_) {
+      TakeView(other);
     } else {
       owned_ = std::move(other.owned_);
+      view_ = false;
       Point();
     }
-    other.owned_.clear();
-    other.view_ = false;
-    other.Point();
+    other.clear();
     return *this;
   }
   SharedArray& operator=(std::vector<T> owned) {
@@ -139,6 +133,12 @@ class SharedArray {
   void Point() {
     data_ = owned_.data();
     size_ = owned_.size();
+  }
+  void TakeView(const SharedArray& other) {
+    owned_.clear();
+    data_ = other.data_;
+    size_ = other.size_;
+    view_ = true;
   }
 
   std::vector<T> owned_;
