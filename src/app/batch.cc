@@ -812,9 +812,12 @@ BatchSummary RunBatchEvaluation(const BatchOptions& options, std::shared_ptr<con
   const ImageRunner runner{dataset, scenes, eval_set, options.explain ? &miss_options : nullptr};
   RunImages(options, plan.jobs, done, runner, detector, &summary);
   const Aggregates aggregates = AggregateOutputs(options.eval, &summary);
-  if (!options.loaded_objects.empty())
-    summary.loaded_objects =
-        RunLoadedObjectsStudy(options, {db, models, detector_options}, choice, plan.jobs, runner);
+  if (!options.loaded_objects.empty()) {
+    ImageRunner study_runner = runner;
+    study_runner.explain = nullptr;  // the study counts recall and time only
+    summary.loaded_objects = RunLoadedObjectsStudy(options, {db, models, detector_options}, choice,
+                                                   plan.jobs, study_runner);
+  }
 
   const std::string table_md = WriteRecognitionTables(summary, options.eval.km_highlight, names);
   const bool final_score =

@@ -7,9 +7,7 @@
 
 #include <algorithm>
 #include <cstddef>
-#include <initializer_list>
 #include <span>
-#include <type_traits>
 #include <vector>
 
 namespace cascade {
@@ -19,7 +17,6 @@ class SharedArray {
  public:
   SharedArray() = default;
   SharedArray(std::vector<T> owned) : owned_(std::move(owned)) { Point(); }  // NOLINT
-  SharedArray(std::initializer_list<T> list) : owned_(list) { Point(); }
   // A view of n elements at `data` (not owned).
   static SharedArray View(const T* data, size_t n) {
     SharedArray a;
@@ -78,39 +75,11 @@ class SharedArray {
   operator std::span<const T>() const { return {data_, size_}; }  // NOLINT
   std::vector<T> ToVector() const { return std::vector<T>(begin(), end()); }
 
-  // Element access is const only, so that reading a view never copies it. Writes go through
-  // Set, or through Mutable(), which copies a view into an owned vector first; the array then
-  // follows the vector, as long as the caller resizes it only through this class.
-  std::vector<T>& Mutable() {
-    if (view_) {
-      owned_.assign(data_, data_ + size_);
-      view_ = false;
-    }
-    Point();
-    return owned_;
-  }
-  void Set(size_t i, const T& v) { Mutable()[i] = v; }
-  void push_back(const T& v) {
-    Mutable().push_back(v);
-    Point();
-  }
-  template <typename... Args>
-  T& emplace_back(Args&&... args) {
-    T& v = Mutable().emplace_back(std::forward<Args>(args)...);
-    Point();
-    return v;
-  }
-  void resize(size_t n) {
-    Mutable().resize(n);
-    Point();
-  }
-  void resize(size_t n, const T& v) {
-    Mutable().resize(n, v);
-    Point();
-  }
-  void reserve(size_t n) {
-    Mutable().reserve(n);
-    Point();
+  // Element access is const only, so that reading a view never copies it. Set copies a view into
+  // an owned vector first.
+  void Set(size_t i, const T& v) {
+    Own();
+    owned_[i] = v;
   }
   void clear() {
     owned_.clear();
@@ -122,14 +91,15 @@ class SharedArray {
     view_ = false;
     Point();
   }
-  template <typename It>
-  requires(!std::is_integral_v<It>) void assign(It first, It last) {
-    owned_.assign(first, last);
-    view_ = false;
-    Point();
-  }
 
  private:
+  void Own() {
+    if (view_) {
+      owned_.assign(data_, data_ + size_);
+      view_ = false;
+      Point();
+    }
+  }
   void Point() {
     data_ = owned_.data();
     size_ = owned_.size();

@@ -673,30 +673,9 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
   // Deterministic: candidates are in window order, ties broken by template id.
   const bool alternatives = options_.hypotheses.per_place > 1 &&
                             options_.refine != RefineMode::kNone && options_.final_verify.enabled;
-  std::vector<NmsPlace> places;
-  if (options_.hypotheses.by_verify_score) {
-    places =
-        SuppressToPlaces(std::move(candidates), options_.min_score, options_.nms, alternatives);
-  } else {
-    // The paper's order: NMS, then the threshold; a place's alternatives by NMS score.
-    std::vector<Candidate> all;
-    if (alternatives) {
-      all = candidates;
-      std::stable_sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) {
-        return a.nms_score > b.nms_score;
-      });
-    }
-    for (Candidate& winner : NonMaximaSuppression(std::move(candidates), options_.nms)) {
-      if (winner.score < options_.min_score) continue;
-      NmsPlace place;
-      for (const Candidate& a : all)
-        if (a.obj_id == winner.obj_id && a.score >= options_.min_score &&
-            BoxIoU(a.bbox, winner.bbox) >= options_.nms.iou_threshold)
-          place.members.push_back(a);
-      place.winner = std::move(winner);
-      places.push_back(std::move(place));
-    }
-  }
+  std::vector<NmsPlace> places =
+      SuppressToPlaces(std::move(candidates), options_.min_score, options_.nms, alternatives,
+                       options_.hypotheses.by_verify_score);
   if (options_.max_detections > 0 && static_cast<int>(places.size()) > options_.max_detections)
     places.resize(options_.max_detections);
   stats->after_nms = static_cast<long long>(places.size());

@@ -427,25 +427,31 @@ std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
 }
 
 std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double min_score,
-                                       const NmsOptions& options, bool with_members) {
-  candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
-                                  [&](const Candidate& c) { return c.score < min_score; }),
-                   candidates.end());
+                                       const NmsOptions& options, bool with_members,
+                                       bool by_verify_score) {
+  if (by_verify_score)
+    candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
+                                    [&](const Candidate& c) { return c.score < min_score; }),
+                     candidates.end());
   std::vector<Candidate> all;
   if (with_members) {
-    all = candidates;
-    std::stable_sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) {
-      if (a.score != b.score) return a.score > b.score;
+    for (const Candidate& c : candidates)
+      if (c.score >= min_score) all.push_back(c);
+    std::stable_sort(all.begin(), all.end(), [&](const Candidate& a, const Candidate& b) {
+      if (by_verify_score && a.score != b.score) return a.score > b.score;
       return a.nms_score > b.nms_score;
     });
   }
   std::vector<NmsPlace> places;
   for (Candidate& winner : NonMaximaSuppression(std::move(candidates), options)) {
+    if (winner.score < min_score) continue;
     NmsPlace place;
-    if (with_members)
-      for (const Candidate& c : all)
-        // The winner is among them (a box has IoU 1 with itself).
-        if (c.obj_id == winner.obj_id && Suppresses(winner, c, options)) place.members.push_back(c);
+    // The winner is among its members (a box has IoU 1 with itself).
+    for (const Candidate& c : all)
+      if (c.obj_id == winner.obj_id &&
+          (by_verify_score ? Suppresses(winner, c, options)
+                           : BoxIoU(c.bbox, winner.bbox) >= options.iou_threshold))
+        place.members.push_back(c);
     place.winner = std::move(winner);
     places.push_back(std::move(place));
   }

@@ -156,18 +156,22 @@ std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
 // Initial 6D pose of a verified candidate (Sec. III-D): the template's rotation turned by the
 // rotation that takes the optical axis onto the viewing ray of the object centre, and the centre
 // placed on that ray at the measured distance (a depth: camera z).
-// A place of the NMS: its winner and, with members, the candidates of the winner's object that
-// it suppressed and the winner itself, best verification score (m / 4) first (ties: best NMS
-// score first, then the order they came in).
+// A place of the NMS: its winner and, with members, the winner itself and the candidates of its
+// object it suppressed that reach the score threshold, in the order they are refined.
 struct NmsPlace {
   Candidate winner;
   std::vector<Candidate> members;
 };
 
-// Candidates below min_score (m / 4) are dropped first, so that none below it suppresses one
-// above; then NonMaximaSuppression. `with_members`: each place's members are filled in.
+// The places of NMS and score threshold (min_score, m / 4). By default the paper's order: NMS
+// over every candidate, then places whose winner is below min_score are dropped; members are those
+// of IoU >= iou_threshold with the winner's box, best NMS score first. With by_verify_score the
+// threshold runs first (none below it suppresses one above), members are what Suppresses
+// removed (containment too), best m / 4 first (ties: best NMS score). `with_members`: members
+// are filled in.
 std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double min_score,
-                                       const NmsOptions& options, bool with_members);
+                                       const NmsOptions& options, bool with_members,
+                                       bool by_verify_score);
 
 Rigid3d InitialPose(const Template& t, const Eigen::Vector3d& model_center,
                     const WindowPlacement& placement, double measured_distance,

@@ -507,7 +507,7 @@ TEST(Hashing, LargeBinsDoNotVote) {
         kDepthBins * kDepthBins * kHashNormalBins * kHashNormalBins * kHashNormalBins;
     h.offsets.assign(num_bins + 1, 0);
     for (int b = key + 1; b <= num_bins; ++b)
-      h.offsets.Mutable()[b] = static_cast<uint32_t>(bins[k].size());
+      h.offsets.Set(b, static_cast<uint32_t>(bins[k].size()));
     h.ids = bins[k];
   }
   const HashTables db(12, kDepthBins, tables, 100);
@@ -563,12 +563,12 @@ TEST(Hashing, TemplatesInManyTablesNeedMoreVotes) {
     h.offsets.assign(num_bins + 1, 0);
     if (k < 3) {
       h.ids = std::vector<uint32_t>{0, 1};
-      for (int b = key + 1; b <= num_bins; ++b) h.offsets.Mutable()[b] = 2;
+      for (int b = key + 1; b <= num_bins; ++b) h.offsets.Set(b, 2);
     } else {
       // Template 0 in bin key + 1; template 1 (tables 3 and 4 only) in bin key + 1 too.
       h.ids = k < 5 ? std::vector<uint32_t>{0, 1} : std::vector<uint32_t>{0};
       for (int b = key + 2; b <= num_bins; ++b)
-        h.offsets.Mutable()[b] = static_cast<uint32_t>(h.ids.size());
+        h.offsets.Set(b, static_cast<uint32_t>(h.ids.size()));
     }
   }
   const HashTables db(12, kDepthBins, tables, 2);

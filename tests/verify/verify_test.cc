@@ -73,14 +73,20 @@ TEST(Verify, RejectionsAreCountedPerTest) {
   EXPECT_EQ(names, (std::vector<std::string>{"III", "I", "II", "VI", "IV", "V"}));
 }
 
+// A candidate of object `obj` for the NMS tests: its box, m / 4 and NMS score (r = m a s).
+Candidate NmsCandidate(int obj, cv::Rect box, double score, double nms_score, uint32_t id = 0) {
+  Candidate c;
+  c.obj_id = obj;
+  c.template_id = id;
+  c.bbox = box;
+  c.score = score;
+  c.nms_score = nms_score;
+  return c;
+}
+
 TEST(Verify, NmsKeepsBestAndSuppressesOverlaps) {
   auto candidate = [](int obj, cv::Rect box, double score) {
-    Candidate c;
-    c.obj_id = obj;
-    c.bbox = box;
-    c.score = score;
-    c.nms_score = score;
-    return c;
+    return NmsCandidate(obj, box, score, score);
   };
   const std::vector<Candidate> input = {
       candidate(1, {0, 0, 100, 100}, 0.9),   // best
@@ -103,50 +109,49 @@ TEST(Verify, NmsKeepsBestAndSuppressesOverlaps) {
   EXPECT_THROW(o.Check(), InputError);
 }
 
-// The score threshold runs before the NMS: a large view below it (best m a s) must not remove
-// the smaller one above it. A place's members are the candidates of its object it suppressed,
-// itself included, best m / 4 first.
-TEST(Verify, PlacesThresholdFirstAndListTheirMembersByScore) {
+// A large view below the threshold (best m a s) over a smaller one above it. The paper's order
+// (NMS, then the threshold) loses the place to it; with by_verify_score the threshold runs first
+// and the place's members are what its winner suppressed, containment too, best m / 4 first.
+TEST(Verify, PlacesInThePapersOrderOrThresholdFirst) {
   auto candidate = [](int obj, uint32_t id, cv::Rect box, double score, double nms_score) {
-    Candidate c;
-    c.obj_id = obj;
-    c.template_id = id;
-    c.bbox = box;
-    c.score = score;
-    c.nms_score = nms_score;
-    return c;
+    return NmsCandidate(obj, box, score, nms_score, id);
   };
   const std::vector<Candidate> input = {
       candidate(1, 0, {0, 0, 120, 120}, 0.75, 9.0),  // large, below the threshold
       candidate(1, 1, {10, 10, 100, 100}, 0.85, 5.0),
-      candidate(1, 2, {30, 30, 50, 50}, 0.95, 2.0),    // inside the winner: a member
+      candidate(1, 2, {30, 30, 50, 50}, 0.95, 2.0),    // inside the winner: a member by containment
       candidate(2, 3, {12, 12, 100, 100}, 0.99, 1.0),  // another object: removed, no member
       candidate(1, 4, {400, 0, 100, 100}, 0.9, 4.0),   // a place of its own
+      candidate(1, 5, {405, 0, 100, 100}, 0.95, 3.0),  // IoU 0.90 with it: a member
   };
-  NmsOptions o;
-  const std::vector<NmsPlace> places = SuppressToPlaces(input, 0.8, o, true);
+  const NmsOptions o;
+  auto ids = [](const std::vector<Candidate>& members) {
+    std::vector<uint32_t> out;
+    for (const Candidate& c : members) out.push_back(c.template_id);
+    return out;
+  };
+
+  std::vector<NmsPlace> places = SuppressToPlaces(input, 0.8, o, true, /*by_verify_score=*/true);
   ASSERT_EQ(places.size(), 2u);
   EXPECT_EQ(places[0].winner.template_id, 1u);
-  std::vector<uint32_t> members;
-  for (const Candidate& c : places[0].members) members.push_back(c.template_id);
-  EXPECT_EQ(members, (std::vector<uint32_t>{2, 1}));
+  EXPECT_EQ(ids(places[0].members), (std::vector<uint32_t>{2, 1}));
   EXPECT_EQ(places[1].winner.template_id, 4u);
-  ASSERT_EQ(places[1].members.size(), 1u);
-  // Thresholded after the NMS, the large view would have removed both and left one place.
-  std::vector<Candidate> kept = NonMaximaSuppression(input, o);
-  EXPECT_EQ(kept[0].template_id, 0u);
-  EXPECT_TRUE(SuppressToPlaces(input, 0.8, o, false)[0].members.empty());
+  EXPECT_EQ(ids(places[1].members), (std::vector<uint32_t>{5, 4}));
+  EXPECT_TRUE(SuppressToPlaces(input, 0.8, o, false, true)[0].members.empty());
+
+  // The paper's order: the large view removes both and is dropped; members by IoU, best NMS
+  // score first.
+  places = SuppressToPlaces(input, 0.8, o, true, /*by_verify_score=*/false);
+  ASSERT_EQ(places.size(), 1u);
+  EXPECT_EQ(places[0].winner.template_id, 4u);
+  EXPECT_EQ(ids(places[0].members), (std::vector<uint32_t>{4, 5}));
 }
 
 // Boxes of one object that lie mostly inside each other suppress each other whatever their IoU;
 // those of another object only by IoU.
 TEST(Verify, NmsRemovesTheSameObjectInsideItself) {
   auto candidate = [](int obj, cv::Rect box, double nms_score) {
-    Candidate c;
-    c.obj_id = obj;
-    c.bbox = box;
-    c.score = c.nms_score = nms_score;
-    return c;
+    return NmsCandidate(obj, box, nms_score, nms_score);
   };
   const std::vector<Candidate> input = {
       candidate(1, {0, 0, 100, 100}, 0.9),
