@@ -112,7 +112,7 @@ scales:                        # pipeline/pipeline.h ScaleOptions (paper Sec. V-
   factor: 1.2                  # ratio of neighbouring scales (paper: 1.2)
   auto_range: true             # scales from Z_t and the frame's depths
   min_depth: 300.0             # mm, nearest distance considered
-  max_depth: 2500.0            # mm, farthest distance considered
+  max_depth: 2500.0            # mm, farthest distance considered (objects are looked for within [min_depth, max_depth])
   min_window: 24.0             # px, smallest window side
   step: 5                      # template px between windows (paper: 5 px)
   min_step: 2                  # frame px, smallest step at small scales
@@ -166,6 +166,13 @@ final:                         # final/final.h FinalVerifyOptions: final verific
   normal_angle_deg: 30         # normals agree within this angle
   min_visible_fraction: 0.3    # unoccluded share of the rendered pixels with known depth
   min_silhouette: 0.2          # least share of the contour beyond which the scene steps back
+  surround_ring_from: 4        # px beyond the silhouette: the ring of surroundings fitted by up to two planes
+  surround_ring_to: 16         # px
+  surround_plane_tolerance: 4.0  # mm at 1 m, growing with the square of the depth beyond
+  surround_min_share: 0.2      # least share of the ring on a plane
+  penetration_depth_k: 0.2     # a vertex is behind a plane by more than this x the least box extent
+  min_penetration_depth: 5.0   # mm, and at least twice the plane tolerance
+  max_penetration: 0.3         # most share of the model behind a plane flush with its visible surface
   min_score: 0.4               # final score = m/4 x (depth x normals x colour agreement) (detect --min-score)
   stride: 2                    # px grid of the rendered pixels scored
   iou_threshold: 0.5           # NMS on the final score, always across objects

@@ -75,6 +75,8 @@ FrameDetections ToRecords(const std::string& frame_name, const DetectionOutput& 
       rec.score_parts.insert(rec.score_parts.end(), {{"agreement", p.agreement},
                                                      {"depth", p.depth},
                                                      {"silhouette", p.silhouette},
+                                                     {"penetration", p.penetration},
+                                                     {"flush", p.flush},
                                                      {"normals", p.normals},
                                                      {"colour", p.color},
                                                      {"visible", p.visible},

@@ -26,6 +26,25 @@ void FinalVerifyOptions::Check() const {
       "final.min_visible_fraction must be in [0, 1] (got " << min_visible_fraction << ")");
   CASCADE_INPUT_CHECK(min_silhouette >= 0 && min_silhouette <= 1,
                       "final.min_silhouette must be in [0, 1] (got " << min_silhouette << ")");
+  CASCADE_INPUT_CHECK(
+      surround_ring_from >= 1 && surround_ring_to > surround_ring_from && surround_ring_to <= 64,
+      "final.surround_ring_from and surround_ring_to must satisfy 1 <= from < to <= "
+      "64 px (got "
+          << surround_ring_from << ", " << surround_ring_to << ")");
+  CASCADE_INPUT_CHECK(
+      std::isfinite(surround_plane_tolerance) && surround_plane_tolerance > 0,
+      "final.surround_plane_tolerance must be > 0 mm (got " << surround_plane_tolerance << ")");
+  CASCADE_INPUT_CHECK(
+      surround_min_share > 0 && surround_min_share <= 1,
+      "final.surround_min_share must be in (0, 1] (got " << surround_min_share << ")");
+  CASCADE_INPUT_CHECK(
+      penetration_depth_k >= 0 && penetration_depth_k <= 1,
+      "final.penetration_depth_k must be in [0, 1] (got " << penetration_depth_k << ")");
+  CASCADE_INPUT_CHECK(
+      std::isfinite(min_penetration_depth) && min_penetration_depth >= 0,
+      "final.min_penetration_depth must be >= 0 mm (got " << min_penetration_depth << ")");
+  CASCADE_INPUT_CHECK(max_penetration >= 0 && max_penetration <= 1,
+                      "final.max_penetration must be in [0, 1] (got " << max_penetration << ")");
   CASCADE_INPUT_CHECK(min_score >= 0 && min_score <= 1,
                       "final.min_score must be in [0, 1] (got " << min_score << ")");
   CASCADE_INPUT_CHECK(stride >= 1 && stride <= 8,
@@ -35,12 +54,13 @@ void FinalVerifyOptions::Check() const {
 }
 
 std::string FinalScores::Summary() const {
-  char text[200];
-  std::snprintf(text, sizeof(text),
-                "agreement %.2f (depth %.2f, normals %.2f, colour %.2f; silhouette %.2f, visible "
-                "%.2f, violations %d of %d)",
-                agreement, depth, normals, color, silhouette, visible, violations,
-                known - occluded);
+  char text[240];
+  std::snprintf(
+      text, sizeof(text),
+      "agreement %.2f (depth %.2f, normals %.2f, colour %.2f; silhouette %.2f, penetration "
+      "%.2f (flush with %.2f of the surroundings), visible %.2f, violations %d of %d)",
+      agreement, depth, normals, color, silhouette, penetration, flush, visible, violations,
+      known - occluded);
   return text;
 }
 
@@ -73,6 +93,117 @@ ContourState Contour(const cv::Mat& rendered, int i, int j, const cv::Mat& scene
   return state;
 }
 
+// The scene point at pixel (u, v) and depth z (mm), camera frame.
+Eigen::Vector3d Backproject(const Camera& camera, int u, int v, float z) {
+  return {(u - camera.cx()) * z / camera.fx(), (v - camera.cy()) * z / camera.fy(), z};
+}
+
+// The plane through most of `points` (inliers within `tolerance`), by RANSAC over a fixed
+// deterministic sequence of triples; returns the plane as a unit normal and offset
+// (n.x + offset = 0) and sets `inliers` (the points within `tolerance`; none when no triple
+// spans a plane).
+void FitPlane(const std::vector<Eigen::Vector3d>& points, double tolerance, Eigen::Vector3d* normal,
+              double* offset, std::vector<bool>* inliers) {
+  const int n = static_cast<int>(points.size());
+  int best = 0;
+  uint32_t state = 0x9e3779b9u;
+  auto next = [&]() {
+    state = state * 1664525u + 1013904223u;
+    return static_cast<int>((state >> 8) % static_cast<uint32_t>(n));
+  };
+  for (int iteration = 0; iteration < 64; ++iteration) {
+    const Eigen::Vector3d& a = points[next()];
+    const Eigen::Vector3d& b = points[next()];
+    const Eigen::Vector3d& c = points[next()];
+    Eigen::Vector3d nv = (b - a).cross(c - a);
+    const double norm = nv.norm();
+    if (norm < 1e-6) continue;
+    nv /= norm;
+    const double d = -nv.dot(a);
+    int count = 0;
+    for (const Eigen::Vector3d& p : points) count += std::abs(nv.dot(p) + d) <= tolerance;
+    if (count > best) best = count, *normal = nv, *offset = d;
+  }
+  inliers->assign(n, false);
+  if (best == 0) return;
+  for (int k = 0; k < n; ++k)
+    (*inliers)[k] = std::abs(normal->dot(points[k]) + *offset) <= tolerance;
+}
+
+// The penetration part (see FinalScores): `rendered` is the grid rendering of the ROI at `roi`,
+// `agreeing` the scene points of the agreeing pixels, `flush_tolerance` the depth tolerance. The
+// surroundings are modelled by up to two planes (a desk and a wall, or a neighbour's face), each
+// holding at least a share of the ring.
+void Penetration(const cv::Mat& rendered, const cv::Rect& roi, const RefineScene& scene,
+                 const ObjectModel& model, const Rigid3d& cam_from_model,
+                 const std::vector<Eigen::Vector3d>& agreeing, double flush_tolerance,
+                 const FinalVerifyOptions& options, FinalScores* s) {
+  const int stride = options.stride;
+  const int from = (options.surround_ring_from + stride - 1) / stride;  // grid cells
+  const int to = (options.surround_ring_to + stride - 1) / stride;
+  cv::Mat mask = cv::Mat::zeros(rendered.rows + 2 * to, rendered.cols + 2 * to, CV_8U);
+  mask(cv::Rect(to, to, rendered.cols, rendered.rows)).setTo(255, rendered > 0);
+  cv::Mat near, far;
+  cv::dilate(mask, near,
+             cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * from + 1, 2 * from + 1}));
+  cv::dilate(mask, far, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * to + 1, 2 * to + 1}));
+  std::vector<Eigen::Vector3d> ring;
+  for (int j = 0; j < mask.rows; ++j) {
+    for (int i = 0; i < mask.cols; ++i) {
+      if (!far.at<uchar>(j, i) || near.at<uchar>(j, i)) continue;
+      const int u = roi.x + (i - to) * stride, v = roi.y + (j - to) * stride;
+      if (u < 0 || v < 0 || u >= scene.depth.cols || v >= scene.depth.rows) continue;
+      const float z = scene.depth.at<float>(v, u);
+      if (z > 0) ring.push_back(Backproject(scene.camera, u, v, z));
+    }
+  }
+  constexpr int kMinPoints = 16;
+  if (static_cast<int>(ring.size()) < kMinPoints || agreeing.empty()) return;
+  // The sensor's depth noise grows with the square of the distance (Khoshelham and Elberink
+  // 2012), and so does the plane tolerance.
+  std::vector<double> depths;
+  depths.reserve(ring.size());
+  for (const Eigen::Vector3d& p : ring) depths.push_back(p.z());
+  std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
+  const double metres = depths[depths.size() / 2] / 1000.0;
+  const double tolerance = options.surround_plane_tolerance * std::max(1.0, metres * metres);
+  const double height =
+      std::max({options.min_penetration_depth, 2 * tolerance,
+                options.penetration_depth_k * 2 * model.oriented_box.half_extents.minCoeff()});
+  const std::vector<Eigen::Vector3f>& vertices = model.mesh.vertices;
+  const size_t step = std::max<size_t>(1, vertices.size() / 1000);
+  const Eigen::Matrix3d rotation = cam_from_model.rotation;
+  const Eigen::Vector3d translation = cam_from_model.translation;
+  std::vector<Eigen::Vector3d> rest = ring;
+  int on_flush = 0;
+  for (int k = 0; k < 2 && static_cast<int>(rest.size()) >= kMinPoints; ++k) {
+    Eigen::Vector3d normal;
+    double offset = 0.0;
+    std::vector<bool> inliers;
+    FitPlane(rest, tolerance, &normal, &offset, &inliers);
+    const int count = static_cast<int>(std::count(inliers.begin(), inliers.end(), true));
+    if (count < kMinPoints || count < options.surround_min_share * ring.size()) break;
+    std::vector<Eigen::Vector3d> outliers;
+    for (size_t q = 0; q < rest.size(); ++q)
+      if (!inliers[q]) outliers.push_back(rest[q]);
+    rest = std::move(outliers);
+    if (offset < 0) normal = -normal, offset = -offset;  // the camera on the positive side
+    // The plane counts when the visible surface lies on it (flush with the surroundings): not
+    // behind (an occluder's face) nor in front (a neighbour's face the object rises above).
+    std::vector<double> distances;
+    distances.reserve(agreeing.size());
+    for (const Eigen::Vector3d& p : agreeing) distances.push_back(normal.dot(p) + offset);
+    std::nth_element(distances.begin(), distances.begin() + distances.size() / 2, distances.end());
+    if (std::abs(distances[distances.size() / 2]) > flush_tolerance) continue;
+    on_flush += count;
+    int behind = 0, total = 0;
+    for (size_t q = 0; q < vertices.size(); q += step, ++total)
+      behind += normal.dot(rotation * vertices[q].cast<double>() + translation) + offset < -height;
+    s->penetration = std::max(s->penetration, static_cast<double>(behind) / total);
+  }
+  s->flush = static_cast<double>(on_flush) / ring.size();
+}
+
 }  // namespace
 
 FinalScores FinalVerify(const FinalScene& scene, const Renderer& renderer, int model_index,
@@ -97,6 +228,7 @@ FinalScores FinalVerify(const FinalScene& scene, const Renderer& renderer, int m
   const float cos_angle = static_cast<float>(std::cos(options.normal_angle));
   int normals_ok = 0, colors_ok = 0, contour = 0, contour_on_edge = 0;
   int u_min = r.camera.width, v_min = r.camera.height, u_max = -1, v_max = -1;
+  std::vector<Eigen::Vector3d> agreeing;
   for (int j = 0; j < ren.depth.rows; ++j) {
     for (int i = 0; i < ren.depth.cols; ++i) {
       const float dr = ren.depth.at<float>(j, i);
@@ -121,6 +253,7 @@ FinalScores FinalVerify(const FinalScene& scene, const Renderer& renderer, int m
         ++s.violations;
       } else {
         ++s.agreeing;
+        agreeing.push_back(Backproject(r.camera, u, v, ds));
         const cv::Vec3f& ns = r.normals.at<cv::Vec3f>(v, u);
         const cv::Vec3f& nr = ren.normals.at<cv::Vec3f>(j, i);
         normals_ok += ns.dot(nr) >= cos_angle;
@@ -139,8 +272,9 @@ FinalScores FinalVerify(const FinalScene& scene, const Renderer& renderer, int m
   s.normals = s.agreeing > 0 ? static_cast<double>(normals_ok) / s.agreeing : 0.0;
   s.color = s.agreeing > 0 ? static_cast<double>(colors_ok) / s.agreeing : 0.0;
   s.agreement = s.depth * s.normals * s.color;
+  Penetration(ren.depth, ren.roi, r, model, cam_from_model, agreeing, tolerance, options, &s);
   s.passed = s.known > 0 && s.visible >= options.min_visible_fraction &&
-             s.silhouette >= options.min_silhouette;
+             s.silhouette >= options.min_silhouette && s.penetration <= options.max_penetration;
   return s;
 }
 

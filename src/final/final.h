@@ -9,12 +9,17 @@
 // - silhouette: of the visible rendered contour where the scene beyond it is known, the fraction
 //   beyond which the scene steps back: a true object stands out of its surroundings, a part of
 //   a larger surface that mimics it does not;
+// - penetration: planes are fitted to the scene around the silhouette (a desk, a wall, a larger
+//   object's face); where the visible surface lies flush with one, the penetration is the share
+//   of the model behind it: a real object rests on or stands out of its surroundings, while a
+//   patch of a surface that the refinement fitted the model into leaves the model's body sunk
+//   into it;
 // - normals: the fraction of the agreeing pixels whose scene normal is close to the rendered one;
 // - colour: the fraction of the agreeing pixels whose scene colour matches the mesh's by test V.
 // Their product, the agreement at the output pose, multiplies the cascade's verification score
-// into the final score (pipeline/pipeline.h); the visible fraction and the silhouette fraction
-// gate it (an object resting on a support is flush with it along part of its contour, so the
-// silhouette is a minimum rather than a factor).
+// into the final score (pipeline/pipeline.h); the visible and silhouette fractions and the
+// penetration gate it (an object resting on a support is flush with it along part of its contour,
+// so the silhouette is a minimum rather than a factor).
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -46,6 +51,22 @@ struct FinalVerifyOptions {
   // Hypotheses whose silhouette fraction is below this are rejected (a patch of a larger
   // surface).
   double min_silhouette = 0.2;
+  // Penetration: the scene in a ring from surround_ring_from to surround_ring_to px beyond the
+  // rendered silhouette is fitted by up to two planes (RANSAC, inliers within
+  // surround_plane_tolerance at 1 m, growing with the square of the ring's median depth beyond),
+  // each holding at least surround_min_share of the ring. A plane is flush with the visible
+  // surface when the median distance of the agreeing scene points to it is within the depth
+  // tolerance. A model vertex is behind a flush plane when farther behind it than
+  // penetration_depth_k times the object's least box extent (at least min_penetration_depth and
+  // twice the plane tolerance); hypotheses with a larger share of their vertices behind one such
+  // plane than max_penetration are rejected.
+  int surround_ring_from = 4;             // px
+  int surround_ring_to = 16;              // px
+  double surround_plane_tolerance = 4.0;  // mm at 1 m
+  double surround_min_share = 0.2;
+  double penetration_depth_k = 0.2;
+  double min_penetration_depth = 5.0;  // mm
+  double max_penetration = 0.3;
   // Detections whose final score (the cascade's m / 4 times the agreement at the output pose)
   // is below this are dropped (detect --min-score with --refine).
   double min_score = 0.4;
@@ -67,19 +88,21 @@ struct FinalScene {
 
 // The parts of the final score of one hypothesis.
 struct FinalScores {
-  int rendered = 0;         // rendered pixels on the grid
-  int known = 0;            // of those, with a known scene depth
-  int occluded = 0;         // scene clearly in front
-  int violations = 0;       // scene clearly behind
-  int agreeing = 0;         // within the depth tolerance
-  double visible = 0.0;     // (known - occluded) / known
-  double depth = 0.0;       // agreeing / (known - occluded)
-  double silhouette = 0.0;  // standing-out / visible contour pixels with known scene beyond
-  double normals = 0.0;     // agreeing pixels with agreeing normals / agreeing
-  double color = 0.0;       // agreeing pixels whose colour matches / agreeing
-  double agreement = 0.0;   // depth * normals * color
-  bool passed = false;      // visible and silhouette at least their minima
-  cv::Rect box;             // bounding box of the rendered silhouette, frame px
+  int rendered = 0;          // rendered pixels on the grid
+  int known = 0;             // of those, with a known scene depth
+  int occluded = 0;          // scene clearly in front
+  int violations = 0;        // scene clearly behind
+  int agreeing = 0;          // within the depth tolerance
+  double visible = 0.0;      // (known - occluded) / known
+  double depth = 0.0;        // agreeing / (known - occluded)
+  double silhouette = 0.0;   // standing-out / visible contour pixels with known scene beyond
+  double normals = 0.0;      // agreeing pixels with agreeing normals / agreeing
+  double color = 0.0;        // agreeing pixels whose colour matches / agreeing
+  double flush = 0.0;        // ring points on planes flush with the visible surface / ring points
+  double penetration = 0.0;  // model vertices behind a flush plane / vertices (the larger of two)
+  double agreement = 0.0;    // depth * normals * color
+  bool passed = false;       // visible and silhouette at least, penetration at most their limits
+  cv::Rect box;              // bounding box of the rendered silhouette, frame px
 
   std::string Summary() const;  // "agreement 0.71 (depth 0.93, normals 0.80, colour ...)"
 };

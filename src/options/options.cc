@@ -195,6 +195,13 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   final_verify.GetDegrees("normal_angle_deg", &f.normal_angle);
   final_verify.Get("min_visible_fraction", &f.min_visible_fraction);
   final_verify.Get("min_silhouette", &f.min_silhouette);
+  final_verify.Get("surround_ring_from", &f.surround_ring_from);
+  final_verify.Get("surround_ring_to", &f.surround_ring_to);
+  final_verify.Get("surround_plane_tolerance", &f.surround_plane_tolerance);
+  final_verify.Get("surround_min_share", &f.surround_min_share);
+  final_verify.Get("penetration_depth_k", &f.penetration_depth_k);
+  final_verify.Get("min_penetration_depth", &f.min_penetration_depth);
+  final_verify.Get("max_penetration", &f.max_penetration);
   final_verify.Get("min_score", &f.min_score);
   final_verify.Get("stride", &f.stride);
   final_verify.Get("iou_threshold", &f.iou_threshold);

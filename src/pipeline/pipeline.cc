@@ -501,8 +501,14 @@ Detector::PreparedScene Detector::PrepareScene(const RgbdFrame& frame, const Sca
     for (size_t k = 0; k < db.objects.size(); ++k) {
       if (!object_enabled_[k]) continue;
       const double z_e = plan.focal_ratio * db.objects[k].z_t / s;
-      band.lo = std::min(band.lo, z_e / sqrt_f - db.objects[k].diameter);
-      band.hi = std::max(band.hi, z_e * sqrt_f + db.objects[k].diameter);
+      double lo = z_e / sqrt_f, hi = z_e * sqrt_f;
+      if (options_.scales.auto_range) {
+        lo = std::max(lo, options_.scales.min_depth);
+        hi = std::min(hi, options_.scales.max_depth);
+        if (lo > hi) continue;
+      }
+      band.lo = std::min(band.lo, lo - db.objects[k].diameter);
+      band.hi = std::max(band.hi, hi + db.objects[k].diameter);
     }
     bands.push_back(band);
   }
@@ -571,10 +577,16 @@ std::vector<Detector::WindowVotes> Detector::GateAndVote(const SceneFeatures& sc
       if (!object_enabled_[k]) continue;
       const ObjectEntry& e = db.objects[k];
       const double z_e = plan.focal_ratio * e.z_t / plan.scales[si];
+      double lo = z_e / sqrt_f, hi = z_e * sqrt_f;
+      if (options_.scales.auto_range) {
+        // Objects are looked for within the working range only.
+        lo = std::max(lo, options_.scales.min_depth);
+        hi = std::min(hi, options_.scales.max_depth);
+        if (lo > hi) continue;
+      }
       const double slack = options_.vote.depth_gate * e.bounding_radius;
       bands[si].push_back(
-          {static_cast<int>(k), static_cast<float>(z_e / sqrt_f - slack),
-           static_cast<float>(z_e * sqrt_f + slack),
+          {static_cast<int>(k), static_cast<float>(lo - slack), static_cast<float>(hi + slack),
            MinWindowEdges(e.min_depth_edge_count, plan.scales[si], options_.prefilter)});
     }
   }

@@ -19,7 +19,8 @@ namespace cascade {
 // Z_t / s. The paper scans 9 scales, 4 larger and 4 smaller with factor 1.2. With auto_range the
 // scales are s = factor^k for every integer k whose distance range [Z_t / s / sqrt(f),
 // Z_t / s * sqrt(f)] meets the frame's depth range (its valid depths, 1st to 99th percentile,
-// within [min_depth, max_depth]) for some loaded object.
+// within [min_depth, max_depth]) for some loaded object; the detector then looks for each object
+// at a scale only where its distance range there meets [min_depth, max_depth].
 struct ScaleOptions {
   int num_larger = 4;         // fixed set: scales factor^1 .. factor^num_larger
   int num_smaller = 4;        // fixed set: scales factor^-1 .. factor^-num_smaller

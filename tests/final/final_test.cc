@@ -1,6 +1,8 @@
 // Unit tests of the final verification: an object rendered into a frame scores high at its own
 // pose and lower when moved; an occluder cuts the visible fraction without counting as an
-// error; the same shape pressed into a flat wall has no silhouette and is rejected.
+// error; the same shape pressed into a flat wall has no silhouette and is rejected; a box
+// resting on a table passes, and a box sunk into the table up to its top face (a patch of the
+// table that fits it) penetrates the table and is rejected.
 #include "final/final.h"
 
 #include <gtest/gtest.h>
@@ -26,10 +28,16 @@ class FinalVerifyTest : public ::testing::Test {
     renderer_->AddModel(*model_);
     wall_ = renderer_->AddMesh(MakeBoxMesh({2000, 2000, 10}, {0.6f, 0.6f, 0.6f}));
     occluder_ = renderer_->AddMesh(MakeBoxMesh({400, 400, 10}, {0.6f, 0.6f, 0.6f}));
+    box_ = std::make_unique<ObjectModel>();
+    box_->id = 100;
+    box_->mesh = MakeBoxMesh({170, 80, 40}, {0.6f, 0.6f, 0.6f});
+    box_->ComputeGeometry();
+    box_index_ = renderer_->AddModel(*box_);
   }
   static void TearDownTestSuite() {
     renderer_.reset();
     model_.reset();
+    box_.reset();
   }
 
   // The object 600 mm in front of the camera, seen from 30 degrees above.
@@ -67,11 +75,13 @@ class FinalVerifyTest : public ::testing::Test {
     return {wall_, wall, Eigen::Vector3d::Constant(0.5)};
   }
 
-  static std::unique_ptr<ObjectModel> model_;
+  static std::unique_ptr<ObjectModel> model_, box_;
   static std::unique_ptr<Renderer> renderer_;
-  static int wall_, occluder_;
+  static int wall_, occluder_, box_index_;
 };
 std::unique_ptr<ObjectModel> FinalVerifyTest::model_;
+std::unique_ptr<ObjectModel> FinalVerifyTest::box_;
+int FinalVerifyTest::box_index_ = 0;
 std::unique_ptr<Renderer> FinalVerifyTest::renderer_;
 int FinalVerifyTest::wall_ = 0;
 int FinalVerifyTest::occluder_ = 0;
@@ -131,6 +141,33 @@ TEST_F(FinalVerifyTest, ShapePressedIntoAWallHasNoSilhouetteAndIsRejected) {
   const FinalScores s = Score(frame, pose);
   EXPECT_LT(s.silhouette, FinalVerifyOptions().min_silhouette) << s.Summary();
   EXPECT_FALSE(s.passed) << s.Summary();
+}
+
+TEST_F(FinalVerifyTest, BoxRestingOnATablePassesAndOneSunkIntoItIsRejected) {
+  // A 10 mm table slab 800 mm away, tilted by 40 degrees; the box lies flat on it, its 40 mm
+  // side along the table's normal.
+  Rigid3d table;
+  table.rotation = Eigen::AngleAxisd(-0.7, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  table.translation = Eigen::Vector3d(0, 0, 800);
+  const Eigen::Vector3d up = -table.rotation.col(2);  // toward the camera
+  Rigid3d resting = table, sunk = table;
+  resting.translation = table.translation + up * (5 + 20);
+  sunk.translation = table.translation + up * (5 - 20);  // its top face on the table's surface
+  const RenderInstance slab{wall_, table, Eigen::Vector3d::Constant(0.6)};
+  auto score = [&](const RgbdFrame& frame, const Rigid3d& pose) {
+    const RefineScene refine = PrepareRefineScene(frame, PsoOptions::Fast());
+    const FinalScene scene{&refine, BgrToHsv(frame.rgb)};
+    return FinalVerify(scene, *renderer_, box_index_, *box_, pose, FinalVerifyOptions(),
+                       VerifyOptions());
+  };
+  const FinalScores on = score(Frame({{box_index_, resting}, slab}), resting);
+  EXPECT_TRUE(on.passed) << on.Summary();
+  EXPECT_LT(on.penetration, 0.05) << on.Summary();
+  const FinalScores in = score(Frame({slab}), sunk);
+  EXPECT_GT(in.depth, 0.9) << in.Summary();  // the table fits the box's top face
+  EXPECT_GT(in.flush, 0.5) << in.Summary();  // the table all round
+  EXPECT_GT(in.penetration, FinalVerifyOptions().max_penetration) << in.Summary();
+  EXPECT_FALSE(in.passed) << in.Summary();
 }
 
 }  // namespace
