@@ -176,6 +176,7 @@ final:                         # final/final.h FinalVerifyOptions: final verific
   min_score: 0.4               # final score = m/4 x (depth x normals x colour agreement) (detect --min-score)
   stride: 2                    # px grid of the rendered pixels scored
   iou_threshold: 0.5           # NMS on the final score, always across objects
+  max_explained: 0.5           # and a detection goes when this share of its agreeing pixels agrees with a kept one's
 
 pso:                           # pso/pso.h PsoOptions, the fast configuration (paper Sec. IV)
   particles: 16                # paper: 100

@@ -49,6 +49,8 @@ void FinalVerifyOptions::Check() const {
                       "final.min_score must be in [0, 1] (got " << min_score << ")");
   CASCADE_INPUT_CHECK(stride >= 1 && stride <= 8,
                       "final.stride must be in [1, 8] px (got " << stride << ")");
+  CASCADE_INPUT_CHECK(max_explained > 0 && max_explained <= 1,
+                      "final.max_explained must be in (0, 1] (got " << max_explained << ")");
   CASCADE_INPUT_CHECK(iou_threshold > 0 && iou_threshold <= 1,
                       "final.iou_threshold must be in (0, 1] (got " << iou_threshold << ")");
 }
@@ -254,6 +256,7 @@ FinalScores FinalVerify(const FinalScene& scene, const Renderer& renderer, int m
       } else {
         ++s.agreeing;
         agreeing.push_back(Backproject(r.camera, u, v, ds));
+        s.agreeing_pixels.emplace_back(u, v);
         const cv::Vec3f& ns = r.normals.at<cv::Vec3f>(v, u);
         const cv::Vec3f& nr = ren.normals.at<cv::Vec3f>(j, i);
         normals_ok += ns.dot(nr) >= cos_angle;
@@ -276,6 +279,35 @@ FinalScores FinalVerify(const FinalScene& scene, const Renderer& renderer, int m
   s.passed = s.known > 0 && s.visible >= options.min_visible_fraction &&
              s.silhouette >= options.min_silhouette && s.penetration <= options.max_penetration;
   return s;
+}
+
+std::vector<int> SuppressAcrossObjects(const std::vector<const FinalScores*>& hypotheses,
+                                       const std::vector<double>& scores, cv::Size frame_size,
+                                       const FinalVerifyOptions& options) {
+  CASCADE_CHECK(hypotheses.size() == scores.size(), "one score per hypothesis");
+  std::vector<int> order(hypotheses.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return scores[a] > scores[b]; });
+  std::vector<int> kept;
+  cv::Mat explained = cv::Mat::zeros(frame_size, CV_8U);
+  const cv::Rect frame(0, 0, frame_size.width, frame_size.height);
+  for (const int i : order) {
+    const FinalScores& h = *hypotheses[i];
+    bool suppressed = false;
+    for (const int k : kept)
+      suppressed |= BoxIoU(h.box, hypotheses[k]->box) >= options.iou_threshold;
+    int shared = 0;
+    for (const cv::Point& p : h.agreeing_pixels)
+      shared += frame.contains(p) && explained.at<uint8_t>(p) != 0;
+    suppressed |=
+        !h.agreeing_pixels.empty() && shared >= options.max_explained * h.agreeing_pixels.size();
+    if (suppressed) continue;
+    kept.push_back(i);
+    // Each grid pixel stands for its stride x stride cell (the grids of two renders differ).
+    for (const cv::Point& p : h.agreeing_pixels)
+      explained(cv::Rect(p.x, p.y, options.stride, options.stride) & frame).setTo(1);
+  }
+  return kept;
 }
 
 }  // namespace cascade

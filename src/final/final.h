@@ -24,6 +24,7 @@
 
 #include <opencv2/core.hpp>
 #include <string>
+#include <vector>
 
 #include "core/frame.h"
 #include "core/object_model.h"
@@ -73,8 +74,10 @@ struct FinalVerifyOptions {
   // Rendered pixels scored on a grid of this stride (px).
   int stride = 2;
   // The second NMS, always across objects, on the final score: a kept detection removes those
-  // whose box overlaps it by this IoU.
+  // whose box overlaps it by this IoU, and those of which at least max_explained of the agreeing
+  // pixels agree with a kept detection too (the scene there is already explained).
   double iou_threshold = 0.5;
+  double max_explained = 0.5;
 
   void Check() const;
 };
@@ -103,6 +106,7 @@ struct FinalScores {
   double agreement = 0.0;    // depth * normals * color
   bool passed = false;       // visible and silhouette at least, penetration at most their limits
   cv::Rect box;              // bounding box of the rendered silhouette, frame px
+  std::vector<cv::Point> agreeing_pixels;  // the agreeing grid pixels, frame px
 
   std::string Summary() const;  // "agreement 0.71 (depth 0.93, normals 0.80, colour ...)"
 };
@@ -113,5 +117,13 @@ struct FinalScores {
 FinalScores FinalVerify(const FinalScene& scene, const Renderer& renderer, int model_index,
                         const ObjectModel& model, const Rigid3d& cam_from_model,
                         const FinalVerifyOptions& options, const VerifyOptions& color);
+
+// The NMS across objects on the final scores `scores` of the hypotheses `hypotheses` (in a frame
+// of `frame_size`): best first (ties in the given order), a hypothesis is removed when its box
+// overlaps a kept one's by iou_threshold, or when max_explained of its agreeing pixels lie in
+// the grid cells of a kept one's. Returns the kept indices, best first.
+std::vector<int> SuppressAcrossObjects(const std::vector<const FinalScores*>& hypotheses,
+                                       const std::vector<double>& scores, cv::Size frame_size,
+                                       const FinalVerifyOptions& options);
 
 }  // namespace cascade

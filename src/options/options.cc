@@ -205,6 +205,7 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   final_verify.Get("min_score", &f.min_score);
   final_verify.Get("stride", &f.stride);
   final_verify.Get("iou_threshold", &f.iou_threshold);
+  final_verify.Get("max_explained", &f.max_explained);
   const ConfigSection pso = config.Section("pso");
   pso.Get("particles", &o->pso.swarm.particles);
   pso.Get("generations", &o->pso.swarm.generations);

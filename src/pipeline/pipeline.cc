@@ -832,14 +832,12 @@ void Detector::FinalVerification(const cv::Mat& hsv, const RefineScene& scene,
     kept.push_back(std::move(d));
   }
   // NMS across objects on the final score (stable: ties keep the cascade's order).
-  std::stable_sort(kept.begin(), kept.end(),
-                   [](const Detection& a, const Detection& b) { return a.score > b.score; });
+  std::vector<const FinalScores*> hypotheses;
+  std::vector<double> scores;
+  for (const Detection& d : kept) hypotheses.push_back(&*d.final), scores.push_back(d.score);
   std::vector<Detection> out;
-  for (Detection& d : kept) {
-    bool suppressed = false;
-    for (const Detection& k : out) suppressed |= BoxIoU(d.bbox, k.bbox) >= o.iou_threshold;
-    if (!suppressed) out.push_back(std::move(d));
-  }
+  for (const int i : SuppressAcrossObjects(hypotheses, scores, scene.depth.size(), o))
+    out.push_back(std::move(kept[i]));
   *detections = std::move(out);
   stats->final_ms = timer.ElapsedMs();
 }

@@ -2,7 +2,8 @@
 // pose and lower when moved; an occluder cuts the visible fraction without counting as an
 // error; the same shape pressed into a flat wall has no silhouette and is rejected; a box
 // resting on a table passes, and a box sunk into the table up to its top face (a patch of the
-// table that fits it) penetrates the table and is rejected.
+// table that fits it) penetrates the table and is rejected; the NMS across objects removes a
+// hypothesis whose agreeing pixels a better one already explains.
 #include "final/final.h"
 
 #include <gtest/gtest.h>
@@ -168,6 +169,39 @@ TEST_F(FinalVerifyTest, BoxRestingOnATablePassesAndOneSunkIntoItIsRejected) {
   EXPECT_GT(in.flush, 0.5) << in.Summary();  // the table all round
   EXPECT_GT(in.penetration, FinalVerifyOptions().max_penetration) << in.Summary();
   EXPECT_FALSE(in.passed) << in.Summary();
+}
+
+// Hand-made hypotheses: a box and its agreeing pixels on a grid of `stride` starting at `origin`
+// (x, y) of the box.
+FinalScores Hypothesis(const cv::Rect& box, int origin, int stride = 2) {
+  FinalScores h;
+  h.box = box;
+  for (int v = box.y + origin; v < box.y + box.height; v += stride)
+    for (int u = box.x + origin; u < box.x + box.width; u += stride)
+      h.agreeing_pixels.emplace_back(u, v);
+  return h;
+}
+
+TEST(SuppressAcrossObjects, RemovesOverlappingBoxesAndHypothesesAlreadyExplained) {
+  const FinalScores large = Hypothesis({100, 100, 100, 100}, 0);
+  const FinalScores inside = Hypothesis({130, 130, 30, 30}, 1);  // IoU 0.09, on the other grid
+  const FinalScores apart = Hypothesis({300, 100, 30, 30}, 0);
+  const FinalScores same_box = Hypothesis({105, 105, 100, 100}, 0);
+  const FinalScores astride = Hypothesis({185, 130, 50, 30}, 1);  // 30 % inside the large one
+  const FinalScores no_pixels{};
+  const std::vector<const FinalScores*> hypotheses{&inside,   &large,   &apart,
+                                                   &same_box, &astride, &no_pixels};
+  const std::vector<double> scores{0.6, 0.8, 0.5, 0.7, 0.55, 0.45};
+  const std::vector<int> kept =
+      SuppressAcrossObjects(hypotheses, scores, {640, 480}, FinalVerifyOptions());
+  EXPECT_EQ(kept, (std::vector<int>{1, 4, 2, 5}));
+  // With the explained rule at its limit only the box overlap removes.
+  FinalVerifyOptions loose;
+  loose.max_explained = 1.0;
+  EXPECT_EQ(SuppressAcrossObjects({&large, &inside}, {0.8, 0.6}, {640, 480}, loose),
+            (std::vector<int>{0}));  // all of its pixels are explained: 1.0 still removes it
+  EXPECT_EQ(SuppressAcrossObjects({&large, &astride}, {0.8, 0.6}, {640, 480}, loose),
+            (std::vector<int>{0, 1}));
 }
 
 }  // namespace
