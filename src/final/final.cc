@@ -225,16 +225,6 @@ FinalScores FinalVerify(const FinalScene& scene, const Renderer& renderer, int m
   const Rendering ren =
       renderer.Render(model_index, cam_from_model, r.camera, {box, options.stride}, render_options);
   const cv::Mat model_hsv = BgrToHsv(ren.color);
-  // The model's normals fitted from its rendered depth as the scene's are from the sensor's
-  // (over about the same span, on the render's grid), so that both smooth fine detail alike.
-  NormalEstimationOptions grid_normals;
-  grid_normals.radius = 1;
-  grid_normals.min_valid = 4;
-  const Camera grid_camera(r.camera.fx() / options.stride, r.camera.fy() / options.stride,
-                           (r.camera.cx() - ren.roi.x) / options.stride,
-                           (r.camera.cy() - ren.roi.y) / options.stride, ren.depth.cols,
-                           ren.depth.rows);
-  const cv::Mat fitted_normals = EstimateNormals(ren.depth, grid_camera, grid_normals);
 
   const double tolerance = std::max(options.min_depth_tolerance, options.depth_k * model.diameter);
   const float cos_angle = static_cast<float>(std::cos(options.normal_angle));
@@ -268,8 +258,7 @@ FinalScores FinalVerify(const FinalScene& scene, const Renderer& renderer, int m
         agreeing.push_back(Backproject(r.camera, u, v, ds));
         s.agreeing_pixels.emplace_back(u, v);
         const cv::Vec3f& ns = r.normals.at<cv::Vec3f>(v, u);
-        const cv::Vec3f& fitted = fitted_normals.at<cv::Vec3f>(j, i);
-        const cv::Vec3f& nr = fitted.dot(fitted) > 0 ? fitted : ren.normals.at<cv::Vec3f>(j, i);
+        const cv::Vec3f& nr = ren.normals.at<cv::Vec3f>(j, i);
         normals_ok += ns.dot(nr) >= cos_angle;
         colors_ok += !color.test_color || ColorsMatch(model_hsv.at<cv::Vec3b>(j, i),
                                                       scene.hsv.at<cv::Vec3b>(v, u), color);

@@ -14,8 +14,7 @@
 //   of the model behind it: a real object rests on or stands out of its surroundings, while a
 //   patch of a surface that the refinement fitted the model into leaves the model's body sunk
 //   into it;
-// - normals: the fraction of the agreeing pixels whose scene normal is close to the model's, both
-//   fitted from depth over the same span (the model's from its rendered depth);
+// - normals: the fraction of the agreeing pixels whose scene normal is close to the rendered one;
 // - colour: the fraction of the agreeing pixels whose scene colour matches the mesh's by test V.
 // Their product, the agreement at the output pose, multiplies the cascade's verification score
 // into the final score (pipeline/pipeline.h); the visible and silhouette fractions and the
