@@ -314,5 +314,29 @@ TEST_F(PipelineTest, AutoScalesCoverFarObjects) {
   }
 }
 
+// Objects are looked for within scales.min_depth..max_depth only: with the three parts' templates
+// (each trained at its own distance, so a scale serves each at another depth) the bracket is
+// found at its depth, and not once the working range ends before it.
+TEST_F(PipelineTest, ObjectsBeyondTheWorkingRangeAreNotLookedFor) {
+  const std::shared_ptr<TemplateDb> db = FullDb();
+  Synthesizer synth(Scenes({kBracket}, 2, 11));
+  const SynthFrame f = synth.RenderFrame(synth.MakeScene(0), 0);
+  ASSERT_EQ(f.gt.size(), 1u);
+  const Eigen::Vector3d truth = f.gt[0].cam_from_model.translation;
+  const double diameter = Model(kBracket).diameter;
+  auto found = [&](const DetectorOptions& options) {
+    const DetectionOutput out = Detector(db, {}, options).Detect(ToFrame(f));
+    for (const Detection& d : out.detections)
+      if (d.obj_id == kBracket &&
+          (d.initial_cam_from_model.translation - truth).norm() < 0.25 * diameter)
+        return true;
+    return false;
+  };
+  DetectorOptions options;
+  EXPECT_TRUE(found(options)) << "at " << truth.z() << " mm";
+  options.scales.max_depth = truth.z() - diameter;
+  EXPECT_FALSE(found(options)) << "working range ends at " << options.scales.max_depth << " mm";
+}
+
 }  // namespace
 }  // namespace cascade
