@@ -201,7 +201,7 @@ void Penetration(const cv::Mat& rendered, const cv::Rect& roi, const RefineScene
     int behind = 0, total = 0;
     for (size_t q = 0; q < vertices.size(); q += step, ++total)
       behind += normal.dot(rotation * vertices[q].cast<double>() + translation) + offset < -height;
-    s->penetration = std::max(s->penetration, static_cast<double>(behind) / total);
+    if (total > 0) s->penetration = std::max(s->penetration, static_cast<double>(behind) / total);
   }
   s->flush = static_cast<double>(on_flush) / ring.size();
 }
