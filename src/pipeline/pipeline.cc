@@ -110,6 +110,19 @@ float CentralDepth(const std::vector<GridSample>& grid, const std::vector<int>& 
   return depths[n / 2];
 }
 
+// The distances [lo, hi] (mm) at which an object expected at z_e (Z_t / s) is looked for at that
+// scale: test I's factor sqrt f around it, cut to the working range with auto_range. False when
+// the range leaves none.
+bool ObjectDistances(double z_e, const ScaleOptions& scales, double* lo, double* hi) {
+  const double sqrt_f = std::sqrt(scales.factor);
+  *lo = z_e / sqrt_f, *hi = z_e * sqrt_f;
+  if (scales.auto_range) {
+    *lo = std::max(*lo, scales.min_depth);
+    *hi = std::min(*hi, scales.max_depth);
+  }
+  return *lo <= *hi;
+}
+
 // The central grid points of the depth gate: the middle half of the grid in each direction.
 std::vector<int> CentralGridPoints(int grid_size) {
   std::vector<int> central;
@@ -493,20 +506,15 @@ Detector::PreparedScene Detector::PrepareScene(const RgbdFrame& frame, const Sca
   scene.features = ComputeSceneFeatures(frame, db.training.normals, db.training.gradients, spreads,
                                         options_.vote.normal_probe_margin);
   // Per scale, only the edge pixels at a distance where some loaded object of that scale can be
-  // (its Z_e band widened by the object's diameter) count.
-  const double sqrt_f = std::sqrt(options_.scales.factor);
+  // (its Z_e band in the working range, widened by the object's diameter) count.
   std::vector<DepthBand> bands;
   for (const double s : plan.scales) {
     DepthBand band{1e30, 0};
     for (size_t k = 0; k < db.objects.size(); ++k) {
       if (!object_enabled_[k]) continue;
-      const double z_e = plan.focal_ratio * db.objects[k].z_t / s;
-      double lo = z_e / sqrt_f, hi = z_e * sqrt_f;
-      if (options_.scales.auto_range) {
-        lo = std::max(lo, options_.scales.min_depth);
-        hi = std::min(hi, options_.scales.max_depth);
-        if (lo > hi) continue;
-      }
+      double lo = 0, hi = 0;
+      if (!ObjectDistances(plan.focal_ratio * db.objects[k].z_t / s, options_.scales, &lo, &hi))
+        continue;
       band.lo = std::min(band.lo, lo - db.objects[k].diameter);
       band.hi = std::max(band.hi, hi + db.objects[k].diameter);
     }
@@ -569,21 +577,16 @@ std::vector<Detector::WindowVotes> Detector::GateAndVote(const SceneFeatures& sc
   const int grid_size = db.training.grid_size;
   const std::vector<cv::Point> grid_points = GridPoints(db.training.template_size, grid_size);
   // At scale s an object centred in the window lies at Z_e = Z_t / s within the factor sqrt f of
-  // test I, so its surface at the window's centre is within its bounding radius R of that band.
-  const double sqrt_f = std::sqrt(options_.scales.factor);
+  // test I (cut to the working range), so its surface at the window's centre is within its
+  // bounding radius R of that band.
   std::vector<std::vector<GateBand>> bands(plan.scales.size());
   for (size_t si = 0; si < plan.scales.size(); ++si) {
     for (size_t k = 0; k < db.objects.size(); ++k) {
       if (!object_enabled_[k]) continue;
       const ObjectEntry& e = db.objects[k];
-      const double z_e = plan.focal_ratio * e.z_t / plan.scales[si];
-      double lo = z_e / sqrt_f, hi = z_e * sqrt_f;
-      if (options_.scales.auto_range) {
-        // Objects are looked for within the working range only.
-        lo = std::max(lo, options_.scales.min_depth);
-        hi = std::min(hi, options_.scales.max_depth);
-        if (lo > hi) continue;
-      }
+      double lo = 0, hi = 0;
+      if (!ObjectDistances(plan.focal_ratio * e.z_t / plan.scales[si], options_.scales, &lo, &hi))
+        continue;
       const double slack = options_.vote.depth_gate * e.bounding_radius;
       bands[si].push_back(
           {static_cast<int>(k), static_cast<float>(lo - slack), static_cast<float>(hi + slack),
