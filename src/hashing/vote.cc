@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <sys/mman.h>
+
 #include "core/errors.h"
 
 namespace cascade {
@@ -64,20 +66,27 @@ ObjectBins MakeObjectBins(const HashTables& tables, const std::vector<uint32_t>&
   ObjectBins out;
   out.num_objects = static_cast<int>(object_first.size()) - 1;
   const int stride = out.num_objects + 1, num_bins = tables.NumBins();
-  out.bounds.resize(tables.size());
+  out.bins_per_table = static_cast<size_t>(num_bins);
+  const size_t count = tables.size() * out.bins_per_table * stride;
+  if (count == 0) return out;
+  // Advised before the first write, so that the pages are faulted in huge where THP allows.
+  out.bounds.reset(new uint32_t[count]);
+  const size_t huge = size_t{2} << 20;
+  const uintptr_t first = reinterpret_cast<uintptr_t>(out.bounds.get());
+  const uintptr_t begin = (first + huge - 1) & ~(huge - 1);
+  const uintptr_t end = (first + count * sizeof(uint32_t)) & ~(huge - 1);
+  if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
 #pragma omp parallel for schedule(dynamic)
   for (int t = 0; t < static_cast<int>(tables.size()); ++t) {
     const HashTable& table = tables.tables()[t];
-    std::vector<uint32_t>& b = out.bounds[t];
-    b.resize(static_cast<size_t>(num_bins) * stride);
     for (int k = 0; k < num_bins; ++k) {
       const uint32_t* ids = table.ids.data();
-      const uint32_t* begin = ids + table.offsets[k];
-      const uint32_t* end = ids + table.offsets[k + 1];
-      const uint32_t* p = begin;
-      uint32_t* row = b.data() + static_cast<size_t>(k) * stride;
+      const uint32_t* begin_id = ids + table.offsets[k];
+      const uint32_t* end_id = ids + table.offsets[k + 1];
+      const uint32_t* p = begin_id;
+      uint32_t* row = out.bounds.get() + (t * out.bins_per_table + k) * stride;
       for (int o = 0; o < out.num_objects; ++o) {
-        while (p < end && *p < object_first[o]) ++p;
+        while (p < end_id && *p < object_first[o]) ++p;
         row[o] = static_cast<uint32_t>(p - ids);
       }
       row[out.num_objects] = table.offsets[k + 1];
@@ -98,7 +107,11 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSa
                 "Vote: grid has " << grid.size() << " samples");
   VoteScratch local;
   VoteScratch& s = scratch ? *scratch : local;
-  if (s.counts.size() != tables.num_templates()) s.counts.assign(tables.num_templates(), 0);
+  if (s.counts.size() != tables.num_templates() || s.stamp == 0xffff) {
+    s.counts.assign(tables.num_templates(), 0);
+    s.stamp = 0;
+  }
+  ++s.stamp;
   const int depth_bins = tables.depth_bins();
   const float margin = static_cast<float>(options.depth_probe_margin);
   const size_t max_bin = options.max_bin_fraction >= 1.0
@@ -109,18 +122,23 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSa
   const std::pair<uint32_t, uint32_t>* ranges =
       filter != nullptr && filter->num_ranges > 0 ? filter->ranges : nullptr;
   const int num_ranges = ranges ? filter->num_ranges : 0;
-  // Every id counted is written, without a branch, and kept when it was its first vote: at most
-  // every template once, and one slot to overwrite.
+  // A template is written to `reached` when its count reaches min_votes, without a branch: at
+  // most every template once, and one slot to overwrite.
   const size_t room = tables.num_templates() + 1;
-  if (s.touched.size() < room) s.touched.resize(room);
-  uint32_t* touched = s.touched.data();
-  size_t num_touched = 0;
-  uint16_t* counts = s.counts.data();
+  if (s.reached.size() < room) s.reached.resize(room);
+  uint32_t* reached = s.reached.data();
+  size_t num_reached = 0;
+  uint32_t* counts = s.counts.data();
+  const uint32_t stamp = s.stamp << 16;
+  const uint32_t reach = stamp | static_cast<uint32_t>(options.min_votes);
   auto count_ids = [&](const uint32_t* p, const uint32_t* end) {
     for (; p < end; ++p) {
       const uint32_t id = *p;
-      touched[num_touched] = id;
-      num_touched += counts[id]++ == 0;
+      const uint32_t c = counts[id];
+      const uint32_t next = (c & 0xffff0000u) == stamp ? c + 1 : stamp + 1;
+      counts[id] = next;
+      reached[num_reached] = id;
+      num_reached += next == reach;
     }
   };
   // Counts the ids of one bin, only those in the allowed ranges when there are ranges.
@@ -157,7 +175,7 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSa
       count_bin(ids + offsets[key], ids + offsets[key + 1]);
       return;
     }
-    const uint32_t* row = object_bins->bounds[t].data() + static_cast<size_t>(key) * stride;
+    const uint32_t* row = object_bins->Row(t, key);
     if (row[stride - 1] - row[0] > max_bin) return;
     for (int i = 0; i < filter->num_objects; ++i) {
       const int o = filter->objects[i];
@@ -179,7 +197,7 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSa
       s.keys[t] = key;
       if (key == kInvalidKey) continue;
       if (object_bins != nullptr) {
-        __builtin_prefetch(object_bins->bounds[t].data() + static_cast<size_t>(key) * stride);
+        __builtin_prefetch(object_bins->Row(t, key));
       } else {
         __builtin_prefetch(all_tables[t].offsets.data() + key);
       }
@@ -188,8 +206,7 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSa
       if (filter->num_objects > 0) {
         for (size_t t = 0; t < n; ++t) {
           if (s.keys[t] == kInvalidKey) continue;
-          const uint32_t* row =
-              object_bins->bounds[t].data() + static_cast<size_t>(s.keys[t]) * stride;
+          const uint32_t* row = object_bins->Row(t, s.keys[t]);
           __builtin_prefetch(all_tables[t].ids.data() + row[filter->objects[0]]);
         }
       }
@@ -227,13 +244,12 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSa
   std::vector<VoteCandidate> out;
   const bool filtered = filter != nullptr && filter->template_object && filter->object_allowed;
   const std::vector<uint16_t>& entered = tables.tables_per_template();
-  for (size_t i = 0; i < num_touched; ++i) {
-    const uint32_t id = touched[i];
-    // MinVotesFor >= min_votes: most touched templates have fewer and need no rounding.
-    if (s.counts[id] >= options.min_votes && s.counts[id] >= MinVotesFor(options, entered[id]) &&
+  for (size_t i = 0; i < num_reached; ++i) {
+    const uint32_t id = reached[i];
+    const int votes = static_cast<int>(counts[id] & 0xffffu);
+    if (votes >= MinVotesFor(options, entered[id]) &&
         (!filtered || filter->object_allowed[filter->template_object[id]]))
-      out.push_back({id, s.counts[id]});
-    s.counts[id] = 0;
+      out.push_back({id, votes});
   }
   if (options.min_vote_ratio > 0 && !out.empty()) {
     int most = 0;

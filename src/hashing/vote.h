@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <utility>
 #include <vector>
@@ -69,8 +70,11 @@ struct VoteCandidate {
 
 // Reusable buffers of Vote (one per thread).
 struct VoteScratch {
-  std::vector<uint16_t> counts;
-  std::vector<uint32_t> touched;
+  // Per template: the vote's stamp (high 16 bits) and its count in that vote (low 16): a count
+  // of another stamp reads as 0, so nothing is cleared between votes.
+  std::vector<uint32_t> counts;
+  uint32_t stamp = 0;
+  std::vector<uint32_t> reached;  // the templates that reached min_votes in this vote
   std::vector<uint16_t> keys;                       // per table
   std::vector<std::pair<uint32_t, uint32_t>> bins;  // per table: its probed bin's id range
 };
@@ -101,7 +105,15 @@ struct VoteFilter {
 // the bin's offsets). A filtered vote then reads only the allowed objects' ids, with no search.
 struct ObjectBins {
   int num_objects = 0;
-  std::vector<std::vector<uint32_t>> bounds;  // per table: NumBins() * (num_objects + 1)
+  size_t bins_per_table = 0;
+  // Every table's rows, table after table: NumBins() * (num_objects + 1) each. One allocation
+  // backed by huge pages where the kernel allows: a vote reads one row per table at random.
+  std::unique_ptr<uint32_t[]> bounds;
+
+  bool empty() const { return bounds == nullptr; }
+  const uint32_t* Row(size_t table, uint16_t key) const {
+    return bounds.get() + (table * bins_per_table + key) * static_cast<size_t>(num_objects + 1);
+  }
 };
 // `object_first`: the first template id of each object, ascending, and the end (num_templates)
 // last. Runs in parallel over the tables.

@@ -606,7 +606,7 @@ std::vector<Detector::WindowVotes> Detector::GateAndVote(const SceneFeatures& sc
     std::vector<int> objects;
     objects.reserve(db.objects.size());
     VoteFilter filter{template_object_.data(), allowed.data()};
-    if (!object_bins_.bounds.empty()) filter.bins = &object_bins_;
+    if (!object_bins_.empty()) filter.bins = &object_bins_;
 #pragma omp for schedule(dynamic, 16)
     for (long long w = 0; w < static_cast<long long>(windows.size()); ++w) {
       const Window& win = windows[w];

@@ -433,18 +433,30 @@ std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double
     candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
                                     [&](const Candidate& c) { return c.score < min_score; }),
                      candidates.end());
+  // The candidates above the threshold, best first: the members of the places, and the heirs of
+  // winners below the threshold.
   std::vector<Candidate> all;
-  if (with_members) {
-    for (const Candidate& c : candidates)
-      if (c.score >= min_score) all.push_back(c);
-    std::stable_sort(all.begin(), all.end(), [&](const Candidate& a, const Candidate& b) {
-      if (by_verify_score && a.score != b.score) return a.score > b.score;
-      return a.nms_score > b.nms_score;
-    });
-  }
+  for (const Candidate& c : candidates)
+    if (c.score >= min_score) all.push_back(c);
+  std::stable_sort(all.begin(), all.end(), [&](const Candidate& a, const Candidate& b) {
+    if (by_verify_score && a.score != b.score) return a.score > b.score;
+    return a.nms_score > b.nms_score;
+  });
+  std::vector<bool> inherited(all.size(), false);
   std::vector<NmsPlace> places;
   for (Candidate& winner : NonMaximaSuppression(std::move(candidates), options)) {
-    if (winner.score < min_score) continue;
+    if (winner.score < min_score) {
+      // A winner below the threshold hands its place to its best candidate above it (the
+      // candidates it suppressed are not lost with it); a place without one is dropped.
+      size_t heir = all.size();
+      for (size_t i = 0; i < all.size() && heir == all.size(); ++i)
+        if (!inherited[i] && all[i].obj_id == winner.obj_id &&
+            BoxIoU(all[i].bbox, winner.bbox) >= options.iou_threshold)
+          heir = i;
+      if (heir == all.size()) continue;
+      inherited[heir] = true;
+      winner = all[heir];
+    }
     NmsPlace place;
     // The winner is among its members (a box has IoU 1 with itself).
     for (const Candidate& c : all)
@@ -452,6 +464,7 @@ std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double
           (by_verify_score ? Suppresses(winner, c, options)
                            : BoxIoU(c.bbox, winner.bbox) >= options.iou_threshold))
         place.members.push_back(c);
+    if (!with_members) place.members.clear();
     place.winner = std::move(winner);
     places.push_back(std::move(place));
   }

@@ -411,7 +411,17 @@ TEST_F(TrainedDb, ObjectBinsVoteCountsTheAllowedObjectsOnly) {
   for (int o = 0; o < num_objects; ++o)
     for (uint32_t id = first[o]; id < first[o + 1]; ++id) object[id] = static_cast<uint16_t>(o);
   const ObjectBins bins = MakeObjectBins(db_->tables, first);
-  ASSERT_EQ(bins.bounds.size(), db_->tables.size());
+  ASSERT_FALSE(bins.empty());
+  ASSERT_EQ(bins.bins_per_table, static_cast<size_t>(db_->tables.NumBins()));
+  // Each row ends at its bin's end and starts at its bin's start.
+  for (size_t t = 0; t < db_->tables.size(); ++t) {
+    const HashTable& table = db_->tables.tables()[t];
+    for (int k = 0; k < db_->tables.NumBins(); k += 97) {
+      const uint32_t* row = bins.Row(t, static_cast<uint16_t>(k));
+      EXPECT_EQ(row[num_objects], table.offsets[k + 1]);
+      EXPECT_GE(row[0], table.offsets[k]);
+    }
+  }
   const std::vector<std::vector<int>> allowed_sets = {{0, 1, 2, 3, 4}, {1, 3}, {4}, {0}, {2, 4}};
   VoteScratch scratch;
   int compared = 0;

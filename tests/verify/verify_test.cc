@@ -109,9 +109,10 @@ TEST(Verify, NmsKeepsBestAndSuppressesOverlaps) {
   EXPECT_THROW(o.Check(), InputError);
 }
 
-// A large view below the threshold (best m a s) over a smaller one above it. The paper's order
-// (NMS, then the threshold) loses the place to it; with by_verify_score the threshold runs first
-// and the place's members are what its winner suppressed, containment too, best m / 4 first.
+// A large view below the threshold (best m a s) over a smaller one above it. In the paper's order
+// (NMS, then the threshold) it hands its place to the best candidate above the threshold that
+// overlaps it by IoU; with by_verify_score the threshold runs first and the place's members are
+// what its winner suppressed, containment too, best m / 4 first.
 TEST(Verify, PlacesInThePapersOrderOrThresholdFirst) {
   auto candidate = [](int obj, uint32_t id, cv::Rect box, double score, double nms_score) {
     return NmsCandidate(obj, box, score, nms_score, id);
@@ -139,12 +140,29 @@ TEST(Verify, PlacesInThePapersOrderOrThresholdFirst) {
   EXPECT_EQ(ids(places[1].members), (std::vector<uint32_t>{5, 4}));
   EXPECT_TRUE(SuppressToPlaces(input, 0.8, o, false, true)[0].members.empty());
 
-  // The paper's order: the large view removes both and is dropped; members by IoU, best NMS
-  // score first.
+  // The paper's order: the large view removes 1, 2 and the other object's 3; its place goes to
+  // 1 (IoU 0.69 with it, above the threshold), not to 2 (IoU 0.17). Members by IoU with the
+  // heir's box, best NMS score first.
   places = SuppressToPlaces(input, 0.8, o, true, /*by_verify_score=*/false);
+  ASSERT_EQ(places.size(), 2u);
+  EXPECT_EQ(places[0].winner.template_id, 1u);
+  EXPECT_EQ(ids(places[0].members), (std::vector<uint32_t>{1}));
+  EXPECT_EQ(places[1].winner.template_id, 4u);
+  EXPECT_EQ(ids(places[1].members), (std::vector<uint32_t>{4, 5}));
+  EXPECT_TRUE(SuppressToPlaces(input, 0.8, o, false, false)[0].members.empty());
+  // Nothing above the threshold overlaps it: the place is dropped.
+  places = SuppressToPlaces(input, 0.9, o, false, /*by_verify_score=*/false);
   ASSERT_EQ(places.size(), 1u);
   EXPECT_EQ(places[0].winner.template_id, 4u);
-  EXPECT_EQ(ids(places[0].members), (std::vector<uint32_t>{4, 5}));
+  // Two winners below the threshold that overlap one candidate: only the first inherits it.
+  const std::vector<Candidate> twins = {
+      candidate(1, 0, {0, 0, 100, 100}, 0.7, 9.0),
+      candidate(1, 1, {60, 0, 100, 100}, 0.7, 8.0),  // IoU 0.25 with 0: a place of its own
+      candidate(1, 2, {30, 0, 100, 100}, 0.9, 1.0),  // IoU 0.54 with both
+  };
+  places = SuppressToPlaces(twins, 0.8, o, false, /*by_verify_score=*/false);
+  ASSERT_EQ(places.size(), 1u);
+  EXPECT_EQ(places[0].winner.template_id, 2u);
 }
 
 // Boxes of one object that lie mostly inside each other suppress each other whatever their IoU;
