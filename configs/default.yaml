@@ -129,6 +129,7 @@ verify:                        # verify/verify.h VerifyOptions (paper Sec. III-C
   min_saturation: 60           # test V: below this a colour counts as achromatic
   min_value: 40                # test V: below this a colour is dark (black)
   achromatic_light: 120        # test V: from this an achromatic colour is light; dark and light do not match (256 = off)
+  dim_value: 20                # test V: a chromatic colour also matches a saturated pixel of close hue down to this value (shadow; 256 = off)
   silhouette_fraction: 0.1     # test VI (not in the paper): contour points on depth edges
   silhouette_edge: 6.0         # test VI: mm per pixel step of a depth edge (at 1 m)
   test_size: true              # I

@@ -149,6 +149,7 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   verify.Get("min_saturation", &o->verify.min_saturation);
   verify.Get("min_value", &o->verify.min_value);
   verify.Get("achromatic_light", &o->verify.achromatic_light);
+  verify.Get("dim_value", &o->verify.dim_value);
   verify.Get("silhouette_fraction", &o->verify.silhouette_fraction);
   verify.Get("silhouette_edge", &o->verify.silhouette_edge);
   verify.Get("test_silhouette", &o->verify.test_silhouette);

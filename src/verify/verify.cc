@@ -29,6 +29,8 @@ void VerifyOptions::Check() const {
   CASCADE_INPUT_CHECK(min_saturation >= 0 && min_saturation <= 255,
                       "verify.min_saturation must be in [0, 255]");
   CASCADE_INPUT_CHECK(min_value >= 0 && min_value <= 255, "verify.min_value must be in [0, 255]");
+  CASCADE_INPUT_CHECK(dim_value >= 0 && dim_value <= 256,
+                      "verify.dim_value must be in [0, 256] (got " << dim_value << ")");
   CASCADE_INPUT_CHECK(achromatic_light >= min_value && achromatic_light <= 256,
                       "verify.achromatic_light must be in [verify.min_value, 256] (got "
                           << achromatic_light << ", min_value " << min_value << ")");
@@ -267,7 +269,9 @@ double TestColor(const CandidateView& c, const std::vector<cv::Point>& probes) {
 bool ColorsMatch(const cv::Vec3b& p, const cv::Vec3b& s, const VerifyOptions& o) {
   const bool chromatic = p[1] >= o.min_saturation && p[2] >= o.min_value;
   const bool scene_chromatic = s[1] >= o.min_saturation && s[2] >= o.min_value;
-  if (chromatic) return scene_chromatic && HueClose(p[0], s[0], o.hue_tolerance);
+  if (chromatic)
+    return (scene_chromatic || (s[1] >= o.min_saturation && s[2] >= o.dim_value)) &&
+           HueClose(p[0], s[0], o.hue_tolerance);
   // Achromatic: dark below min_value, light from achromatic_light; dark and light do not match.
   const bool dark = p[2] < o.min_value, light = p[2] >= o.achromatic_light;
   return !scene_chromatic && !(dark && s[2] >= o.achromatic_light) &&

@@ -40,10 +40,13 @@ struct VerifyOptions {
   // give them different hues): an achromatic point or pixel is dark below min_value and light
   // from achromatic_light on, and a dark one does not match a light one. Between the two, shading
   // may make a grey surface either, so it matches both. 256 = every achromatic pair matches.
+  // A chromatic point also matches a saturated scene pixel of close hue dimmer than min_value,
+  // down to dim_value (its surface in shadow; not in the paper; 256 = off).
   double hue_tolerance = 15.0;
   int min_saturation = 60;
   int min_value = 40;
   int achromatic_light = 120;
+  int dim_value = 20;
   // Test VI, silhouette (not in the paper): the template's contour points (its gradient features)
   // must lie on depth discontinuities of the scene, within the tolerance neighbourhood, for at
   // least silhouette_fraction of them. A true object stands out of its surroundings along most of

@@ -360,6 +360,24 @@ TEST_F(VerifyScene, ColourTestTellsBlackFromWhite) {
   EXPECT_THROW(o.Check(), InputError);
 }
 
+// A saturated blue point of the model matches the same hue in shadow (dimmer than min_value, down
+// to dim_value), not a pixel too dark for its hue to mean anything, nor another hue; dark
+// achromatic points match dim pixels as before.
+TEST(Verify, ColourMatchesItsHueInShadow) {
+  VerifyOptions o;
+  const cv::Vec3b blue(115, 120, 70), shadowed(108, 150, 30), too_dark(108, 150, 12),
+      red_shadow(5, 150, 30), black(0, 0, 20);
+  EXPECT_TRUE(ColorsMatch(blue, cv::Vec3b(112, 110, 90), o));
+  EXPECT_TRUE(ColorsMatch(blue, shadowed, o));
+  EXPECT_FALSE(ColorsMatch(blue, too_dark, o));
+  EXPECT_FALSE(ColorsMatch(blue, red_shadow, o));
+  EXPECT_TRUE(ColorsMatch(black, shadowed, o));
+  o.dim_value = 256;  // off: a chromatic point needs a chromatic pixel
+  EXPECT_FALSE(ColorsMatch(blue, shadowed, o));
+  o.dim_value = 300;
+  EXPECT_THROW(o.Check(), InputError);
+}
+
 TEST_F(VerifyScene, SilhouetteTestNeedsDepthEdgesOnTheContour) {
   // Only tests I and VI on: the template on its own rendering passes (its outline is a depth
   // edge against the empty background); on a frame whose depth is the object's front surface
