@@ -186,6 +186,7 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   hypotheses.GetDegrees("min_rotation_deg", &o->hypotheses.min_rotation);
   hypotheses.Get("stop_score", &o->hypotheses.stop_score);
   hypotheses.Get("min_initial_score", &o->hypotheses.min_initial_score);
+  hypotheses.Get("inherited_min_initial_score", &o->hypotheses.inherited_min_initial_score);
   hypotheses.Get("by_verify_score", &o->hypotheses.by_verify_score);
   const ConfigSection final_verify = config.Section("final");
   FinalVerifyOptions& f = o->final_verify;

@@ -68,6 +68,7 @@ RefineMode ParseRefineMode(const std::string& text) {
 void HypothesisOptions::Check() const {
   CASCADE_INPUT_CHECK(per_place >= 1 && per_place <= 20,
                       "hypotheses.per_place must be in [1, 20] (got " << per_place << ")");
+
   CASCADE_INPUT_CHECK(
       min_rotation > 0 && min_rotation <= M_PI,
       "hypotheses.min_rotation_deg must be in (0, 180] (got " << min_rotation * 180 / M_PI << ")");
@@ -76,6 +77,9 @@ void HypothesisOptions::Check() const {
   CASCADE_INPUT_CHECK(
       min_initial_score >= 0 && min_initial_score <= 1,
       "hypotheses.min_initial_score must be in [0, 1] (got " << min_initial_score << ")");
+  CASCADE_INPUT_CHECK(inherited_min_initial_score >= 0 && inherited_min_initial_score <= 1,
+                      "hypotheses.inherited_min_initial_score must be in [0, 1] (got "
+                          << inherited_min_initial_score << ")");
 }
 
 void DetectorOptions::Check() const {
@@ -677,6 +681,23 @@ std::vector<Candidate> Detector::VerifyVotes(const SceneFeatures& scene,
   return all;
 }
 
+std::vector<int> ChooseAlternatives(const Eigen::Matrix3d& first,
+                                    const std::vector<Eigen::Matrix3d>& rotations,
+                                    const HypothesisOptions& options) {
+  const int most = options.per_place;
+  std::vector<Eigen::Matrix3d> taken{first};
+  std::vector<int> out;
+  for (size_t k = 0; k < rotations.size() && static_cast<int>(taken.size()) < most; ++k) {
+    bool distinct = true;
+    for (const Eigen::Matrix3d& r : taken)
+      distinct &= RotationAngleBetween(r, rotations[k]) >= options.min_rotation;
+    if (!distinct) continue;
+    taken.push_back(rotations[k]);
+    out.push_back(static_cast<int>(k));
+  }
+  return out;
+}
+
 Rigid3d Detector::InitialPoseOf(const Candidate& c, const RgbdFrame& frame) const {
   const Template& t = c.verify_template ? *c.verify_template : db_->templates[c.template_id];
   return InitialPose(t, db_->FindObject(c.obj_id)->center, c.placement, c.measured_distance,
@@ -712,16 +733,17 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
     d.window = c.placement;
     d.initial_cam_from_model = pose_of(c);
     d.cam_from_model = d.initial_cam_from_model;
-    std::vector<Eigen::Matrix3d> taken{d.initial_cam_from_model.rotation};
+    d.inherited = place.inherited;
+    std::vector<Rigid3d> poses;
+    std::vector<Eigen::Matrix3d> rotations;
     for (const Candidate& a : place.members) {
-      if (static_cast<int>(taken.size()) >= options_.hypotheses.per_place) break;
-      const Rigid3d pose = pose_of(a);
-      bool distinct = true;
-      for (const Eigen::Matrix3d& r : taken)
-        distinct &= RotationAngleBetween(r, pose.rotation) >= options_.hypotheses.min_rotation;
-      if (!distinct) continue;
-      taken.push_back(pose.rotation);
-      d.alternatives.push_back({a.template_id, a.score, a.placement, pose});
+      poses.push_back(pose_of(a));
+      rotations.push_back(poses.back().rotation);
+    }
+    for (const int k :
+         ChooseAlternatives(d.initial_cam_from_model.rotation, rotations, options_.hypotheses)) {
+      const Candidate& a = place.members[k];
+      d.alternatives.push_back({a.template_id, a.score, a.placement, poses[k]});
     }
     detections.push_back(d);
   }
@@ -739,6 +761,11 @@ void Detector::Refine(const cv::Mat& hsv, const RefineScene& scene,
       options_.final_verify.enabled
           ? std::min(options_.hypotheses.min_initial_score, options_.final_verify.min_score)
           : 0.0;
+  const double inherited_screen =
+      options_.final_verify.enabled
+          ? std::min(options_.hypotheses.inherited_min_initial_score,
+                     options_.final_verify.min_score)
+          : 0.0;
   // In parallel over the places, each refinement on one thread: a PSO generation is too little
   // work to share between threads (their wake-ups would cost more than its renders).
   for (const Detection& d : *detections)
@@ -748,7 +775,9 @@ void Detector::Refine(const cv::Mat& hsv, const RefineScene& scene,
 #pragma omp parallel for schedule(dynamic, 1)
   for (int i = 0; i < static_cast<int>(detections->size()); ++i) {
     try {
-      RefinePlace(final_scene, scene, polish, screen, &(*detections)[i], &screened[i]);
+      RefinePlace(final_scene, scene, polish,
+                  (*detections)[i].inherited ? inherited_screen : screen, &(*detections)[i],
+                  &screened[i]);
     } catch (...) {
 #pragma omp critical(refine_error)
       if (!error) error = std::current_exception();

@@ -57,10 +57,20 @@ struct HypothesisOptions {
   double min_rotation = 30 * M_PI / 180;  // rad
   double stop_score = 0.75;               // final score (m / 4 x agreement) that ends the search
   double min_initial_score = 0.2;  // final.min_score when lower; 0 = every hypothesis refined
+  // The same at an inherited place (its NMS winner was below detect.min_score and handed it to
+  // its best candidate above: verify.h SuppressToPlaces), weaker evidence.
+  double inherited_min_initial_score = 0.4;
   bool by_verify_score = false;
 
   void Check() const;
 };
+
+// The alternatives of a place whose first hypothesis has rotation `first`: indices into its
+// members' initial rotations `rotations` (in the order they are refined), each at least
+// min_rotation from the first and those chosen before, up to per_place hypotheses in all.
+std::vector<int> ChooseAlternatives(const Eigen::Matrix3d& first,
+                                    const std::vector<Eigen::Matrix3d>& rotations,
+                                    const HypothesisOptions& options);
 
 // The edgelet options of candidates edgelets: a lower score threshold (0.3) and at most 100
 // hypotheses, the depth tests deciding.
@@ -130,6 +140,7 @@ struct Detection {
   // of them (0 = the first: the NMS winner, or with by_verify_score the place's best verified
   // candidate; k = alternatives[k - 1]) gave the detection, and how many ran.
   std::vector<Hypothesis> alternatives;
+  bool inherited = false;  // its place's NMS winner was below detect.min_score (SuppressToPlaces)
   int hypothesis = 0;
   int hypotheses_refined = 0;
 };

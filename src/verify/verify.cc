@@ -449,6 +449,7 @@ std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double
   std::vector<bool> inherited(all.size(), false);
   std::vector<NmsPlace> places;
   for (Candidate& winner : NonMaximaSuppression(std::move(candidates), options)) {
+    const bool inherited_place = winner.score < min_score;
     if (winner.score < min_score) {
       // A winner below the threshold hands its place to its best candidate above it (the
       // candidates it suppressed are not lost with it); a place without one is dropped.
@@ -469,6 +470,7 @@ std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double
                            : BoxIoU(c.bbox, winner.bbox) >= options.iou_threshold))
         place.members.push_back(c);
     if (!with_members) place.members.clear();
+    place.inherited = inherited_place;
     place.winner = std::move(winner);
     places.push_back(std::move(place));
   }

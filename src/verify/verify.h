@@ -164,6 +164,7 @@ std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
 struct NmsPlace {
   Candidate winner;
   std::vector<Candidate> members;
+  bool inherited = false;  // the winner inherited the place from one below the threshold
 };
 
 // The places of NMS and score threshold (min_score, m / 4). By default the paper's order: NMS

@@ -96,6 +96,27 @@ std::shared_ptr<TemplateDb> PipelineTest::bracket_db_;
 std::unique_ptr<std::vector<ObjectModel>> PipelineTest::models_ =
     std::make_unique<std::vector<ObjectModel>>();
 
+// A place's alternatives: members turned at least min_rotation from the first and from each
+// other, in order, up to per_place hypotheses in all.
+TEST(ChooseAlternatives, DistinctRotationsUpToTheBudget) {
+  auto turn = [](double deg) {
+    return Eigen::AngleAxisd(deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  };
+  const Eigen::Matrix3d first = turn(0);
+  const std::vector<Eigen::Matrix3d> members = {turn(10), turn(40), turn(55), turn(90),
+                                                turn(180)};
+  HypothesisOptions o;  // per_place 3, min_rotation 30 deg
+  EXPECT_EQ(ChooseAlternatives(first, members, o), (std::vector<int>{1, 3}));
+  o.per_place = 5;
+  EXPECT_EQ(ChooseAlternatives(first, members, o), (std::vector<int>{1, 3, 4}));
+  o.min_rotation = 100 * M_PI / 180;
+  EXPECT_EQ(ChooseAlternatives(first, members, o), (std::vector<int>{4}));
+  o.per_place = 1;
+  EXPECT_TRUE(ChooseAlternatives(first, members, o).empty());
+  o.inherited_min_initial_score = 1.5;
+  EXPECT_THROW(o.Check(), InputError);
+}
+
 TEST_F(PipelineTest, OptionsDefaultsPassAndBadValuesFail) {
   DetectorOptions o;
   EXPECT_NO_THROW(o.Check());

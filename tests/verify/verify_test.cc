@@ -146,6 +146,8 @@ TEST(Verify, PlacesInThePapersOrderOrThresholdFirst) {
   places = SuppressToPlaces(input, 0.8, o, true, /*by_verify_score=*/false);
   ASSERT_EQ(places.size(), 2u);
   EXPECT_EQ(places[0].winner.template_id, 1u);
+  EXPECT_TRUE(places[0].inherited);
+  EXPECT_FALSE(places[1].inherited);
   EXPECT_EQ(ids(places[0].members), (std::vector<uint32_t>{1}));
   EXPECT_EQ(places[1].winner.template_id, 4u);
   EXPECT_EQ(ids(places[1].members), (std::vector<uint32_t>{4, 5}));
