@@ -153,7 +153,7 @@ detect:
   pyramid_levels: 3            # pyramid search height (pyramid paper: 3)
 
 hypotheses:                    # pipeline/pipeline.h HypothesisOptions (with refinement and final verification)
-  per_place: 3                 # the NMS winner and up to 2 suppressed candidates of its place refined
+  per_place: 3                 # the NMS winner and up to 2 suppressed candidates of its place refined (1 where the winner was below detect.min_score and handed the place on)
   min_rotation_deg: 30         # each at least this far in rotation from the others
   stop_score: 0.75             # no further hypothesis once one's final score reaches this
   min_initial_score: 0.2       # not refined when the final score at the template's pose is below (at most final.min_score)

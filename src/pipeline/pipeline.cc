@@ -682,9 +682,9 @@ std::vector<Candidate> Detector::VerifyVotes(const SceneFeatures& scene,
 }
 
 std::vector<int> ChooseAlternatives(const Eigen::Matrix3d& first,
-                                    const std::vector<Eigen::Matrix3d>& rotations,
+                                    const std::vector<Eigen::Matrix3d>& rotations, bool inherited,
                                     const HypothesisOptions& options) {
-  const int most = options.per_place;
+  const int most = inherited ? 1 : options.per_place;
   std::vector<Eigen::Matrix3d> taken{first};
   std::vector<int> out;
   for (size_t k = 0; k < rotations.size() && static_cast<int>(taken.size()) < most; ++k) {
@@ -740,8 +740,8 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
       poses.push_back(pose_of(a));
       rotations.push_back(poses.back().rotation);
     }
-    for (const int k :
-         ChooseAlternatives(d.initial_cam_from_model.rotation, rotations, options_.hypotheses)) {
+    for (const int k : ChooseAlternatives(d.initial_cam_from_model.rotation, rotations,
+                                          place.inherited, options_.hypotheses)) {
       const Candidate& a = place.members[k];
       d.alternatives.push_back({a.template_id, a.score, a.placement, poses[k]});
     }

@@ -67,9 +67,11 @@ struct HypothesisOptions {
 
 // The alternatives of a place whose first hypothesis has rotation `first`: indices into its
 // members' initial rotations `rotations` (in the order they are refined), each at least
-// min_rotation from the first and those chosen before, up to per_place hypotheses in all.
+// min_rotation from the first and those chosen before, up to per_place hypotheses in all; none
+// at an inherited place (its NMS winner was below detect.min_score: weaker evidence, refined
+// from its heir alone).
 std::vector<int> ChooseAlternatives(const Eigen::Matrix3d& first,
-                                    const std::vector<Eigen::Matrix3d>& rotations,
+                                    const std::vector<Eigen::Matrix3d>& rotations, bool inherited,
                                     const HypothesisOptions& options);
 
 // The edgelet options of candidates edgelets: a lower score threshold (0.3) and at most 100

@@ -97,7 +97,7 @@ std::unique_ptr<std::vector<ObjectModel>> PipelineTest::models_ =
     std::make_unique<std::vector<ObjectModel>>();
 
 // A place's alternatives: members turned at least min_rotation from the first and from each
-// other, in order, up to per_place hypotheses in all.
+// other, in order, up to per_place hypotheses in all; none at an inherited place.
 TEST(ChooseAlternatives, DistinctRotationsUpToTheBudget) {
   auto turn = [](double deg) {
     return Eigen::AngleAxisd(deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -106,13 +106,14 @@ TEST(ChooseAlternatives, DistinctRotationsUpToTheBudget) {
   const std::vector<Eigen::Matrix3d> members = {turn(10), turn(40), turn(55), turn(90),
                                                 turn(180)};
   HypothesisOptions o;  // per_place 3, min_rotation 30 deg
-  EXPECT_EQ(ChooseAlternatives(first, members, o), (std::vector<int>{1, 3}));
+  EXPECT_EQ(ChooseAlternatives(first, members, false, o), (std::vector<int>{1, 3}));
+  EXPECT_TRUE(ChooseAlternatives(first, members, true, o).empty());
   o.per_place = 5;
-  EXPECT_EQ(ChooseAlternatives(first, members, o), (std::vector<int>{1, 3, 4}));
+  EXPECT_EQ(ChooseAlternatives(first, members, false, o), (std::vector<int>{1, 3, 4}));
   o.min_rotation = 100 * M_PI / 180;
-  EXPECT_EQ(ChooseAlternatives(first, members, o), (std::vector<int>{4}));
+  EXPECT_EQ(ChooseAlternatives(first, members, false, o), (std::vector<int>{4}));
   o.per_place = 1;
-  EXPECT_TRUE(ChooseAlternatives(first, members, o).empty());
+  EXPECT_TRUE(ChooseAlternatives(first, members, false, o).empty());
   o.inherited_min_initial_score = 1.5;
   EXPECT_THROW(o.Check(), InputError);
 }
