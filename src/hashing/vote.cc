@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include <sys/mman.h>
-
 #include "core/errors.h"
 
 namespace cascade {
@@ -69,13 +67,7 @@ ObjectBins MakeObjectBins(const HashTables& tables, const std::vector<uint32_t>&
   out.bins_per_table = static_cast<size_t>(num_bins);
   const size_t count = tables.size() * out.bins_per_table * stride;
   if (count == 0) return out;
-  // Advised before the first write, so that the pages are faulted in huge where THP allows.
   out.bounds.reset(new uint32_t[count]);
-  const size_t huge = size_t{2} << 20;
-  const uintptr_t first = reinterpret_cast<uintptr_t>(out.bounds.get());
-  const uintptr_t begin = (first + huge - 1) & ~(huge - 1);
-  const uintptr_t end = (first + count * sizeof(uint32_t)) & ~(huge - 1);
-  if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
 #pragma omp parallel for schedule(dynamic)
   for (int t = 0; t < static_cast<int>(tables.size()); ++t) {
     const HashTable& table = tables.tables()[t];

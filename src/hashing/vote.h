@@ -106,8 +106,7 @@ struct VoteFilter {
 struct ObjectBins {
   int num_objects = 0;
   size_t bins_per_table = 0;
-  // Every table's rows, table after table: NumBins() * (num_objects + 1) each. One allocation
-  // backed by huge pages where the kernel allows: a vote reads one row per table at random.
+  // Every table's rows, table after table: NumBins() * (num_objects + 1) each.
   std::unique_ptr<uint32_t[]> bounds;
 
   bool empty() const { return bounds == nullptr; }

@@ -68,7 +68,6 @@ RefineMode ParseRefineMode(const std::string& text) {
 void HypothesisOptions::Check() const {
   CASCADE_INPUT_CHECK(per_place >= 1 && per_place <= 20,
                       "hypotheses.per_place must be in [1, 20] (got " << per_place << ")");
-
   CASCADE_INPUT_CHECK(
       min_rotation > 0 && min_rotation <= M_PI,
       "hypotheses.min_rotation_deg must be in (0, 180] (got " << min_rotation * 180 / M_PI << ")");

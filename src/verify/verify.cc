@@ -450,7 +450,7 @@ std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double
   std::vector<NmsPlace> places;
   for (Candidate& winner : NonMaximaSuppression(std::move(candidates), options)) {
     const bool inherited_place = winner.score < min_score;
-    if (winner.score < min_score) {
+    if (inherited_place) {
       // A winner below the threshold hands its place to its best candidate above it (the
       // candidates it suppressed are not lost with it); a place without one is dropped.
       size_t heir = all.size();
@@ -464,12 +464,12 @@ std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double
     }
     NmsPlace place;
     // The winner is among its members (a box has IoU 1 with itself).
-    for (const Candidate& c : all)
-      if (c.obj_id == winner.obj_id &&
-          (by_verify_score ? Suppresses(winner, c, options)
-                           : BoxIoU(c.bbox, winner.bbox) >= options.iou_threshold))
-        place.members.push_back(c);
-    if (!with_members) place.members.clear();
+    if (with_members)
+      for (const Candidate& c : all)
+        if (c.obj_id == winner.obj_id &&
+            (by_verify_score ? Suppresses(winner, c, options)
+                             : BoxIoU(c.bbox, winner.bbox) >= options.iou_threshold))
+          place.members.push_back(c);
     place.inherited = inherited_place;
     place.winner = std::move(winner);
     places.push_back(std::move(place));
