@@ -159,6 +159,7 @@ hypotheses:                    # pipeline/pipeline.h HypothesisOptions (with ref
   min_initial_score: 0.2       # not refined when the final score at the template's pose is below (at most final.min_score)
   inherited_min_initial_score: 0.4  # the same where the NMS winner was below detect.min_score and handed the place on
   by_verify_score: false       # true: threshold before the NMS, a place's candidates best m first (more found on synthetic frames, more false on real clutter)
+  best_m_first: true           # a place's hypotheses best m / 4 first; false: the NMS winner (best m a s) first, then the members in NMS order
 
 final:                         # final/final.h FinalVerifyOptions: final verification at the output pose (after Vidal et al. 2018)
   enabled: true                # runs after refinement (--refine pso or pso+ceres)

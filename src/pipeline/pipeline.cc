@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numeric>
 #include <exception>
 #include <map>
 #include <opencv2/imgproc.hpp>
@@ -681,18 +682,25 @@ std::vector<Candidate> Detector::VerifyVotes(const SceneFeatures& scene,
 }
 
 std::vector<int> ChooseAlternatives(const Eigen::Matrix3d& first,
-                                    const std::vector<Eigen::Matrix3d>& rotations, bool inherited,
+                                    const std::vector<Eigen::Matrix3d>& rotations,
+                                    const std::vector<double>& scores, bool inherited,
                                     const HypothesisOptions& options) {
+  CASCADE_CHECK(scores.size() == rotations.size(), "ChooseAlternatives: one score per rotation");
   const int most = inherited ? 1 : options.per_place;
+  std::vector<int> order(rotations.size());
+  std::iota(order.begin(), order.end(), 0);
+  if (options.best_m_first)
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return scores[a] > scores[b]; });
   std::vector<Eigen::Matrix3d> taken{first};
   std::vector<int> out;
-  for (size_t k = 0; k < rotations.size() && static_cast<int>(taken.size()) < most; ++k) {
+  for (const int k : order) {
+    if (static_cast<int>(taken.size()) >= most) break;
     bool distinct = true;
     for (const Eigen::Matrix3d& r : taken)
       distinct &= RotationAngleBetween(r, rotations[k]) >= options.min_rotation;
     if (!distinct) continue;
     taken.push_back(rotations[k]);
-    out.push_back(static_cast<int>(k));
+    out.push_back(k);
   }
   return out;
 }
@@ -717,11 +725,17 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
   auto pose_of = [&](const Candidate& c) { return InitialPoseOf(c, frame); };
   std::vector<Detection> detections;
   for (const NmsPlace& place : places) {
-    // With by_verify_score, a place's first hypothesis is its best verified candidate (the NMS
-    // winner has the best m a s, which favours large views over the right rotation).
-    const Candidate& c = options_.hypotheses.by_verify_score && !place.members.empty()
-                             ? place.members.front()
-                             : place.winner;
+    // A place's first hypothesis is its best verified candidate (the NMS winner has the best
+    // m a s, which favours large views over the right rotation); with by_verify_score the
+    // members are in that order already.
+    size_t best_m = 0;
+    for (size_t k = 1; k < place.members.size(); ++k)
+      if (place.members[k].score > place.members[best_m].score) best_m = k;
+    const Candidate& c =
+        place.members.empty() ? place.winner
+        : options_.hypotheses.best_m_first ? place.members[best_m]
+        : options_.hypotheses.by_verify_score ? place.members.front()
+                                              : place.winner;
     Detection d;
     d.obj_id = c.obj_id;
     d.score = d.verify_score = c.score;
@@ -735,11 +749,13 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
     d.inherited = place.inherited;
     std::vector<Rigid3d> poses;
     std::vector<Eigen::Matrix3d> rotations;
+    std::vector<double> scores;
     for (const Candidate& a : place.members) {
       poses.push_back(pose_of(a));
       rotations.push_back(poses.back().rotation);
+      scores.push_back(a.score);
     }
-    for (const int k : ChooseAlternatives(d.initial_cam_from_model.rotation, rotations,
+    for (const int k : ChooseAlternatives(d.initial_cam_from_model.rotation, rotations, scores,
                                           place.inherited, options_.hypotheses)) {
       const Candidate& a = place.members[k];
       d.alternatives.push_back({a.template_id, a.score, a.placement, poses[k]});

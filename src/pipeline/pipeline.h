@@ -61,17 +61,23 @@ struct HypothesisOptions {
   // its best candidate above: verify.h SuppressToPlaces), weaker evidence.
   double inherited_min_initial_score = 0.4;
   bool by_verify_score = false;
+  // A place's hypotheses best m / 4 first: its first hypothesis is its best-scored member and
+  // the alternatives are taken in that order; false: the NMS winner (best m a s) first and the
+  // members in NMS order.
+  bool best_m_first = true;
 
   void Check() const;
 };
 
 // The alternatives of a place whose first hypothesis has rotation `first`: indices into its
-// members' initial rotations `rotations` (in the order they are refined), each at least
-// min_rotation from the first and those chosen before, up to per_place hypotheses in all; none
-// at an inherited place (its NMS winner was below detect.min_score: weaker evidence, refined
-// from its heir alone).
+// members' initial rotations `rotations` (scored m / 4 `scores`), in the order they are refined,
+// each at least min_rotation from the first and those chosen before, up to per_place hypotheses
+// in all; none at an inherited place (its NMS winner was below detect.min_score: weaker
+// evidence, refined from its heir alone). Members are taken best score first with
+// best_m_first (ties: in order), in order without it.
 std::vector<int> ChooseAlternatives(const Eigen::Matrix3d& first,
-                                    const std::vector<Eigen::Matrix3d>& rotations, bool inherited,
+                                    const std::vector<Eigen::Matrix3d>& rotations,
+                                    const std::vector<double>& scores, bool inherited,
                                     const HypothesisOptions& options);
 
 // The edgelet options of candidates edgelets: a lower score threshold (0.3) and at most 100

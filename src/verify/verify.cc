@@ -451,12 +451,14 @@ std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double
   for (Candidate& winner : NonMaximaSuppression(std::move(candidates), options)) {
     const bool inherited_place = winner.score < min_score;
     if (inherited_place) {
-      // A winner below the threshold hands its place to its best candidate above it (the
-      // candidates it suppressed are not lost with it); a place without one is dropped.
+      // A winner below the threshold hands its place to its best-m candidate above it (the
+      // candidates it suppressed are not lost with it; among equal m the best NMS score); a
+      // place without one is dropped.
       size_t heir = all.size();
-      for (size_t i = 0; i < all.size() && heir == all.size(); ++i)
+      for (size_t i = 0; i < all.size(); ++i)
         if (!inherited[i] && all[i].obj_id == winner.obj_id &&
-            BoxIoU(all[i].bbox, winner.bbox) >= options.iou_threshold)
+            BoxIoU(all[i].bbox, winner.bbox) >= options.iou_threshold &&
+            (heir == all.size() || all[i].score > all[heir].score))
           heir = i;
       if (heir == all.size()) continue;
       inherited[heir] = true;

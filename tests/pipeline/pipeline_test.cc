@@ -97,7 +97,8 @@ std::unique_ptr<std::vector<ObjectModel>> PipelineTest::models_ =
     std::make_unique<std::vector<ObjectModel>>();
 
 // A place's alternatives: members turned at least min_rotation from the first and from each
-// other, in order, up to per_place hypotheses in all; none at an inherited place.
+// other, best m / 4 first (in order without best_m_first), up to per_place hypotheses in all;
+// none at an inherited place.
 TEST(ChooseAlternatives, DistinctRotationsUpToTheBudget) {
   auto turn = [](double deg) {
     return Eigen::AngleAxisd(deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -105,17 +106,26 @@ TEST(ChooseAlternatives, DistinctRotationsUpToTheBudget) {
   const Eigen::Matrix3d first = turn(0);
   const std::vector<Eigen::Matrix3d> members = {turn(10), turn(40), turn(55), turn(90),
                                                 turn(180)};
+  const std::vector<double> equal(members.size(), 0.9);
   HypothesisOptions o;  // per_place 3, min_rotation 30 deg
-  EXPECT_EQ(ChooseAlternatives(first, members, false, o), (std::vector<int>{1, 3}));
-  EXPECT_TRUE(ChooseAlternatives(first, members, true, o).empty());
+  EXPECT_EQ(ChooseAlternatives(first, members, equal, false, o), (std::vector<int>{1, 3}));
+  EXPECT_TRUE(ChooseAlternatives(first, members, equal, true, o).empty());
   o.per_place = 5;
-  EXPECT_EQ(ChooseAlternatives(first, members, false, o), (std::vector<int>{1, 3, 4}));
+  EXPECT_EQ(ChooseAlternatives(first, members, equal, false, o), (std::vector<int>{1, 3, 4}));
   o.min_rotation = 100 * M_PI / 180;
-  EXPECT_EQ(ChooseAlternatives(first, members, false, o), (std::vector<int>{4}));
+  EXPECT_EQ(ChooseAlternatives(first, members, equal, false, o), (std::vector<int>{4}));
   o.per_place = 1;
-  EXPECT_TRUE(ChooseAlternatives(first, members, false, o).empty());
+  EXPECT_TRUE(ChooseAlternatives(first, members, equal, false, o).empty());
   o.inherited_min_initial_score = 1.5;
   EXPECT_THROW(o.Check(), InputError);
+
+  // Best m first: 55 (0.97) before 40 (0.85), which is then too near it; 180 before 90.
+  const std::vector<double> scores = {0.99, 0.85, 0.97, 0.80, 0.90};
+  o = HypothesisOptions();
+  o.per_place = 5;
+  EXPECT_EQ(ChooseAlternatives(first, members, scores, false, o), (std::vector<int>{2, 4, 3}));
+  o.best_m_first = false;
+  EXPECT_EQ(ChooseAlternatives(first, members, scores, false, o), (std::vector<int>{1, 3, 4}));
 }
 
 TEST_F(PipelineTest, OptionsDefaultsPassAndBadValuesFail) {

@@ -110,7 +110,7 @@ TEST(Verify, NmsKeepsBestAndSuppressesOverlaps) {
 }
 
 // A large view below the threshold (best m a s) over a smaller one above it. In the paper's order
-// (NMS, then the threshold) it hands its place to the best candidate above the threshold that
+// (NMS, then the threshold) it hands its place to the best-m candidate above the threshold that
 // overlaps it by IoU; with by_verify_score the threshold runs first and the place's members are
 // what its winner suppressed, containment too, best m / 4 first.
 TEST(Verify, PlacesInThePapersOrderOrThresholdFirst) {
@@ -165,6 +165,16 @@ TEST(Verify, PlacesInThePapersOrderOrThresholdFirst) {
   places = SuppressToPlaces(twins, 0.8, o, false, /*by_verify_score=*/false);
   ASSERT_EQ(places.size(), 1u);
   EXPECT_EQ(places[0].winner.template_id, 2u);
+  // Of two candidates that could inherit, the best m / 4 does (not the best NMS score).
+  const std::vector<Candidate> heirs = {
+      candidate(1, 0, {0, 0, 100, 100}, 0.7, 9.0),
+      candidate(1, 1, {5, 0, 100, 100}, 0.85, 5.0),
+      candidate(1, 2, {0, 5, 100, 100}, 0.95, 2.0),
+  };
+  places = SuppressToPlaces(heirs, 0.8, o, true, /*by_verify_score=*/false);
+  ASSERT_EQ(places.size(), 1u);
+  EXPECT_EQ(places[0].winner.template_id, 2u);
+  EXPECT_TRUE(places[0].inherited);
 }
 
 // Boxes of one object that lie mostly inside each other suppress each other whatever their IoU;
