@@ -145,8 +145,8 @@ struct Detection {
   std::optional<RefineResult> refine;
   std::optional<FinalScores> final;  // the parts of the final score
   // The other hypotheses at its place, best first (HypothesisOptions); after refinement, which
-  // of them (0 = the first: the NMS winner, or with by_verify_score the place's best verified
-  // candidate; k = alternatives[k - 1]) gave the detection, and how many ran.
+  // of them (0 = the first: the place's best verified candidate, or without best_m_first the NMS
+  // winner; k = alternatives[k - 1]) gave the detection, and how many ran.
   std::vector<Hypothesis> alternatives;
   bool inherited = false;  // its place's NMS winner was below detect.min_score (SuppressToPlaces)
   int hypothesis = 0;
