@@ -116,6 +116,7 @@ scales:                        # pipeline/pipeline.h ScaleOptions (paper Sec. V-
   min_window: 24.0             # px, smallest window side
   step: 5                      # template px between windows (paper: 5 px)
   min_step: 2                  # frame px, smallest step at small scales
+  border_overhang: 0.25        # of the window side a window may reach beyond the image border (0 = inside only, the paper)
 
 prefilter:                     # prefilter/prefilter.h (paper Sec. III-A)
   min_edge_fraction: 0.3       # of the least template edge count (paper: 30 %)

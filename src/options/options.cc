@@ -129,6 +129,7 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   scales.Get("min_window", &o->scales.min_window);
   scales.Get("step", &o->scales.step);
   scales.Get("min_step", &o->scales.min_step);
+  scales.Get("border_overhang", &o->scales.border_overhang);
   config.Section("prefilter").Get("min_edge_fraction", &o->prefilter.min_edge_fraction);
   config.Section("prefilter").Get("reference_depth", &o->prefilter.reference_depth);
   const ConfigSection hashing = config.Section("hashing");

@@ -77,8 +77,10 @@ std::vector<Window> PrefilterWindows(const PrefilterFrame& prefilter,
   std::vector<Window> windows;
   for (size_t li = 0; li < levels.size(); ++li) {
     const ScanLevel& level = levels[li];
-    for (int y0 = 0; y0 + level.side <= frame_size.height; y0 += level.step) {
-      for (int x0 = 0; x0 + level.side <= frame_size.width; x0 += level.step) {
+    // Windows over the border reach at most level.overhang beyond it (the count is clipped).
+    const int o = level.overhang;
+    for (int y0 = -o; y0 + level.side <= frame_size.height + o; y0 += level.step) {
+      for (int x0 = -o; x0 + level.side <= frame_size.width + o; x0 += level.step) {
         ++*scanned;
         const int edges = prefilter.counters[li].Count(cv::Rect(x0, y0, level.side, level.side));
         if (edges >= min_edges[li]) windows.push_back({x0, y0, static_cast<int>(li), edges});

@@ -75,7 +75,8 @@ struct Window {
   int edges = 0;       // depth-edge pixels in the window
 };
 
-// Scans every window of every level inside `frame_size` and keeps those with at least
+// Scans every window of every level inside `frame_size`, or reaching up to the level's overhang
+// beyond its borders (edges counted inside the frame), and keeps those with at least
 // min_edges[level] edges, in level, row, column order. *scanned counts all windows.
 std::vector<Window> PrefilterWindows(const PrefilterFrame& prefilter,
                                      const std::vector<ScanLevel>& levels,

@@ -25,6 +25,8 @@ void ScaleOptions::Check() const {
                       "scales.step must be in [1, 54] px (got " << step << ")");
   CASCADE_INPUT_CHECK(min_step >= 1 && min_step <= 54,
                       "scales.min_step must be in [1, 54] px (got " << min_step << ")");
+  CASCADE_INPUT_CHECK(border_overhang >= 0 && border_overhang <= 0.5,
+                      "scales.border_overhang must be in [0, 0.5] (got " << border_overhang << ")");
 }
 
 double FocalRatio(const Camera& frame, const Camera& templates) {
@@ -95,8 +97,10 @@ std::vector<ScanLevel> ScanLevels(const ScaleOptions& options, const std::vector
                                   int template_size, int neighbourhood) {
   std::vector<ScanLevel> levels;
   for (const double s : scales) {
-    levels.push_back({s, static_cast<int>(std::lround(template_size * s)), WindowStep(options, s),
-                      SpreadFor(options, neighbourhood, s)});
+    const int side = static_cast<int>(std::lround(template_size * s));
+    const int step = WindowStep(options, s);
+    const int overhang = static_cast<int>(std::floor(options.border_overhang * side / step)) * step;
+    levels.push_back({s, side, step, SpreadFor(options, neighbourhood, s), overhang});
   }
   return levels;
 }
@@ -254,13 +258,17 @@ void SampleWindowGrid(const SceneFeatures& scene, const WindowPlacement& placeme
   CASCADE_CHECK(grid_size <= 256, "SampleWindowGrid: grid " << grid_size << " too large");
   for (int i = 0; i < grid_size; ++i) {
     const cv::Point2d p = placement.Map(grid_points[i].x, grid_points[i * grid_size].y);
-    columns[i] = std::clamp(static_cast<int>(std::lround(p.x)), 0, scene.depth.cols - 1);
-    rows[i] = std::clamp(static_cast<int>(std::lround(p.y)), 0, scene.depth.rows - 1);
+    columns[i] = static_cast<int>(std::lround(p.x));
+    rows[i] = static_cast<int>(std::lround(p.y));
   }
   grid->resize(grid_points.size());
   for (size_t g = 0; g < grid_points.size(); ++g) {
     const int u = columns[g % grid_size], v = rows[g / grid_size];
     GridSample& sample = (*grid)[g];
+    if (u < 0 || v < 0 || u >= scene.depth.cols || v >= scene.depth.rows) {
+      sample = GridSample();  // outside the image (a window over the border): invalid
+      continue;
+    }
     sample.depth = scene.depth.at<float>(v, u);
     sample.normal_bin = scene.normal_bins.at<uint8_t>(v, u);
     sample.alt_normal_bin = scene.normal_alt_bins.at<uint8_t>(v, u);

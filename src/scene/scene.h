@@ -33,6 +33,10 @@ struct ScaleOptions {
   // px: windows are at least this far apart at small scales; the tolerance neighbourhood of the
   // tests then grows to cover the step.
   int min_step = 2;
+  // Windows may reach beyond the image border by up to this fraction of their side (rounded down
+  // to whole steps), so that an object near the border, whose window holds a margin around it,
+  // is still scanned; their grid points outside the image are invalid (not in the paper: 0).
+  double border_overhang = 0.25;
 
   void Check() const;
 };
@@ -61,6 +65,7 @@ struct ScanLevel {
   int side = 0;    // window side, frame px
   int step = 0;    // between windows, frame px
   int spread = 0;  // tolerance neighbourhood of the tests, frame px
+  int overhang = 0;  // px a window may reach beyond each image border (a multiple of step)
 };
 
 std::vector<ScanLevel> ScanLevels(const ScaleOptions& options, const std::vector<double>& scales,

@@ -326,6 +326,51 @@ TEST_F(PipelineTest, FrameWithoutDepthGivesWarningNotCrash) {
   EXPECT_NE(out.warnings[0].find("blank"), std::string::npos);
 }
 
+// An object at the image's left border: its window, which holds a margin around it, reaches
+// beyond the border. It is found with windows over the border (scales.border_overhang, the
+// default) and not with windows inside the image only.
+TEST_F(PipelineTest, ObjectAtTheImageBorderIsFound) {
+  const std::shared_ptr<TemplateDb> db = BracketDb();
+  const ObjectModel& model = Model(kBracket);
+  Synthesizer synth(Scenes({kBracket}, 0, 11));
+  int tried = 0;
+  for (int scene_id = 0; scene_id < 10 && tried < 2; ++scene_id) {
+    const SynthFrame f = synth.RenderFrame(synth.MakeScene(scene_id), 0);
+    ASSERT_EQ(f.gt.size(), 1u);
+    const Rigid3d& pose = f.gt[0].cam_from_model;
+    double left = 1e9;
+    for (const Eigen::Vector3f& v : model.mesh.vertices) {
+      const Eigen::Vector3d q = pose * v.cast<double>();
+      left = std::min(left, f.camera.fx() * q.x() / q.z() + f.camera.cx());
+    }
+    // Shift the image left so that the object starts 2 px from the border; the principal point
+    // moves with it, so the geometry stays that of the same scene.
+    const int dx = static_cast<int>(std::floor(left)) - 2;
+    if (dx < 40) continue;
+    ++tried;
+    RgbdFrame frame = ToFrame(f);
+    const cv::Rect kept(dx, 0, f.rgb.cols - dx, f.rgb.rows), moved(0, 0, kept.width, kept.height);
+    frame.rgb = cv::Mat(f.rgb.size(), f.rgb.type(), cv::Scalar::all(0));
+    frame.depth = cv::Mat(f.depth.size(), f.depth.type(), cv::Scalar::all(0));
+    f.rgb(kept).copyTo(frame.rgb(moved));
+    f.depth(kept).copyTo(frame.depth(moved));
+    frame.camera.K(0, 2) -= dx;
+    auto found = [&](const DetectorOptions& options) {
+      const DetectionOutput out = Detector(db, {}, options).Detect(frame);
+      for (const Detection& d : out.detections)
+        if (d.obj_id == kBracket &&
+            AddError(model, d.initial_cam_from_model, pose) < 0.25 * model.diameter)
+          return true;
+      return false;
+    };
+    DetectorOptions inside;
+    inside.scales.border_overhang = 0;
+    EXPECT_TRUE(found(DetectorOptions())) << "scene " << scene_id;
+    EXPECT_FALSE(found(inside)) << "scene " << scene_id;
+  }
+  EXPECT_EQ(tried, 2);
+}
+
 TEST_F(PipelineTest, AutoScalesCoverFarObjects) {
   DetectorOptions options;
   const Detector detector(BracketDb(), {}, options);

@@ -101,6 +101,29 @@ TEST(Prefilter, WindowsAreThoseWithEnoughEdgesInTheirLevelsBand) {
       for (int x = 0; x + 40 <= 160; x += 10)
         expected += frame.counters[l].Count(cv::Rect(x, y, 40, 40)) >= 20;
   EXPECT_EQ(static_cast<int>(windows.size()), expected);
+
+  // Windows over the border: up to the overhang beyond each side, edges counted inside.
+  const std::vector<ScanLevel> over = {{1.0, 40, 10, 5, 10}, {1.0, 40, 10, 5, 10}};
+  scanned = 0;
+  const std::vector<Window> all = PrefilterWindows(frame, over, {0, 20}, cv::Size(160, 120), &scanned);
+  EXPECT_EQ(scanned, 2 * 15 * 11);
+  int beyond = 0, level1 = 0;
+  for (const Window& w : all) {
+    EXPECT_GE(w.x0, -10);
+    EXPECT_GE(w.y0, -10);
+    EXPECT_LE(w.x0 + 40, 170);
+    EXPECT_LE(w.y0 + 40, 130);
+    EXPECT_EQ(w.edges, frame.counters[w.level].Count(cv::Rect(w.x0, w.y0, 40, 40)));
+    beyond += w.x0 < 0 || w.y0 < 0 || w.x0 + 40 > 160 || w.y0 + 40 > 120;
+    level1 += w.level == 1;
+  }
+  EXPECT_EQ(static_cast<int>(all.size()) - level1, 15 * 11);  // threshold 0: every window
+  EXPECT_GT(beyond, 0);
+  int expected1 = 0;
+  for (int y = -10; y + 40 <= 130; y += 10)
+    for (int x = -10; x + 40 <= 170; x += 10)
+      expected1 += frame.counters[1].Count(cv::Rect(x, y, 40, 40)) >= 20;
+  EXPECT_EQ(level1, expected1);
 }
 
 }  // namespace

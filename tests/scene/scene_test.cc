@@ -95,6 +95,15 @@ TEST(Scene, ScanLevelsStepAndSpreadGrowWithTheScale) {
   EXPECT_EQ(levels[0].step, std::max(o.min_step, 3));
   for (const ScanLevel& l : levels) EXPECT_EQ(l.spread % 2, 1);
   EXPECT_DOUBLE_EQ(FocalRatio(Camera::KinectV1(), Camera::KinectV1()), 1.0);
+  // The overhang over the border: a quarter of the side, in whole steps; none when off.
+  EXPECT_EQ(levels[1].overhang, 25);
+  EXPECT_EQ(levels[2].overhang, 50);
+  for (const ScanLevel& l : levels) EXPECT_EQ(l.overhang % l.step, 0);
+  ScaleOptions inside;
+  inside.border_overhang = 0;
+  for (const ScanLevel& l : ScanLevels(inside, {0.5, 1.0, 2.0}, 108, 5)) EXPECT_EQ(l.overhang, 0);
+  inside.border_overhang = 0.6;
+  EXPECT_THROW(inside.Check(), InputError);
 }
 
 TEST(Scene, WindowGridReadsTheMappedPixels) {
@@ -122,6 +131,27 @@ TEST(Scene, WindowGridReadsTheMappedPixels) {
     EXPECT_FLOAT_EQ(grid[g].depth, frame.depth.at<float>(v, u)) << g;
   }
   EXPECT_GT(valid, 100);  // the plane's normals are known away from the depth step
+
+  // A window over the left and top borders: its points outside the image are invalid.
+  p.x0 = -60;
+  p.y0 = -30;
+  p.scale = 1.0;
+  SampleWindowGrid(scene, p, points, 12, &grid);
+  int outside = 0, inside = 0;
+  for (size_t g = 0; g < grid.size(); ++g) {
+    const cv::Point2d q = p.Map(points[g].x, points[g].y);
+    const int u = static_cast<int>(std::lround(q.x)), v = static_cast<int>(std::lround(q.y));
+    if (u < 0 || v < 0) {
+      ++outside;
+      EXPECT_FALSE(grid[g].valid) << g;
+      EXPECT_EQ(grid[g].depth, 0.0f);
+    } else if (grid[g].valid) {
+      ++inside;
+      EXPECT_FLOAT_EQ(grid[g].depth, frame.depth.at<float>(v, u)) << g;
+    }
+  }
+  EXPECT_GT(outside, 40);
+  EXPECT_GT(inside, 20);
 }
 
 }  // namespace
