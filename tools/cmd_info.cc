@@ -6,6 +6,7 @@
 
 #include "commands.h"
 #include "core/errors.h"
+#include "hashing/vote.h"
 #include "io/io.h"
 #include "templatedb/templatedb.h"
 
@@ -57,6 +58,26 @@ void RunInfo(const InfoFlags& f) {
     std::vector<int> entries(db.templates.size(), 0);
     for (const HashTable& table : db.tables.tables())
       for (uint32_t id : table.ids) ++entries[id];
+    // Tables in which the template is in a bin that votes: bins longer than the vote's cap
+    // (VoteOptions::max_bin_fraction, the default) are skipped.
+    const VoteOptions vote;
+    const size_t cap = std::max<size_t>(
+        vote.min_capped_bin, static_cast<size_t>(vote.max_bin_fraction * db.templates.size()));
+    std::vector<int> voting(db.templates.size(), 0), capped(db.templates.size(), 0);
+    std::vector<uint32_t> last(db.templates.size(), 0);
+    for (uint32_t h = 0; h < db.tables.size(); ++h) {
+      const HashTable& table = db.tables.tables()[h];
+      for (size_t k = 0; k + 1 < table.offsets.size(); ++k) {
+        if (table.offsets[k + 1] - table.offsets[k] > cap) {
+          for (uint32_t i = table.offsets[k]; i < table.offsets[k + 1]; ++i) ++capped[table.ids[i]];
+          continue;
+        }
+        for (uint32_t i = table.offsets[k]; i < table.offsets[k + 1]; ++i) {
+          const uint32_t id = table.ids[i];
+          if (last[id] != h + 1) last[id] = h + 1, ++voting[id];
+        }
+      }
+    }
     for (const ObjectEntry& e : db.objects) {
       double tables_sum = 0, entries_sum = 0;
       int tables_min = static_cast<int>(db.tables.size()), max_edges = 0;
@@ -72,6 +93,20 @@ void RunInfo(const InfoFlags& f) {
           e.obj_id, e.num_templates, e.diameter, e.z_t, e.bounding_radius, e.min_depth_edge_count,
           max_edges, e.num_templates ? tables_sum / e.num_templates : 0.0, tables_min,
           tables_sum > 0 ? entries_sum / tables_sum : 0.0, e.symmetric ? " (symmetric)" : "");
+      double voting_sum = 0, capped_sum = 0;
+      int voting_min = static_cast<int>(db.tables.size()), short_of = 0;
+      for (uint32_t i = e.first_template; i < e.first_template + e.num_templates; ++i) {
+        voting_sum += voting[i];
+        capped_sum += capped[i];
+        voting_min = std::min(voting_min, voting[i]);
+        short_of += voting[i] < MinVotesFor(vote, tables_in[i]);
+      }
+      std::printf(
+          "        voting (bins of at most %zu ids): in %.1f tables (least %d); %d templates "
+          "(%.1f %%) in fewer than their vote threshold; %.1f %% of the entries in longer bins\n",
+          cap, e.num_templates ? voting_sum / e.num_templates : 0.0, voting_min, short_of,
+          e.num_templates ? 100.0 * short_of / e.num_templates : 0.0,
+          entries_sum > 0 ? 100.0 * capped_sum / entries_sum : 0.0);
       // Coverage: how far a random rotation lies from its nearest template, modulo the
       // object's symmetries.
       std::vector<Eigen::Matrix3d> rotations;

@@ -6,9 +6,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <numeric>
 #include <exception>
 #include <map>
+#include <numeric>
 #include <opencv2/imgproc.hpp>
 
 #include "core/errors.h"
@@ -690,7 +690,8 @@ std::vector<int> ChooseAlternatives(const Eigen::Matrix3d& first,
   std::vector<int> order(rotations.size());
   std::iota(order.begin(), order.end(), 0);
   if (options.best_m_first)
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return scores[a] > scores[b]; });
+    std::stable_sort(order.begin(), order.end(),
+                     [&](int a, int b) { return scores[a] > scores[b]; });
   std::vector<Eigen::Matrix3d> taken{first};
   std::vector<int> out;
   for (const int k : order) {
@@ -731,11 +732,10 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
     size_t best_m = 0;
     for (size_t k = 1; k < place.members.size(); ++k)
       if (place.members[k].score > place.members[best_m].score) best_m = k;
-    const Candidate& c =
-        place.members.empty() ? place.winner
-        : options_.hypotheses.best_m_first ? place.members[best_m]
-        : options_.hypotheses.by_verify_score ? place.members.front()
-                                              : place.winner;
+    const Candidate& c = place.members.empty()                 ? place.winner
+                         : options_.hypotheses.best_m_first    ? place.members[best_m]
+                         : options_.hypotheses.by_verify_score ? place.members.front()
+                                                               : place.winner;
     Detection d;
     d.obj_id = c.obj_id;
     d.score = d.verify_score = c.score;
@@ -776,11 +776,10 @@ void Detector::Refine(const cv::Mat& hsv, const RefineScene& scene,
       options_.final_verify.enabled
           ? std::min(options_.hypotheses.min_initial_score, options_.final_verify.min_score)
           : 0.0;
-  const double inherited_screen =
-      options_.final_verify.enabled
-          ? std::min(options_.hypotheses.inherited_min_initial_score,
-                     options_.final_verify.min_score)
-          : 0.0;
+  const double inherited_screen = options_.final_verify.enabled
+                                      ? std::min(options_.hypotheses.inherited_min_initial_score,
+                                                 options_.final_verify.min_score)
+                                      : 0.0;
   // In parallel over the places, each refinement on one thread: a PSO generation is too little
   // work to share between threads (their wake-ups would cost more than its renders).
   for (const Detection& d : *detections)

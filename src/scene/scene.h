@@ -62,9 +62,9 @@ int SpreadFor(const ScaleOptions& options, int neighbourhood, double s);
 // One scale of the scan.
 struct ScanLevel {
   double scale = 1.0;
-  int side = 0;    // window side, frame px
-  int step = 0;    // between windows, frame px
-  int spread = 0;  // tolerance neighbourhood of the tests, frame px
+  int side = 0;      // window side, frame px
+  int step = 0;      // between windows, frame px
+  int spread = 0;    // tolerance neighbourhood of the tests, frame px
   int overhang = 0;  // px a window may reach beyond each image border (a multiple of step)
 };
 

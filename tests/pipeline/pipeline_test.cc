@@ -104,8 +104,7 @@ TEST(ChooseAlternatives, DistinctRotationsUpToTheBudget) {
     return Eigen::AngleAxisd(deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   };
   const Eigen::Matrix3d first = turn(0);
-  const std::vector<Eigen::Matrix3d> members = {turn(10), turn(40), turn(55), turn(90),
-                                                turn(180)};
+  const std::vector<Eigen::Matrix3d> members = {turn(10), turn(40), turn(55), turn(90), turn(180)};
   const std::vector<double> equal(members.size(), 0.9);
   HypothesisOptions o;  // per_place 3, min_rotation 30 deg
   EXPECT_EQ(ChooseAlternatives(first, members, equal, false, o), (std::vector<int>{1, 3}));

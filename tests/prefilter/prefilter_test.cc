@@ -105,7 +105,8 @@ TEST(Prefilter, WindowsAreThoseWithEnoughEdgesInTheirLevelsBand) {
   // Windows over the border: up to the overhang beyond each side, edges counted inside.
   const std::vector<ScanLevel> over = {{1.0, 40, 10, 5, 10}, {1.0, 40, 10, 5, 10}};
   scanned = 0;
-  const std::vector<Window> all = PrefilterWindows(frame, over, {0, 20}, cv::Size(160, 120), &scanned);
+  const std::vector<Window> all =
+      PrefilterWindows(frame, over, {0, 20}, cv::Size(160, 120), &scanned);
   EXPECT_EQ(scanned, 2 * 15 * 11);
   int beyond = 0, level1 = 0;
   for (const Window& w : all) {
