@@ -61,8 +61,7 @@ void RunInfo(const InfoFlags& f) {
     // Tables in which the template is in a bin that votes: bins longer than the vote's cap
     // (VoteOptions::max_bin_fraction, the default) are skipped.
     const VoteOptions vote;
-    const size_t cap = std::max<size_t>(
-        vote.min_capped_bin, static_cast<size_t>(vote.max_bin_fraction * db.templates.size()));
+    const size_t cap = MaxVotingBin(vote, db.tables.num_templates());
     std::vector<int> voting(db.templates.size(), 0), capped(db.templates.size(), 0);
     std::vector<uint32_t> last(db.templates.size(), 0);
     for (uint32_t h = 0; h < db.tables.size(); ++h) {

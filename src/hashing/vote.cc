@@ -92,6 +92,12 @@ int MinVotesFor(const VoteOptions& options, int tables_entered) {
                   static_cast<int>(std::lround(options.votes_per_table * tables_entered)));
 }
 
+size_t MaxVotingBin(const VoteOptions& options, uint32_t num_templates) {
+  if (options.max_bin_fraction >= 1.0) return num_templates;
+  return std::max<size_t>(static_cast<size_t>(options.min_capped_bin),
+                          static_cast<size_t>(options.max_bin_fraction * num_templates));
+}
+
 std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSample> grid,
                                 const VoteOptions& options, VoteScratch* scratch,
                                 const VoteFilter* filter) {
@@ -106,11 +112,7 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSa
   ++s.stamp;
   const int depth_bins = tables.depth_bins();
   const float margin = static_cast<float>(options.depth_probe_margin);
-  const size_t max_bin = options.max_bin_fraction >= 1.0
-                             ? tables.num_templates()
-                             : std::max<size_t>(static_cast<size_t>(options.min_capped_bin),
-                                                static_cast<size_t>(options.max_bin_fraction *
-                                                                    tables.num_templates()));
+  const size_t max_bin = MaxVotingBin(options, tables.num_templates());
   const std::pair<uint32_t, uint32_t>* ranges =
       filter != nullptr && filter->num_ranges > 0 ? filter->ranges : nullptr;
   const int num_ranges = ranges ? filter->num_ranges : 0;

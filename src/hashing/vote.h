@@ -75,7 +75,7 @@ struct VoteScratch {
   std::vector<uint32_t> counts;
   uint32_t stamp = 0;
   std::vector<uint32_t> reached;  // the templates that reached min_votes in this vote
-  std::vector<uint16_t> keys;                       // per table
+  std::vector<uint16_t> keys;     // per table
   std::vector<std::pair<uint32_t, uint32_t>> bins;  // per table: its probed bin's id range
 };
 
@@ -120,6 +120,8 @@ ObjectBins MakeObjectBins(const HashTables& tables, const std::vector<uint32_t>&
 
 // The votes a template entered in `tables_entered` tables needs (see votes_per_table).
 int MinVotesFor(const VoteOptions& options, int tables_entered);
+// The longest bin that votes in tables over `num_templates` templates (see max_bin_fraction).
+size_t MaxVotingBin(const VoteOptions& options, uint32_t num_templates);
 
 // Hashes a window's grid samples (grid_size^2, row-major) into every table, probing the
 // neighbouring bins of options.depth_probe_margin and of the grid's alt_normal_bin, and returns

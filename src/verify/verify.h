@@ -170,11 +170,11 @@ struct NmsPlace {
 // The places of NMS and score threshold (min_score, m / 4). By default the paper's order: NMS
 // over every candidate, then the threshold on the winners; a winner below min_score hands its
 // place to the best-m candidate of its object above it with IoU >= iou_threshold (one not already
-// an heir; among equal m the best NMS score), and the place is dropped when there is none. Members are those of IoU >=
-// iou_threshold with the (new) winner's box, best NMS score first. With by_verify_score the
-// threshold runs first (none below it suppresses one above), members are what Suppresses
-// removed (containment too), best m / 4 first (ties: best NMS score). `with_members`: members
-// are filled in.
+// an heir; among equal m the best NMS score), and the place is dropped when there is none. Members
+// are those of IoU >= iou_threshold with the (new) winner's box, best NMS score first. With
+// by_verify_score the threshold runs first (none below it suppresses one above), members are what
+// Suppresses removed (containment too), best m / 4 first (ties: best NMS score). `with_members`:
+// members are filled in.
 std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double min_score,
                                        const NmsOptions& options, bool with_members,
                                        bool by_verify_score);

@@ -527,6 +527,13 @@ TEST(Hashing, LargeBinsDoNotVote) {
   vote.max_candidates = 100;
   vote.min_vote_ratio = 0;
   vote.min_capped_bin = kFloor;
+  // The cap: the fraction of the templates, at least the floor; none at fraction 1.
+  vote.max_bin_fraction = 0.2;
+  EXPECT_EQ(MaxVotingBin(vote, 100), static_cast<size_t>(kFloor) + 4);
+  vote.max_bin_fraction = 0.01;
+  EXPECT_EQ(MaxVotingBin(vote, 100), static_cast<size_t>(kFloor));
+  vote.max_bin_fraction = 1.0;
+  EXPECT_EQ(MaxVotingBin(vote, 100), 100u);
   auto votes = [&](double fraction) {
     vote.max_bin_fraction = fraction;
     std::vector<int> out(100, 0);
