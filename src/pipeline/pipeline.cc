@@ -80,6 +80,9 @@ void HypothesisOptions::Check() const {
   CASCADE_INPUT_CHECK(inherited_min_initial_score >= 0 && inherited_min_initial_score <= 1,
                       "hypotheses.inherited_min_initial_score must be in [0, 1] (got "
                           << inherited_min_initial_score << ")");
+  CASCADE_INPUT_CHECK(min_coarse_score >= 0 && min_coarse_score <= 1,
+                      "hypotheses.min_coarse_score must be in [0, 1] (got " << min_coarse_score
+                                                                              << ")");
 }
 
 void DetectorOptions::Check() const {
@@ -202,6 +205,7 @@ StageStats& StageStats::operator+=(const StageStats& o) {
   after_nms += o.after_nms;
   hypotheses_refined += o.hypotheses_refined;
   hypotheses_screened += o.hypotheses_screened;
+  hypotheses_abandoned += o.hypotheses_abandoned;
   after_final += o.after_final;
   scales += o.scales;
   features_ms += o.features_ms;
@@ -260,6 +264,9 @@ std::string StageStats::Summary(double frames) const {
     row("refine", count(after_nms).c_str(), refine_ms,
         "(" + count(hypotheses_refined) + " hypotheses refined" +
             (hypotheses_screened > 0 ? ", " + count(hypotheses_screened) + " screened out" : "") +
+            (hypotheses_abandoned > 0
+                 ? ", " + count(hypotheses_abandoned) + " abandoned after the coarse stage"
+                 : "") +
             (hypotheses_refined > 0 ? note("; %.1f ms of the stage per refined one",
                                            refine_ms / static_cast<double>(hypotheses_refined))
                                     : std::string()) +
@@ -798,7 +805,10 @@ void Detector::Refine(const cv::Mat& hsv, const RefineScene& scene,
     }
   }
   if (error) std::rethrow_exception(error);
-  for (const Detection& d : *detections) stats->hypotheses_refined += d.hypotheses_refined;
+  for (const Detection& d : *detections) {
+    stats->hypotheses_refined += d.hypotheses_refined;
+    stats->hypotheses_abandoned += d.hypotheses_abandoned;
+  }
   for (const int n : screened) stats->hypotheses_screened += n;
   stats->refine_ms = timer.ElapsedMs();
 }
@@ -822,6 +832,16 @@ void Detector::RefinePlace(const FinalScene& final_scene, const RefineScene& sce
     *screened += out;
     return out;
   };
+  // A refinement whose coarse stage ends below the coarse screen is abandoned there.
+  const double coarse_screen =
+      verify ? std::min(options_.hypotheses.min_coarse_score, options_.final_verify.min_score) : 0.0;
+  auto coarse_check = [&](double verify_score) -> RefineStageCheck {
+    if (coarse_screen <= 0) return {};
+    return [&, verify_score](const Rigid3d& pose) {
+      FinalScores scores;
+      return final_score(pose, verify_score, &scores) >= coarse_screen;
+    };
+  };
   // The NMS winner first; an alternative replaces it when its final score is higher.
   FinalScores best_scores;
   double best = -1.0;
@@ -829,8 +849,9 @@ void Detector::RefinePlace(const FinalScene& final_scene, const RefineScene& sce
     d.final = best_scores;
   } else {
     RefineResult r = RefinePose(scene, *renderer_, index, *model, d.initial_cam_from_model,
-                                options_.pso, polish);
+                                options_.pso, polish, coarse_check(d.verify_score));
     d.cam_from_model = r.cam_from_model;
+    d.hypotheses_abandoned = r.termination == RefineTermination::kAbandoned;
     d.refine = std::move(r);
     d.hypotheses_refined = 1;
     if (d.alternatives.empty() || !verify) return;
@@ -842,8 +863,9 @@ void Detector::RefinePlace(const FinalScene& final_scene, const RefineScene& sce
     FinalScores scores;
     if (screened_out(h.initial_cam_from_model, h.verify_score, &scores)) continue;
     RefineResult alt = RefinePose(scene, *renderer_, index, *model, h.initial_cam_from_model,
-                                  options_.pso, polish);
+                                  options_.pso, polish, coarse_check(h.verify_score));
     ++d.hypotheses_refined;
+    d.hypotheses_abandoned += alt.termination == RefineTermination::kAbandoned;
     const double score = final_score(alt.cam_from_model, h.verify_score, &scores);
     if (score <= best) continue;
     best = score;

@@ -60,6 +60,9 @@ struct HypothesisOptions {
   // The same at an inherited place (its NMS winner was below detect.min_score and handed it to
   // its best candidate above: verify.h SuppressToPlaces), weaker evidence.
   double inherited_min_initial_score = 0.4;
+  // A refinement is abandoned after its coarse PSO stage when the final score there is below this
+  // (final.min_score when lower; 0 = every refinement runs to the end).
+  double min_coarse_score = 0.0;
   bool by_verify_score = false;
   // A place's hypotheses best m / 4 first: its first hypothesis is its best-scored member and
   // the alternatives are taken in that order; false: the NMS winner (best m a s) first and the
@@ -151,6 +154,7 @@ struct Detection {
   bool inherited = false;  // its place's NMS winner was below detect.min_score (SuppressToPlaces)
   int hypothesis = 0;
   int hypotheses_refined = 0;
+  int hypotheses_abandoned = 0;  // of those, stopped after the coarse stage (min_coarse_score)
 };
 
 struct StageStats {
@@ -165,6 +169,7 @@ struct StageStats {
   long long after_nms = 0;
   long long hypotheses_refined = 0;   // refinements run (several per place: HypothesisOptions)
   long long hypotheses_screened = 0;  // not refined: their final score at the initial pose was low
+  long long hypotheses_abandoned = 0;  // of those refined, stopped after the coarse PSO stage
   long long after_final = 0;  // detections output (after the final verification and its NMS)
   int scales = 0;
   double features_ms = 0, prefilter_ms = 0, hashing_ms = 0, verify_ms = 0, nms_ms = 0,

@@ -73,13 +73,18 @@ struct SwarmResult {
   int stages_run = 0;
   long long evaluations = 0;
   bool converged = false;            // false: stopped at the generation limit
+  bool abandoned = false;            // the stage check stopped it before the last stage
 };
+
+// Called when a stage other than the last ends, with that stage's index and global best (offset
+// from the centre): false abandons the search there (SwarmResult::abandoned).
+using SwarmStageCheck = std::function<bool(int stage, const Vector6d& best)>;
 
 // Minimises f over the box |x_k| <= half_width_k. Particle 0 starts at the centre, the others
 // uniformly in the box; all random numbers come from `options.seed` in a fixed order, so the
 // result is deterministic when f is.
 SwarmResult MinimizeSwarm(const SwarmObjective& f, const Vector6d& half_width,
-                          const SwarmOptions& options);
+                          const SwarmOptions& options, const SwarmStageCheck& stage_check = {});
 
 // ---------------------------------------------------------------------------------------
 // Options of the pose refinement.
@@ -224,8 +229,8 @@ class PoseObjective {
 // ---------------------------------------------------------------------------------------
 // Refinement of one detection.
 
-enum class RefineTermination { kConverged, kMaxGenerations, kInsufficientData };
-// "converged", "max_generations", "insufficient_data".
+enum class RefineTermination { kConverged, kMaxGenerations, kInsufficientData, kAbandoned };
+// "converged", "max_generations", "insufficient_data", "abandoned".
 std::string ToString(RefineTermination termination);
 
 struct RefineResult {
@@ -242,11 +247,17 @@ struct RefineResult {
   int polish_correspondences = 0;
 };
 
+// Called with the pose at the end of each PSO stage but the last: false abandons the
+// refinement there (RefineTermination::kAbandoned; the result holds that stage's pose, and the
+// polish does not run).
+using RefineStageCheck = std::function<bool(const Rigid3d& cam_from_model)>;
+
 // Refines `initial_cam_from_model` of `model` (index `model_index` in `renderer`).
 // With `polish`, the Ceres polish runs after the swarm.
 RefineResult RefinePose(const RefineScene& scene, const Renderer& renderer, int model_index,
                         const ObjectModel& model, const Rigid3d& initial_cam_from_model,
-                        const PsoOptions& options, bool polish = false);
+                        const PsoOptions& options, bool polish = false,
+                        const RefineStageCheck& stage_check = {});
 
 // The Ceres point-to-plane polish alone: rendered visible model points at `cam_from_model`
 // (inside `box`) aligned to the scene points of D at the same pixels, along the scene normals,

@@ -86,6 +86,8 @@ std::string ToString(RefineTermination termination) {
       return "max_generations";
     case RefineTermination::kInsufficientData:
       return "insufficient_data";
+    case RefineTermination::kAbandoned:
+      return "abandoned";
   }
   return "unknown";
 }
@@ -114,7 +116,8 @@ RefineScene PrepareRefineScene(const RgbdFrame& frame, const PsoOptions& options
 
 RefineResult RefinePose(const RefineScene& scene, const Renderer& renderer, int model_index,
                         const ObjectModel& model, const Rigid3d& initial_cam_from_model,
-                        const PsoOptions& options, bool polish) {
+                        const PsoOptions& options, bool polish,
+                        const RefineStageCheck& stage_check) {
   options.Check();
   const Timer timer;
   RefineResult result;
@@ -152,9 +155,22 @@ RefineResult RefinePose(const RefineScene& scene, const Renderer& renderer, int 
 #pragma omp parallel for schedule(dynamic, 1)
     for (int i = 0; i < n; ++i) values[i] = objective.Value(points[i], stride);
   };
-  const SwarmResult swarm = MinimizeSwarm(f, half_width, options.Swarm());
+  SwarmStageCheck swarm_check;
+  if (stage_check)
+    swarm_check = [&](int, const Vector6d& best) {
+      return stage_check(
+          ApplyPoseOffset(initial_cam_from_model, objective.centroid_cam(), best));
+    };
+  const SwarmResult swarm = MinimizeSwarm(f, half_width, options.Swarm(), swarm_check);
   result.generations = swarm.generations;
   result.evaluations += swarm.evaluations;
+  if (swarm.abandoned) {
+    // The stage's best, on its coarser grid: not comparable with the initial objective.
+    result.termination = RefineTermination::kAbandoned;
+    result.pso_cam_from_model = result.cam_from_model =
+        ApplyPoseOffset(initial_cam_from_model, objective.centroid_cam(), swarm.best);
+    return finish();
+  }
   result.termination =
       swarm.converged ? RefineTermination::kConverged : RefineTermination::kMaxGenerations;
   if (swarm.best_value < result.initial_objective) {

@@ -41,7 +41,7 @@ bool Improved(double old_value, double new_value, double tolerance) {
 }  // namespace
 
 SwarmResult MinimizeSwarm(const SwarmObjective& f, const Vector6d& half_width,
-                          const SwarmOptions& options) {
+                          const SwarmOptions& options, const SwarmStageCheck& stage_check) {
   options.Check();
   CASCADE_INPUT_CHECK((half_width.array() >= 0).all() && half_width.allFinite(),
                       "swarm half_width must be finite and >= 0");
@@ -77,7 +77,12 @@ SwarmResult MinimizeSwarm(const SwarmObjective& f, const Vector6d& half_width,
   std::vector<double> history;   // global best value per generation of the current stage
   history.push_back(best_value[global]);
 
+  // Ends the current stage; false when the stage check abandons the search.
   auto advance_stage = [&]() {
+    if (stage_check && !stage_check(stage, best_position[global])) {
+      result.abandoned = true;
+      return false;
+    }
     ++stage;
     ++result.stages_run;
     stage_generation = 0;
@@ -86,11 +91,12 @@ SwarmResult MinimizeSwarm(const SwarmObjective& f, const Vector6d& half_width,
     global = static_cast<int>(std::min_element(best_value.begin(), best_value.end()) -
                               best_value.begin());
     history.assign(1, best_value[global]);
+    return true;
   };
 
   for (int g = 0; g < options.generations; ++g) {
     // Stage boundaries by generation budget.
-    if (stage + 1 < options.stages && stage_generation >= per_stage) advance_stage();
+    if (stage + 1 < options.stages && stage_generation >= per_stage && !advance_stage()) break;
 
     for (int i = 0; i < n; ++i) {
       for (int k = 0; k < 6; ++k) {
@@ -130,7 +136,7 @@ SwarmResult MinimizeSwarm(const SwarmObjective& f, const Vector6d& half_width,
       }
       if (all_close) {
         if (stage + 1 < options.stages) {
-          advance_stage();
+          if (!advance_stage()) break;
           continue;
         }
         result.converged = true;
@@ -141,7 +147,7 @@ SwarmResult MinimizeSwarm(const SwarmObjective& f, const Vector6d& half_width,
     if (s > 0 && static_cast<int>(history.size()) > s &&
         !Improved(history[history.size() - 1 - s], history.back(), options.stall_tolerance)) {
       if (stage + 1 < options.stages) {
-        advance_stage();
+        if (!advance_stage()) break;
         continue;
       }
       result.converged = true;
@@ -149,8 +155,9 @@ SwarmResult MinimizeSwarm(const SwarmObjective& f, const Vector6d& half_width,
     }
   }
   // Always finish at the last stage, so the reported value is on the finest objective.
-  if (!result.converged) {
-    while (stage + 1 < options.stages) advance_stage();
+  if (!result.converged && !result.abandoned) {
+    while (stage + 1 < options.stages && advance_stage()) {
+    }
   }
   result.best = best_position[global];
   result.best_value = best_value[global];

@@ -117,6 +117,9 @@ TEST(ChooseAlternatives, DistinctRotationsUpToTheBudget) {
   EXPECT_TRUE(ChooseAlternatives(first, members, equal, false, o).empty());
   o.inherited_min_initial_score = 1.5;
   EXPECT_THROW(o.Check(), InputError);
+  o.inherited_min_initial_score = 0.4;
+  o.min_coarse_score = -0.1;
+  EXPECT_THROW(o.Check(), InputError);
 
   // Best m first: 55 (0.97) before 40 (0.85), which is then too near it; 180 before 90.
   const std::vector<double> scores = {0.99, 0.85, 0.97, 0.80, 0.90};
@@ -213,6 +216,54 @@ TEST_F(PipelineTest, FinalVerificationScoresEveryDetectionAtItsPose) {
     }
   }
   EXPECT_GE(found, frames - 1) << found << " of " << frames;
+}
+
+// The coarse screen (hypotheses.min_coarse_score 0.3): refinements whose coarse
+// PSO stage ends below it stop there, and the three parts are found as often as without it.
+TEST_F(PipelineTest, CoarseScreenAbandonsWeakRefinementsAndKeepsTheFoundObjects) {
+  const std::shared_ptr<TemplateDb> db = FullDb();
+  std::vector<ObjectModel> models;
+  for (int id : {kTPipe, kConnector, kBracket}) models.push_back(Model(id));
+  DetectorOptions options;
+  options.refine = RefineMode::kPso;
+  const Detector full(db, models, options);
+  options.hypotheses.min_coarse_score = 0.3;
+  const Detector screened(db, models, options);
+  Synthesizer synth(Scenes({kTPipe, kConnector, kBracket}, 1, 31));
+  int found_full = 0, found_screened = 0;
+  long long refined = 0, abandoned = 0;
+  for (int scene_id = 0; scene_id < 2; ++scene_id) {
+    const SynthScene scene = synth.MakeScene(scene_id);
+    for (int im = 0; im < 2; ++im) {
+      const SynthFrame f = synth.RenderFrame(scene, im);
+      auto found = [&](const DetectionOutput& out) {
+        int n = 0;
+        for (const GtInstance& gt : f.gt) {
+          const ObjectModel& model = Model(gt.obj_id);
+          for (const Detection& d : out.detections) {
+            if (d.obj_id == gt.obj_id &&
+                AddError(model, d.cam_from_model, gt.cam_from_model) < 0.1 * model.diameter) {
+              ++n;
+              break;
+            }
+          }
+        }
+        return n;
+      };
+      const DetectionOutput a = full.Detect(ToFrame(f));
+      const DetectionOutput b = screened.Detect(ToFrame(f));
+      EXPECT_EQ(a.stats.hypotheses_abandoned, 0);
+      found_full += found(a);
+      found_screened += found(b);
+      refined += b.stats.hypotheses_refined;
+      abandoned += b.stats.hypotheses_abandoned;
+    }
+  }
+  std::printf("coarse screen: found %d / %d, %lld of %lld refinements abandoned\n", found_screened,
+              found_full, abandoned, refined);
+  EXPECT_GE(found_screened, found_full);
+  EXPECT_GT(abandoned, 0);
+  EXPECT_LT(abandoned, refined);
 }
 
 // Plane and clutter only, the detector's full output (PSO refinement and the final

@@ -143,6 +143,32 @@ TEST_F(RefineTest, SameSeedSameResult) {
   EXPECT_NE(a.cam_from_model.translation, c.cam_from_model.translation);
 }
 
+TEST_F(RefineTest, StageCheckAbandonsAtTheCoarsePoseWithoutPolish) {
+  const Detection det = Make(21, 15, 10);
+  const PsoOptions options = PsoOptions::Fast();
+  ASSERT_GE(options.Swarm().stages, 2);
+  const RefineScene scene = PrepareRefineScene(det.frame, options);
+  Rigid3d seen;
+  int checks = 0;
+  const RefineResult r = RefinePose(scene, *renderer_, model_index_, *model_, det.initial,
+                                    options, /*polish=*/true, [&](const Rigid3d& pose) {
+                                      seen = pose;
+                                      ++checks;
+                                      return false;
+                                    });
+  EXPECT_EQ(checks, 1);
+  EXPECT_EQ(r.termination, RefineTermination::kAbandoned);
+  EXPECT_FALSE(r.polished);
+  EXPECT_EQ(r.cam_from_model.translation, seen.translation);
+  EXPECT_EQ(r.cam_from_model.rotation, seen.rotation);
+  EXPECT_LT(r.generations, options.swarm.generations);
+  // The coarse stage already moved the pose towards the truth.
+  EXPECT_LT(Add(model_->mesh, r.cam_from_model, det.gt), Add(model_->mesh, det.initial, det.gt));
+  const RefineResult full = RefinePose(scene, *renderer_, model_index_, *model_, det.initial,
+                                       options, false, [](const Rigid3d&) { return true; });
+  EXPECT_NE(full.termination, RefineTermination::kAbandoned);
+}
+
 TEST_F(RefineTest, DetectionAtTheBorderIsInsufficientData) {
   Detection det = Make(11, 5, 3);
   const PsoOptions options = PsoOptions::Fast();

@@ -203,6 +203,40 @@ TEST(MinimizeSwarm, StagesRescorePersonalBestsAndEndOnTheLastStage) {
   EXPECT_EQ(r.evaluations, 20LL * (1 + 40 + 1));
 }
 
+TEST(MinimizeSwarm, StageCheckAbandonsAfterTheCoarseStage) {
+  std::vector<int> stages_seen;
+  const SwarmObjective f = [&](int stage, const std::vector<Vector6d>& x,
+                               std::vector<double>& values) {
+    stages_seen.push_back(stage);
+    for (size_t i = 0; i < x.size(); ++i) values[i] = x[i].squaredNorm();
+  };
+  SwarmOptions o;
+  o.particles = 10;
+  o.generations = 20;
+  o.stages = 2;
+  int checks = 0;
+  const SwarmResult stopped = MinimizeSwarm(f, Vector6d::Constant(1.0), o,
+                                            [&](int stage, const Vector6d&) {
+                                              EXPECT_EQ(stage, 0);
+                                              ++checks;
+                                              return false;
+                                            });
+  EXPECT_EQ(checks, 1);
+  EXPECT_TRUE(stopped.abandoned);
+  EXPECT_FALSE(stopped.converged);
+  EXPECT_EQ(stopped.stages_run, 1);
+  EXPECT_EQ(stopped.generations, 10);  // the first stage's share only
+  EXPECT_EQ(stages_seen.back(), 0);
+  // A check that lets it go on changes nothing.
+  const SwarmResult plain = MinimizeSwarm(f, Vector6d::Constant(1.0), o);
+  const SwarmResult passed =
+      MinimizeSwarm(f, Vector6d::Constant(1.0), o, [](int, const Vector6d&) { return true; });
+  EXPECT_FALSE(passed.abandoned);
+  EXPECT_EQ(passed.stages_run, 2);
+  EXPECT_EQ(passed.best, plain.best);
+  EXPECT_EQ(passed.evaluations, plain.evaluations);
+}
+
 TEST(ApplyPoseOffset, ZeroIsIdentityAndRotationKeepsTheCentroid) {
   const Rigid3d initial(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())
                             .toRotationMatrix(),
@@ -231,6 +265,7 @@ TEST(RefineTermination, Names) {
   EXPECT_EQ(ToString(RefineTermination::kConverged), "converged");
   EXPECT_EQ(ToString(RefineTermination::kMaxGenerations), "max_generations");
   EXPECT_EQ(ToString(RefineTermination::kInsufficientData), "insufficient_data");
+  EXPECT_EQ(ToString(RefineTermination::kAbandoned), "abandoned");
 }
 
 }  // namespace
