@@ -309,6 +309,14 @@ synth:                         # synth/synth.h SynthOptions (cascade synth)
   distractor_cylinders: 2
   clutter_size_min_mm: 30.0
   clutter_size_max_mm: 120.0
+  walls: 0                     # real frames' surroundings (cascade synth --surroundings real: 2 walls, a large box, distractors 5 / 4 / 3)
+  wall_height_min_mm: 60.0     # walls on consecutive sides of the placement area, as a bin's sides or a desk's back wall
+  wall_height_max_mm: 300.0
+  wall_gap_max_mm: 150.0       # beyond the placement area
+  wall_thickness_mm: 20.0
+  large_boxes: 0               # boxes among the objects
+  large_box_min_mm: 120.0
+  large_box_max_mm: 300.0
   object_gap_mm: 5.0
   max_occlusion: 0.5
   max_camera_tries: 40
@@ -345,6 +353,8 @@ noise:                         # synth/synth.h NoiseOptions (Kinect v1, Nguyen e
   disparity_subpixel: 8.0
   max_incidence_deg: 78.0
   random_dropout: 0.003
+  dark_value: 40.0             # grey value (0-255) below which a surface is dark
+  dark_dropout: 0.0            # probability that a dark pixel loses its depth (0 = off)
   min_depth_mm: 400.0
   max_depth_mm: 4000.0
   rgb_noise_sigma: 3.0

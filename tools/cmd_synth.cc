@@ -19,6 +19,7 @@ struct SynthFlags {
   std::string objects;
   std::string camera;
   std::string noise = "on";
+  std::string surroundings = "plain";
   int scenes = 1;
   int frames = 10;
   double occlusion = 0.5;
@@ -34,6 +35,9 @@ void RunSynth(const SynthFlags& f, const CLI::App& sub) {
   CASCADE_INPUT_CHECK(!f.out.empty(), "synth: --out DIR is required");
   CASCADE_INPUT_CHECK(f.noise == "on" || f.noise == "off",
                       "--noise: expected 'on' or 'off', got '" << f.noise << "'");
+  CASCADE_INPUT_CHECK(f.surroundings == "plain" || f.surroundings == "real",
+                      "--surroundings: expected 'plain' or 'real', got '" << f.surroundings
+                                                                            << "'");
   SynthOptions o;
   if (!f.common.config.empty()) {
     LoadOptionsFile(f.common.config, nullptr, nullptr, nullptr, &o);
@@ -54,6 +58,7 @@ void RunSynth(const SynthFlags& f, const CLI::App& sub) {
   }
   if (given("--camera-jitter")) o.principal_point_jitter_px = f.camera_jitter;
   if (given("--instances")) o.instances_per_target = f.instances;
+  if (given("--surroundings") && f.surroundings == "real") UseRealSurroundings(&o);
   if (given("--noise") && f.noise == "off") o.noise = NoiseOptions::Off();
   if (given("--noise") && f.noise == "on") o.noise.enabled = true;
   o.progress = !f.common.quiet;
@@ -90,6 +95,11 @@ CASCADE_REGISTER_COMMAND(synth, 40) {
   sub->add_flag("--upright", flags->upright,
                 "targets stand on their model -z face (model +z up), as in LINEMOD scenes; "
                 "default: any face of their box down");
+  sub->add_option("--surroundings", flags->surroundings,
+                  "plain: the objects and some clutter on a textured plane; real: as real "
+                  "frames, 2 walls beside them, a large box among them and more distractors "
+                  "(synth.walls, synth.large_boxes and the distractor counts in a --config)")
+      ->capture_default_str();
   sub->add_option("--camera", flags->camera,
                   "camera.json with intrinsics, size and depth_scale (default: Kinect v1, "
                   "640x480, depth_scale 1)");

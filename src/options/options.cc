@@ -257,6 +257,14 @@ void BindSynth(const Config& config, SynthOptions* o) {
   s.Get("distractor_cylinders", &o->distractor_cylinders);
   s.Get("clutter_size_min_mm", &o->clutter_size_min_mm);
   s.Get("clutter_size_max_mm", &o->clutter_size_max_mm);
+  s.Get("walls", &o->walls);
+  s.Get("wall_height_min_mm", &o->wall_height_min_mm);
+  s.Get("wall_height_max_mm", &o->wall_height_max_mm);
+  s.Get("wall_gap_max_mm", &o->wall_gap_max_mm);
+  s.Get("wall_thickness_mm", &o->wall_thickness_mm);
+  s.Get("large_boxes", &o->large_boxes);
+  s.Get("large_box_min_mm", &o->large_box_min_mm);
+  s.Get("large_box_max_mm", &o->large_box_max_mm);
   s.Get("object_gap_mm", &o->object_gap_mm);
   s.Get("max_occlusion", &o->max_occlusion);
   s.Get("max_camera_tries", &o->max_camera_tries);
@@ -293,6 +301,8 @@ void BindSynth(const Config& config, SynthOptions* o) {
   n.Get("disparity_subpixel", &z.disparity_subpixel);
   n.Get("max_incidence_deg", &z.max_incidence_deg);
   n.Get("random_dropout", &z.random_dropout);
+  n.Get("dark_value", &z.dark_value);
+  n.Get("dark_dropout", &z.dark_dropout);
   n.Get("min_depth_mm", &z.min_depth_mm);
   n.Get("max_depth_mm", &z.max_depth_mm);
   n.Get("rgb_noise_sigma", &z.rgb_noise_sigma);

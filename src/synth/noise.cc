@@ -38,6 +38,10 @@ void NoiseOptions::Check() const {
   CASCADE_INPUT_CHECK(
       std::isfinite(max_incidence_deg) && max_incidence_deg > 0,
       "noise.max_incidence_deg must be > 0 deg (>= 90 disables), got " << max_incidence_deg);
+  CASCADE_INPUT_CHECK(dark_dropout >= 0 && dark_dropout <= 1,
+                      "noise.dark_dropout must be a probability in [0, 1], got " << dark_dropout);
+  CASCADE_INPUT_CHECK(std::isfinite(dark_value) && dark_value >= 0 && dark_value <= 255,
+                      "noise.dark_value must be a grey value in [0, 255], got " << dark_value);
   CASCADE_INPUT_CHECK(
       random_dropout >= 0 && random_dropout <= 1,
       "noise.random_dropout must be a probability in [0, 1], got " << random_dropout);
@@ -60,6 +64,7 @@ NoiseOptions NoiseOptions::Off() {
   o.quantize_disparity = false;
   o.max_incidence_deg = 90;
   o.random_dropout = 0;
+  o.dark_dropout = 0;
   o.min_depth_mm = 0;
   o.max_depth_mm = 1e9;
   o.rgb_noise_sigma = 0;
@@ -191,6 +196,23 @@ cv::Mat SimulateSensorDepth(const cv::Mat& depth_mm, const cv::Mat& normals, con
     }
   }
   return out;
+}
+
+void DropDarkDepth(const cv::Mat& bgr, const NoiseOptions& o, uint64_t seed, cv::Mat* depth) {
+  CASCADE_CHECK(depth && depth->type() == CV_32F, "depth must be CV_32F");
+  CASCADE_CHECK(bgr.type() == CV_8UC3 && bgr.size() == depth->size(),
+                "DropDarkDepth: colour must be CV_8UC3 of the depth's size");
+  if (!o.enabled || o.dark_dropout <= 0) return;
+  Rng rng(seed);
+  for (int v = 0; v < depth->rows; ++v) {
+    const cv::Vec3b* c = bgr.ptr<cv::Vec3b>(v);
+    float* z = depth->ptr<float>(v);
+    for (int u = 0; u < depth->cols; ++u) {
+      if (z[u] <= 0) continue;
+      const double grey = 0.114 * c[u][0] + 0.587 * c[u][1] + 0.299 * c[u][2];
+      if (grey < o.dark_value && rng.Uniform() < o.dark_dropout) z[u] = 0.0f;
+    }
+  }
 }
 
 void SimulateSensorRgb(cv::Mat* bgr, const NoiseOptions& o, uint64_t seed) {

@@ -38,7 +38,8 @@ enum Stream : uint64_t {
   kFrameStream = 2,
   kDepthStream = 3,
   kRgbStream = 4,
-  kCameraStream = 5
+  kCameraStream = 5,
+  kDarkStream = 6
 };
 
 // Camera of an image three times as large with the original in its centre.
@@ -300,6 +301,14 @@ std::vector<GtInfo> ComputeGtInfo(const Renderer& renderer,
                     sensor_depth, visible_masks);
 }
 
+void UseRealSurroundings(SynthOptions* o) {
+  o->walls = 2;
+  o->large_boxes = 1;
+  o->distractor_parts = 5;
+  o->distractor_boxes = 4;
+  o->distractor_cylinders = 3;
+}
+
 void SynthOptions::Check() const {
   CASCADE_INPUT_CHECK(num_scenes >= 1 && num_scenes <= 999999,
                       "synth.num_scenes must be in [1, 999999], got " << num_scenes);
@@ -321,6 +330,21 @@ void SynthOptions::Check() const {
       clutter_size_min_mm > 0 && clutter_size_max_mm >= clutter_size_min_mm,
       "synth.clutter_size_min_mm / clutter_size_max_mm must satisfy 0 < min <= max, got "
           << clutter_size_min_mm << ", " << clutter_size_max_mm);
+  CASCADE_INPUT_CHECK(walls >= 0 && walls <= 4, "synth.walls must be in [0, 4], got " << walls);
+  CASCADE_INPUT_CHECK(
+      wall_height_min_mm > 0 && wall_height_max_mm >= wall_height_min_mm,
+      "synth.wall_height_min_mm / wall_height_max_mm must satisfy 0 < min <= max, got "
+          << wall_height_min_mm << ", " << wall_height_max_mm);
+  CASCADE_INPUT_CHECK(wall_gap_max_mm >= 0,
+                      "synth.wall_gap_max_mm must be >= 0 mm, got " << wall_gap_max_mm);
+  CASCADE_INPUT_CHECK(wall_thickness_mm > 0,
+                      "synth.wall_thickness_mm must be > 0 mm, got " << wall_thickness_mm);
+  CASCADE_INPUT_CHECK(large_boxes >= 0 && large_boxes <= 20,
+                      "synth.large_boxes must be in [0, 20], got " << large_boxes);
+  CASCADE_INPUT_CHECK(
+      large_box_min_mm > 0 && large_box_max_mm >= large_box_min_mm,
+      "synth.large_box_min_mm / large_box_max_mm must satisfy 0 < min <= max, got "
+          << large_box_min_mm << ", " << large_box_max_mm);
   CASCADE_INPUT_CHECK(object_gap_mm >= 0,
                       "synth.object_gap_mm must be >= 0 mm, got " << object_gap_mm);
   CASCADE_INPUT_CHECK(max_occlusion >= 0 && max_occlusion <= 1,
@@ -444,13 +468,16 @@ SynthScene Synthesizer::MakeScene(int scene_id) {
     it.box = clutter_parts_[clutter[i]].box;
     items.push_back(std::move(it));
   }
-  // Boxes and cylinders of random size and colour.
-  for (int i = 0; i < o.distractor_boxes + o.distractor_cylinders; ++i) {
+  // Boxes and cylinders of random size and colour, then the large boxes.
+  const int small = o.distractor_boxes + o.distractor_cylinders;
+  for (int i = 0; i < small + o.large_boxes; ++i) {
     Item it;
-    const bool box = i < o.distractor_boxes;
-    const double a = rng.Uniform(o.clutter_size_min_mm, o.clutter_size_max_mm);
-    const double b = rng.Uniform(o.clutter_size_min_mm, o.clutter_size_max_mm);
-    const double c = rng.Uniform(o.clutter_size_min_mm, o.clutter_size_max_mm);
+    const bool box = i < o.distractor_boxes || i >= small;
+    const double lo = i < small ? o.clutter_size_min_mm : o.large_box_min_mm;
+    const double hi = i < small ? o.clutter_size_max_mm : o.large_box_max_mm;
+    const double a = rng.Uniform(lo, hi);
+    const double b = rng.Uniform(lo, hi);
+    const double c = rng.Uniform(lo, hi);
     const Eigen::Vector3f color = RandomColor(rng, 0.1, 0.9).cast<float>();
     it.owned = box ? MakeBoxMesh(Eigen::Vector3d(a, b, c), color)
                    : MakeCylinderMesh(0.5 * a, c, 32, color);
@@ -503,6 +530,29 @@ SynthScene Synthesizer::MakeScene(int scene_id) {
   }
   scene.center = Eigen::Vector3d(centre.x(), centre.y(), 0);
   for (Item& it : items) scene.objects.push_back(it.object);
+  // Walls on consecutive sides of the placement area, each as long as the square around it.
+  if (o.walls > 0) {
+    const double first = rng.Uniform(0, 2 * M_PI);
+    for (int k = 0; k < o.walls; ++k) {
+      const double phi = first + k * M_PI / 2;
+      const double gap = rng.Uniform(0, o.wall_gap_max_mm);
+      const double height = rng.Uniform(o.wall_height_min_mm, o.wall_height_max_mm);
+      const double inner = scene.radius + gap;
+      const double length = 2 * (inner + o.wall_thickness_mm);
+      const Eigen::Vector3f color = RandomColor(rng, 0.2, 0.85).cast<float>();
+      const Mesh wall =
+          MakeBoxMesh(Eigen::Vector3d(o.wall_thickness_mm, length, height), color);
+      SynthObject w;
+      w.model = renderer_.AddMesh(wall);
+      model_boxes_.push_back(ComputeAlignedBox(wall.vertices));
+      const double d = inner + 0.5 * o.wall_thickness_mm;
+      w.world_from_model = Rigid3d(
+          Eigen::AngleAxisd(phi, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+          Eigen::Vector3d(centre.x() + d * std::cos(phi), centre.y() + d * std::sin(phi),
+                          0.5 * height));
+      scene.objects.push_back(w);
+    }
+  }
   scene.plane_color = RandomColor(rng, 0.2, 0.85);
   scene.background_color = RandomColor(rng, 0.15, 0.8);
   return scene;
@@ -584,6 +634,8 @@ SynthFrame Synthesizer::RenderFrame(const SynthScene& scene, int im_id) const {
   // Sensor model.
   frame.depth = SimulateSensorDepth(r.depth, r.normals, camera, o.noise,
                                     DeriveSeed(o.seed, scene.scene_id, im_id + 1, kDepthStream));
+  DropDarkDepth(frame.rgb, o.noise, DeriveSeed(o.seed, scene.scene_id, im_id + 1, kDarkStream),
+                &frame.depth);
   SimulateSensorRgb(&frame.rgb, o.noise, DeriveSeed(o.seed, scene.scene_id, im_id + 1, kRgbStream));
 
   // Ground truth from the noiseless render.

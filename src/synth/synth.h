@@ -105,6 +105,12 @@ struct NoiseOptions {
   double min_depth_mm = 400.0;
   double max_depth_mm = 4000.0;
 
+  // Missing depth on dark surfaces (too little of the projected pattern returns): a pixel whose
+  // rendered grey value (0-255, light and texture included) is below dark_value loses its depth
+  // with probability dark_dropout. Off: dark_dropout 0 (the default scenes).
+  double dark_value = 40.0;
+  double dark_dropout = 0.0;
+
   // RGB: Gaussian sensor noise (sigma in 8-bit levels; off: 0) and a slight Gaussian blur
   // (sigma in pixels; off: 0).
   double rgb_noise_sigma = 3.0;
@@ -132,6 +138,10 @@ cv::Mat ProjectorShadowMask(const cv::Mat& depth_mm, const Camera& camera, doubl
 // normals (CV_32FC3 camera frame, may be empty: then theta = 0). Deterministic in `seed`.
 cv::Mat SimulateSensorDepth(const cv::Mat& depth_mm, const cv::Mat& normals, const Camera& camera,
                             const NoiseOptions& options, uint64_t seed);
+
+// Drops the depth (to 0) of dark pixels of `bgr` (the noiseless colour render, CV_8UC3 of the
+// depth's size) by dark_value and dark_dropout. Deterministic in `seed`.
+void DropDarkDepth(const cv::Mat& bgr, const NoiseOptions& options, uint64_t seed, cv::Mat* depth);
 
 // Adds blur and sensor noise to a BGR image in place. Deterministic in `seed`.
 void SimulateSensorRgb(cv::Mat* bgr, const NoiseOptions& options, uint64_t seed);
@@ -184,6 +194,20 @@ struct SynthOptions {
   int distractor_cylinders = 2;
   double clutter_size_min_mm = 30.0;
   double clutter_size_max_mm = 120.0;
+  // Surroundings of real frames (none in the default scenes; UseRealSurroundings sets them):
+  // walls standing on consecutive sides of the placement area, as a bin's sides, a desk's back
+  // wall or shelving (depth beyond the objects, long straight depth edges and corners), each
+  // wall_gap_max_mm at most beyond the area, wall_thickness_mm thick, its height uniform in
+  // [wall_height_min_mm, wall_height_max_mm]; and large boxes of large_box_min_mm to
+  // large_box_max_mm a side among the objects. Not annotated.
+  int walls = 0;  // 0-4
+  double wall_height_min_mm = 60.0;
+  double wall_height_max_mm = 300.0;
+  double wall_gap_max_mm = 150.0;
+  double wall_thickness_mm = 20.0;
+  int large_boxes = 0;
+  double large_box_min_mm = 120.0;
+  double large_box_max_mm = 300.0;
   double object_gap_mm = 5.0;  // minimum gap between bounding circles on the plane
 
   // Occlusion: camera poses are resampled (up to max_camera_tries per frame) until every
@@ -222,6 +246,10 @@ struct SynthOptions {
 
   void Check() const;
 };
+
+// Scenes closer to real frames (`cascade synth --surroundings real`): two walls, a large box and
+// 5 distractor parts, 4 boxes and 3 cylinders (the default scenes: 3, 3 and 2).
+void UseRealSurroundings(SynthOptions* options);
 
 // Camera distance and elevation ranges of a synthetic scene (SynthOptions::camera_*).
 struct CameraRange {

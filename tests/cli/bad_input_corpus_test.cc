@@ -643,6 +643,14 @@ TEST_F(BadInput, SynthZeroScenes) {
   ExpectRefused(RunCascade("synth --scenes 0 --out " + (d / "out").string()), {"--scenes"});
 }
 
+TEST_F(BadInput, SynthUnknownSurroundings) {
+  const fs::path d = Dir("synth_surroundings");
+  ExpectRefused(RunCascade("synth --scenes 1 --frames 1 --surroundings bin --out " +
+                           (d / "out").string()),
+                {"--surroundings", "plain", "real"});
+  EXPECT_FALSE(fs::exists(d / "out"));
+}
+
 TEST_F(BadInput, SynthOutputUnderAFile) {
   const fs::path d = Dir("synth_out_file");
   WriteFile(d / "file", "x");

@@ -184,6 +184,33 @@ TEST(SensorNoise, GrazingDropoutLateralJitterAndDeterminism) {
   EXPECT_EQ(cv::countNonZero(SimulateSensorDepth(clean, FacingNormals(c), c, off, 5) != clean), 0);
 }
 
+TEST(SensorNoise, DarkSurfacesLoseDepthWithTheirProbability) {
+  NoiseOptions o = OnlyEnabled();
+  const Camera c = Camera::KinectV1();
+  cv::Mat bgr(c.height, c.width, CV_8UC3, cv::Scalar(200, 200, 200));
+  bgr.colRange(0, c.width / 2).setTo(cv::Scalar(20, 20, 20));  // dark left half
+  const cv::Mat depth = Plane(1000, c);
+  auto dropped = [&](const cv::Mat& d, int x0, int x1) {
+    return cv::countNonZero(d.colRange(x0, x1) == 0) / static_cast<double>(c.height * (x1 - x0));
+  };
+  cv::Mat off = depth.clone();
+  DropDarkDepth(bgr, o, 1, &off);  // dark_dropout 0: unchanged
+  EXPECT_EQ(cv::countNonZero(off == 0), 0);
+  o.dark_dropout = 0.5;
+  cv::Mat a = depth.clone(), b = depth.clone();
+  DropDarkDepth(bgr, o, 7, &a);
+  DropDarkDepth(bgr, o, 7, &b);
+  EXPECT_NEAR(dropped(a, 0, c.width / 2), 0.5, 0.02);
+  EXPECT_EQ(dropped(a, c.width / 2, c.width), 0.0);  // light pixels keep their depth
+  EXPECT_EQ(cv::countNonZero(a != b), 0);             // same seed, same holes
+  o.dark_value = 10;                                   // grey 20 is no longer dark
+  cv::Mat none = depth.clone();
+  DropDarkDepth(bgr, o, 7, &none);
+  EXPECT_EQ(cv::countNonZero(none == 0), 0);
+  o.dark_dropout = 1.5;
+  EXPECT_THROW(o.Check(), InputError);
+}
+
 TEST(SensorNoise, RgbNoiseAndBlur) {
   cv::Mat img(100, 100, CV_8UC3, cv::Scalar(100, 120, 140));
   img(cv::Rect(50, 0, 50, 100)).setTo(cv::Scalar(200, 200, 200));

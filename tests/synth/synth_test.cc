@@ -62,6 +62,15 @@ TEST(SynthOptions, DefaultsPassAndBadValuesNameTheField) {
   o.noise.random_dropout = -0.1;
   EXPECT_THROW(o.Check(), InputError);
   o = SynthOptions();
+  o.walls = 5;
+  EXPECT_THROW(o.Check(), InputError);
+  o = SynthOptions();
+  o.wall_height_max_mm = 10;
+  EXPECT_THROW(o.Check(), InputError);
+  o = SynthOptions();
+  o.large_box_min_mm = 0;
+  EXPECT_THROW(o.Check(), InputError);
+  o = SynthOptions();
   o.object_ids = {99};
   EXPECT_THROW(Synthesizer{o}, InputError);
 }
@@ -246,6 +255,65 @@ TEST(Synthesizer, OcclusionBoundHolds) {
   }
   EXPECT_EQ(listed, qualified);
   EXPECT_GE(qualified, total * 8 / 10);
+}
+
+// Real surroundings: walls outside the placement disc, standing on the plane, seen in the frame
+// with depth; large boxes among the objects; the occlusion bound still holds for the targets.
+TEST(Synthesizer, WallsStandBesideThePlacementAreaAndLargeBoxesAmongTheObjects) {
+  SynthOptions plain = SmallOptions();
+  SynthOptions o = plain;
+  UseRealSurroundings(&o);
+  EXPECT_EQ(o.walls, 2);
+  EXPECT_EQ(o.large_boxes, 1);
+  o.distractor_parts = plain.distractor_parts;
+  o.distractor_boxes = plain.distractor_boxes;
+  o.distractor_cylinders = plain.distractor_cylinders;
+  o.walls = 4;
+  o.wall_height_min_mm = o.wall_height_max_mm = 150;
+  o.max_occlusion = 0.3;
+  Synthesizer with(o), without(plain);
+  const SynthScene scene = with.MakeScene(0);
+  const SynthScene base = without.MakeScene(0);
+  ASSERT_EQ(scene.objects.size(), base.objects.size() + 1 + 4);
+  std::vector<double> angles;
+  for (size_t i = base.objects.size() + 1; i < scene.objects.size(); ++i) {
+    const SynthObject& wall = scene.objects[i];
+    EXPECT_FALSE(wall.target);
+    const Eigen::Vector3d p = wall.world_from_model.translation;
+    EXPECT_NEAR(p.z(), 75.0, 1e-9);  // half its height: it stands on the plane
+    const double d = (p.head<2>() - scene.center.head<2>()).norm();
+    EXPECT_GE(d, scene.radius);
+    EXPECT_LE(d, scene.radius + o.wall_gap_max_mm + o.wall_thickness_mm);
+    angles.push_back(std::atan2(p.y() - scene.center.y(), p.x() - scene.center.x()));
+  }
+  // On four consecutive sides.
+  for (size_t k = 1; k < angles.size(); ++k)
+    EXPECT_NEAR(std::cos(angles[k] - angles[k - 1]), 0.0, 1e-9);
+  const SynthFrame f = with.RenderFrame(scene, 0);
+  for (size_t t = 0; t < f.gt_info.size(); ++t)
+    if (f.is_target[t]) EXPECT_GE(f.gt_info[t].visib_fract, 0.7 - 1e-9);
+  // The walls render: along the ray to a point of a wall's faces nothing lies beyond it, and
+  // some wall is seen at its point.
+  int seen = 0;
+  for (int frame = 0; frame < 3; ++frame) {
+    const SynthFrame h = frame == 0 ? f : with.RenderFrame(scene, frame);
+    for (size_t i = base.objects.size() + 1; i < scene.objects.size(); ++i) {
+      const Rigid3d& w = scene.objects[i].world_from_model;
+      for (const double side : {-0.5, 0.5}) {
+        const Eigen::Vector3d p =
+            h.cam_from_world * (w * Eigen::Vector3d(side * o.wall_thickness_mm, 0, 0));
+        if (p.z() <= 0) continue;
+        const Eigen::Vector2d uv = h.camera.Project(p);
+        const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
+        if (u < 0 || v < 0 || u >= h.camera.width || v >= h.camera.height) continue;
+        const float z = h.clean_depth.at<float>(v, u);
+        EXPECT_GT(z, 0.0f);
+        EXPECT_LE(z, 1.01 * p.z());  // the pixel's centre is off the point: 1 %
+        seen += std::abs(z - p.z()) < 0.01 * p.z();
+      }
+    }
+  }
+  EXPECT_GT(seen, 0);
 }
 
 // Same seed: byte-identical files, whatever the thread count; another seed: other scenes.
