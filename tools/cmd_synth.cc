@@ -1,4 +1,5 @@
 // cascade synth: writes a synthetic BOP-style RGB-D dataset (default parts or a models folder).
+#include <algorithm>
 #include <cstdio>
 #include <sstream>
 
@@ -20,6 +21,7 @@ struct SynthFlags {
   std::string camera;
   std::string noise = "on";
   std::string surroundings = "plain";
+  std::string backgrounds;
   int scenes = 1;
   int frames = 10;
   double occlusion = 0.5;
@@ -59,6 +61,24 @@ void RunSynth(const SynthFlags& f, const CLI::App& sub) {
   if (given("--camera-jitter")) o.principal_point_jitter_px = f.camera_jitter;
   if (given("--instances")) o.instances_per_target = f.instances;
   if (given("--surroundings") && f.surroundings == "real") UseRealSurroundings(&o);
+  if (given("--backgrounds")) {
+    // One frame folder, or a folder of them.
+    const fs::path dir = f.backgrounds;
+    CASCADE_INPUT_CHECK(fs::is_directory(dir),
+                        "--backgrounds: " << dir.string() << " is not a folder");
+    o.backgrounds.clear();
+    if (fs::exists(dir / "rgb.png")) {
+      o.backgrounds.push_back(dir);
+    } else {
+      for (const fs::directory_entry& e : fs::directory_iterator(dir))
+        if (e.is_directory() && fs::exists(e.path() / "rgb.png")) o.backgrounds.push_back(e.path());
+      std::sort(o.backgrounds.begin(), o.backgrounds.end());
+    }
+    CASCADE_INPUT_CHECK(!o.backgrounds.empty(),
+                        "--backgrounds: " << dir.string()
+                                          << " holds no frame folder (rgb.png, depth.png, "
+                                             "camera.json)");
+  }
   if (given("--noise") && f.noise == "off") o.noise = NoiseOptions::Off();
   if (given("--noise") && f.noise == "on") o.noise.enabled = true;
   o.progress = !f.common.quiet;
@@ -100,6 +120,11 @@ CASCADE_REGISTER_COMMAND(synth, 40) {
                   "frames, 2 walls beside them, a large box among them and more distractors "
                   "(synth.walls, synth.large_boxes and the distractor counts in a --config)")
       ->capture_default_str();
+  sub->add_option("--backgrounds", flags->backgrounds,
+                  "real RGB-D backgrounds: a frame folder (rgb.png, depth.png, camera.json) or a "
+                  "folder of them; scene s uses the s-th (cycling) with its camera, and each "
+                  "frame places the targets anew on its dominant plane, hidden where the real "
+                  "scene is in front (no synthetic clutter; --camera is not used)");
   sub->add_option("--camera", flags->camera,
                   "camera.json with intrinsics, size and depth_scale (default: Kinect v1, "
                   "640x480, depth_scale 1)");

@@ -4,6 +4,7 @@
 
 #include <omp.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -39,7 +40,8 @@ enum Stream : uint64_t {
   kDepthStream = 3,
   kRgbStream = 4,
   kCameraStream = 5,
-  kDarkStream = 6
+  kDarkStream = 6,
+  kPlaneStream = 7
 };
 
 // Camera of an image three times as large with the original in its centre.
@@ -245,6 +247,76 @@ Rigid3d RandomCameraPose(const SynthOptions& o, const Eigen::Vector3d& center, R
   return Rigid3d(world_from_cam_r, eye).Inverse();
 }
 
+// The support plane of a real frame, camera frame: n . x + c = 0 with the camera on the positive
+// side (c > 0), n a unit vector; the depth tolerance of a point on it grows with its distance.
+struct SupportPlane {
+  Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
+  double c = 0.0;
+  double Distance(const Eigen::Vector3d& x) const { return n.dot(x) + c; }
+  static double Tolerance(double z_mm) { return std::max(6.0, 0.012 * z_mm); }
+};
+
+// RANSAC over every fourth pixel with depth: the plane with the most points within tolerance
+// among those seen at less than 80 degrees from their normal; then refit to its inliers.
+SupportPlane FitSupportPlane(const RgbdFrame& frame, uint64_t seed, int* inliers) {
+  std::vector<Eigen::Vector3d> points;
+  for (int v = 0; v < frame.depth.rows; v += 4) {
+    const float* d = frame.depth.ptr<float>(v);
+    for (int u = 0; u < frame.depth.cols; u += 4)
+      if (d[u] > 0) points.push_back(frame.camera.Backproject(u, v, d[u]));
+  }
+  CASCADE_INPUT_CHECK(points.size() >= 100,
+                      frame.name << ": too little depth to find a support plane ("
+                                 << points.size() << " points on a 4 px grid)");
+  Rng rng(seed);
+  SupportPlane best;
+  int best_count = -1;
+  const double max_angle = std::cos(80.0 * kDeg);
+  for (int iteration = 0; iteration < 400; ++iteration) {
+    const Eigen::Vector3d& a = points[rng.Index(static_cast<int>(points.size()))];
+    const Eigen::Vector3d& b = points[rng.Index(static_cast<int>(points.size()))];
+    const Eigen::Vector3d& p = points[rng.Index(static_cast<int>(points.size()))];
+    Eigen::Vector3d n = (b - a).cross(p - a);
+    if (n.norm() < 1e-6) continue;
+    n.normalize();
+    double c = -n.dot(a);
+    if (c < 0) {
+      n = -n;
+      c = -c;
+    }
+    if (n.dot(-a.normalized()) < max_angle) continue;
+    int count = 0;
+    for (const Eigen::Vector3d& x : points)
+      count += std::abs(n.dot(x) + c) < SupportPlane::Tolerance(x.z());
+    if (count > best_count) {
+      best_count = count;
+      best.n = n;
+      best.c = c;
+    }
+  }
+  CASCADE_INPUT_CHECK(best_count > 0, frame.name << ": no support plane facing the camera");
+  // Least squares on the inliers.
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> in;
+  for (const Eigen::Vector3d& x : points)
+    if (std::abs(best.Distance(x)) < SupportPlane::Tolerance(x.z())) in.push_back(x);
+  for (const Eigen::Vector3d& x : in) mean += x;
+  mean /= static_cast<double>(in.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& x : in) cov += (x - mean) * (x - mean).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  Eigen::Vector3d n = eig.eigenvectors().col(0);
+  double c = -n.dot(mean);
+  if (c < 0) {
+    n = -n;
+    c = -c;
+  }
+  best.n = n;
+  best.c = c;
+  *inliers = static_cast<int>(in.size());
+  return best;
+}
+
 // A random light inside the cone around the optical axis, with random diffuse and ambient
 // strengths.
 void RandomLight(const SynthOptions& o, Rng* rng, RenderOptions* ro) {
@@ -330,6 +402,9 @@ void SynthOptions::Check() const {
       clutter_size_min_mm > 0 && clutter_size_max_mm >= clutter_size_min_mm,
       "synth.clutter_size_min_mm / clutter_size_max_mm must satisfy 0 < min <= max, got "
           << clutter_size_min_mm << ", " << clutter_size_max_mm);
+  for (const fs::path& b : backgrounds)
+    CASCADE_INPUT_CHECK(fs::is_directory(b), "synth.backgrounds: " << b.string()
+                                                                   << " is not a frame folder");
   CASCADE_INPUT_CHECK(walls >= 0 && walls <= 4, "synth.walls must be in [0, 4], got " << walls);
   CASCADE_INPUT_CHECK(
       wall_height_min_mm > 0 && wall_height_max_mm >= wall_height_min_mm,
@@ -379,6 +454,13 @@ void SynthOptions::Check() const {
   noise.Check();
 }
 
+struct Synthesizer::Background {
+  RgbdFrame frame;
+  SupportPlane plane;
+  cv::Mat on_plane;                 // CV_8U, 1 where the depth lies on the plane
+  std::vector<cv::Point> free;      // those pixels, 8 px or more from the border
+};
+
 Synthesizer::Synthesizer(SynthOptions options) : options_(std::move(options)) {
   options_.Check();
   std::vector<ObjectModel> defaults = DefaultParts();
@@ -413,6 +495,31 @@ Synthesizer::Synthesizer(SynthOptions options) : options_(std::move(options)) {
   for (const ObjectModel& m : clutter_parts_) {
     clutter_models_.push_back(renderer_.AddModel(m));
     model_boxes_.push_back(m.box);
+  }
+  for (size_t b = 0; b < options_.backgrounds.size(); ++b) {
+    Background bg;
+    bg.frame = ReadFrameFolder(options_.backgrounds[b]);
+    CASCADE_INPUT_CHECK(bg.frame.HasDepth(),
+                        options_.backgrounds[b].string() << ": a background needs depth.png");
+    int inliers = 0;
+    bg.plane = FitSupportPlane(bg.frame, DeriveSeed(options_.seed, b, 0, kPlaneStream), &inliers);
+    const cv::Mat& d = bg.frame.depth;
+    bg.on_plane = cv::Mat::zeros(d.size(), CV_8U);
+    for (int v = 0; v < d.rows; ++v) {
+      for (int u = 0; u < d.cols; ++u) {
+        const float z = d.at<float>(v, u);
+        if (z <= 0) continue;
+        const Eigen::Vector3d x = bg.frame.camera.Backproject(u, v, z);
+        if (std::abs(bg.plane.Distance(x)) >= SupportPlane::Tolerance(z)) continue;
+        bg.on_plane.at<uint8_t>(v, u) = 1;
+        if (u >= 8 && v >= 8 && u < d.cols - 8 && v < d.rows - 8) bg.free.emplace_back(u, v);
+      }
+    }
+    CASCADE_INPUT_CHECK(bg.free.size() >= 1000,
+                        options_.backgrounds[b].string()
+                            << ": its support plane is seen at only " << bg.free.size()
+                            << " pixels (1,000 needed to place objects on it)");
+    backgrounds_.push_back(std::move(bg));
   }
   Mesh plane = MakeBoxMesh(Eigen::Vector3d(2 * kPlaneHalfSize, 2 * kPlaneHalfSize, 10.0),
                            Eigen::Vector3f(1, 1, 1));
@@ -454,6 +561,12 @@ SynthScene Synthesizer::MakeScene(int scene_id) {
       it.box = targets_[order[i]].box;
       items.push_back(std::move(it));
     }
+  }
+  if (!backgrounds_.empty()) {
+    // On a real background: the targets alone, placed per frame (CompositeFrame).
+    scene.background = (scene_id - 1) % static_cast<int>(backgrounds_.size());
+    for (Item& it : items) scene.objects.push_back(it.object);
+    return scene;
   }
   // Clutter parts.
   std::vector<int> clutter(clutter_parts_.size());
@@ -559,6 +672,7 @@ SynthScene Synthesizer::MakeScene(int scene_id) {
 }
 
 SynthFrame Synthesizer::RenderFrame(const SynthScene& scene, int im_id) const {
+  if (scene.background >= 0) return CompositeFrame(scene, im_id);
   const SynthOptions& o = options_;
   Rng rng(DeriveSeed(o.seed, static_cast<uint64_t>(scene.scene_id),
                      static_cast<uint64_t>(im_id) + 1, kFrameStream));
@@ -646,6 +760,124 @@ SynthFrame Synthesizer::RenderFrame(const SynthScene& scene, int im_id) const {
     frame.gt.push_back({obj.obj_id, inst[targets[t]].cam_from_model});
     frame.is_target.push_back(frame.gt_info[t].px_count_visib > 0 &&
                               frame.gt_info[t].visib_fract >= min_visib - 1e-9);
+  }
+  return frame;
+}
+
+SynthFrame Synthesizer::CompositeFrame(const SynthScene& scene, int im_id) const {
+  const SynthOptions& o = options_;
+  const Background& bg = backgrounds_.at(static_cast<size_t>(scene.background));
+  const Camera& camera = bg.frame.camera;
+  Rng rng(DeriveSeed(o.seed, static_cast<uint64_t>(scene.scene_id),
+                     static_cast<uint64_t>(im_id) + 1, kFrameStream));
+  SynthFrame frame;
+  frame.scene_id = scene.scene_id;
+  frame.im_id = im_id;
+  frame.camera = camera;
+  // The plane's frame: z along its normal (towards the camera), origin below the image centre.
+  const Eigen::Vector3d n = bg.plane.n;
+  const Eigen::Vector3d ray = camera.Backproject(camera.cx(), camera.cy(), 1.0).normalized();
+  const Eigen::Vector3d origin = ray * (-bg.plane.c / n.dot(ray));
+  Eigen::Vector3d e1 = (std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY())
+                           .cross(n)
+                           .normalized();
+  const Eigen::Vector3d e2 = n.cross(e1);
+  Eigen::Matrix3d r;
+  r << e1, e2, n;
+  const Rigid3d cam_from_world(r, origin);
+  const Rigid3d world_from_cam = cam_from_world.Inverse();
+  frame.cam_from_world = cam_from_world;
+
+  // Each target where its footprint (16 points on its bounding circle) lies on visible, free
+  // plane pixels and keeps the gap to those placed before; a target with no such place in 200
+  // tries is left out of this frame.
+  auto on_free_plane = [&](const Eigen::Vector3d& world) {
+    const Eigen::Vector3d x = cam_from_world * world;
+    if (x.z() <= 0) return false;
+    const Eigen::Vector2d uv = camera.Project(x);
+    const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
+    if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) return false;
+    return bg.on_plane.at<uint8_t>(v, u) != 0;
+  };
+  std::vector<RenderInstance> inst;
+  std::vector<int> placed_obj;
+  std::vector<Eigen::Vector2d> centres;
+  std::vector<double> radii;
+  for (const SynthObject& obj : scene.objects) {
+    if (!obj.target) continue;
+    const int t = static_cast<int>(std::find(target_models_.begin(), target_models_.end(),
+                                             obj.model) -
+                                   target_models_.begin());
+    double radius = 0;
+    Rigid3d pose = RestingPose(targets_[t].mesh, targets_[t].box, o.upright, rng, &radius);
+    bool ok = false;
+    for (int attempt = 0; attempt < 200 && !ok; ++attempt) {
+      const cv::Point& px = bg.free[rng.Index(static_cast<int>(bg.free.size()))];
+      const Eigen::Vector3d x =
+          camera.Backproject(px.x, px.y, bg.frame.depth.at<float>(px.y, px.x));
+      const Eigen::Vector3d w = world_from_cam * x;
+      const Eigen::Vector2d c(w.x(), w.y());
+      ok = true;
+      for (size_t k = 0; k < centres.size() && ok; ++k)
+        ok = (c - centres[k]).norm() >= radius + radii[k] + o.object_gap_mm;
+      for (int k = 0; k < 16 && ok; ++k) {
+        const double a = 2 * M_PI * k / 16;
+        ok = on_free_plane(Eigen::Vector3d(c.x() + radius * std::cos(a),
+                                           c.y() + radius * std::sin(a), 0));
+      }
+      if (ok) {
+        pose.translation.head<2>() = c;
+        centres.push_back(c);
+        radii.push_back(radius);
+      }
+    }
+    if (!ok) continue;
+    inst.push_back({obj.model, cam_from_world * pose, obj.color});
+    placed_obj.push_back(obj.obj_id);
+  }
+
+  // The targets rendered alone, then into the real frame where the real scene is not in front.
+  frame.rgb = bg.frame.rgb.clone();
+  frame.depth = bg.frame.depth.clone();
+  frame.clean_depth = bg.frame.depth.clone();
+  std::vector<int> which(inst.size());
+  for (size_t k = 0; k < inst.size(); ++k) which[k] = static_cast<int>(k);
+  if (inst.empty()) return frame;
+  RenderOptions ro;
+  ro.outputs = kRenderDepth | kRenderNormals | kRenderColor | kRenderInstance;
+  RandomLight(o, &rng, &ro);
+  const Rendering rendered = renderer_.RenderScene(inst, camera, {}, ro);
+  const cv::Mat object_depth =
+      SimulateSensorDepth(rendered.depth, rendered.normals, camera, o.noise,
+                          DeriveSeed(o.seed, scene.scene_id, im_id + 1, kDepthStream));
+  cv::Mat object_rgb = rendered.color.clone();
+  NoiseOptions rgb_noise = o.noise;
+  rgb_noise.rgb_blur_sigma_px = 0;  // a blur would darken the objects' rims with the empty render
+  SimulateSensorRgb(&object_rgb, rgb_noise,
+                    DeriveSeed(o.seed, scene.scene_id, im_id + 1, kRgbStream));
+  cv::Mat instance = rendered.instance.clone();
+  for (int v = 0; v < camera.height; ++v) {
+    for (int u = 0; u < camera.width; ++u) {
+      int& id = instance.at<int>(v, u);
+      if (id < 0) continue;
+      const float z = rendered.depth.at<float>(v, u);
+      const float real = bg.frame.depth.at<float>(v, u);
+      if (real > 0 && z > real + SupportPlane::Tolerance(real)) {
+        id = -1;  // the real scene is in front
+        continue;
+      }
+      frame.rgb.at<cv::Vec3b>(v, u) = object_rgb.at<cv::Vec3b>(v, u);
+      frame.depth.at<float>(v, u) = object_depth.at<float>(v, u);
+      frame.clean_depth.at<float>(v, u) = z;
+    }
+  }
+  frame.gt_info = ComputeGtInfo(renderer_, model_boxes_, inst, which, camera, instance,
+                                frame.depth, &frame.visible_masks);
+  const double min_visib = 1.0 - o.max_occlusion;
+  for (size_t k = 0; k < inst.size(); ++k) {
+    frame.gt.push_back({placed_obj[k], inst[k].cam_from_model});
+    frame.is_target.push_back(frame.gt_info[k].px_count_visib > 0 &&
+                              frame.gt_info[k].visib_fract >= min_visib - 1e-9);
   }
   return frame;
 }

@@ -208,6 +208,13 @@ struct SynthOptions {
   int large_boxes = 0;
   double large_box_min_mm = 120.0;
   double large_box_max_mm = 300.0;
+  // Real backgrounds (not in the default scenes): frame folders (rgb.png, depth.png,
+  // camera.json). Scene s is composited onto background (s - 1) mod their count, with its
+  // camera: each frame places the scene's targets anew on the background's dominant plane
+  // (RANSAC, facing the camera), where their footprints lie on free, visible parts of it, and
+  // renders them into the real RGB-D with a z-test (the real scene in front hides them). No
+  // clutter, walls or large boxes are added: the background is the clutter.
+  std::vector<fs::path> backgrounds;
   double object_gap_mm = 5.0;  // minimum gap between bounding circles on the plane
 
   // Occlusion: camera poses are resampled (up to max_camera_tries per frame) until every
@@ -283,6 +290,7 @@ struct SynthObject {
 
 struct SynthScene {
   int scene_id = 0;
+  int background = -1;  // index into SynthOptions::backgrounds, -1 = a rendered scene
   std::vector<SynthObject> objects;                  // targets first
   Eigen::Vector3d center = Eigen::Vector3d::Zero();  // world, on the plane
   double radius = 0.0;                               // mm, of the occupied disc
@@ -339,6 +347,10 @@ class Synthesizer {
   std::vector<int> clutter_models_;      // renderer index per clutter part
   std::vector<AlignedBox> model_boxes_;  // per renderer model
   int plane_model_ = -1;
+  // Real backgrounds and their support planes (camera frame: n . x = d, n towards the camera).
+  struct Background;
+  std::vector<Background> backgrounds_;
+  SynthFrame CompositeFrame(const SynthScene& scene, int im_id) const;
 };
 
 // Writes one frame's images into a BOP scene folder (rgb/, depth/, mask_visib/).

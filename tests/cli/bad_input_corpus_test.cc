@@ -651,6 +651,22 @@ TEST_F(BadInput, SynthUnknownSurroundings) {
   EXPECT_FALSE(fs::exists(d / "out"));
 }
 
+TEST_F(BadInput, SynthBackgroundsWithoutFrames) {
+  const fs::path d = Dir("synth_backgrounds");
+  fs::create_directories(d / "empty" / "sub");
+  ExpectRefused(RunCascade("synth --scenes 1 --frames 1 --backgrounds " + (d / "empty").string() +
+                           " --out " + (d / "out").string()),
+                {"--backgrounds", "frame folder"});
+  // A frame folder without depth: the background needs it.
+  fs::create_directories(d / "nodepth");
+  WriteFile(d / "nodepth" / "camera.json",
+            R"({"cam_K": [572.4, 0, 325.3, 0, 573.6, 242.0, 0, 0, 1], "depth_scale": 1.0})");
+  cv::imwrite((d / "nodepth" / "rgb.png").string(), cv::Mat(480, 640, CV_8UC3, cv::Scalar(90)));
+  ExpectRefused(RunCascade("synth --scenes 1 --frames 1 --backgrounds " +
+                           (d / "nodepth").string() + " --out " + (d / "out2").string()),
+                {"nodepth", "depth"});
+}
+
 TEST_F(BadInput, SynthOutputUnderAFile) {
   const fs::path d = Dir("synth_out_file");
   WriteFile(d / "file", "x");

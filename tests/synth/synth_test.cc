@@ -316,6 +316,80 @@ TEST(Synthesizer, WallsStandBesideThePlacementAreaAndLargeBoxesAmongTheObjects) 
   EXPECT_GT(seen, 0);
 }
 
+// A background frame folder: a desk plane seen at 45 degrees from 800 mm, a board standing on it
+// in the middle (rendered, noiseless): the real scene in front of whatever stands behind it.
+fs::path WriteBackground(const std::string& name, const Camera& camera) {
+  const fs::path dir = OutDir(name);
+  fs::create_directories(dir);
+  Renderer renderer;
+  const int plane = renderer.AddMesh(MakeBoxMesh(Eigen::Vector3d(3000, 3000, 10), {0.6f, 0.5f, 0.4f}));
+  const int box = renderer.AddMesh(MakeBoxMesh(Eigen::Vector3d(300, 40, 400), {0.2f, 0.3f, 0.8f}));
+  const Eigen::Matrix3d tilt = Rot(M_PI - M_PI / 4, Eigen::Vector3d::UnitX());
+  const Rigid3d cam_from_world(tilt, Eigen::Vector3d(0, 0, 800));
+  std::vector<RenderInstance> inst = {
+      {plane, cam_from_world * Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, -5)),
+       Eigen::Vector3d::Constant(-1)},
+      {box, cam_from_world * Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, 100)),
+       Eigen::Vector3d::Constant(-1)}};
+  RenderOptions ro;
+  ro.outputs = kRenderDepth | kRenderColor;
+  const Rendering r = renderer.RenderScene(inst, camera, {}, ro);
+  WriteImage(dir / "rgb.png", r.color);
+  WriteImage(dir / "depth.png", DepthFromMillimetres(r.depth, camera.depth_scale));
+  WriteCameraJson(dir / "camera.json", camera);
+  return dir;
+}
+
+// Targets composited onto a real-style background: they rest on its plane, their pixels carry
+// the rendered depth, the background's pixels stay as they were, and where the background is in
+// front of a target the target is hidden (its visible mask excludes those pixels).
+TEST(Synthesizer, TargetsCompositedOntoABackgroundRestOnItsPlaneBehindWhatIsInFront) {
+  SynthOptions o = SmallOptions();
+  o.noise = NoiseOptions::Off();
+  o.frames_per_scene = 8;
+  o.backgrounds = {WriteBackground("background", o.camera)};
+  const RgbdFrame bg = ReadFrameFolder(o.backgrounds[0]);
+  Synthesizer synth(o);
+  const SynthScene scene = synth.MakeScene(1);
+  EXPECT_EQ(scene.background, 0);
+  for (const SynthObject& obj : scene.objects) EXPECT_TRUE(obj.target);  // no synthetic clutter
+  int placed = 0, hidden_pixels = 0;
+  for (int im = 0; im < o.frames_per_scene; ++im) {
+    const SynthFrame f = synth.RenderFrame(scene, im);
+    EXPECT_EQ(f.camera.fx(), bg.camera.fx());
+    placed += static_cast<int>(f.gt.size());
+    cv::Mat any_visible = cv::Mat::zeros(bg.depth.size(), CV_8U);
+    for (size_t g = 0; g < f.gt.size(); ++g) {
+      // Resting on the plane: the lowest vertex in the plane's frame at height 0.
+      const ObjectModel& model = *std::find_if(
+          synth.targets().begin(), synth.targets().end(),
+          [&](const ObjectModel& m) { return m.id == f.gt[g].obj_id; });
+      const Rigid3d world_from_model = f.cam_from_world.Inverse() * f.gt[g].cam_from_model;
+      double lowest = 1e30;
+      for (const Eigen::Vector3f& v : model.mesh.vertices)
+        lowest = std::min(lowest, (world_from_model * v.cast<double>()).z());
+      EXPECT_NEAR(lowest, 0.0, 3.0) << "object " << f.gt[g].obj_id;
+      any_visible |= f.visible_masks[g];
+    }
+    // Off the targets the frame is the background; on their visible pixels it is nearer.
+    cv::Mat same = (f.depth == bg.depth) | (any_visible != 0);
+    EXPECT_EQ(cv::countNonZero(same), same.rows * same.cols);
+    cv::Mat nearer = (f.depth <= bg.depth + 12) & (any_visible != 0);
+    EXPECT_EQ(cv::countNonZero(nearer), cv::countNonZero(any_visible));
+    for (size_t g = 0; g < f.gt.size(); ++g)
+      hidden_pixels += f.gt_info[g].px_count_all - f.gt_info[g].px_count_visib;
+  }
+  EXPECT_GE(placed, 2 * o.frames_per_scene);
+  EXPECT_GT(hidden_pixels, 0) << "no target was ever behind the board";
+  // Deterministic in the seed.
+  const SynthFrame a = synth.RenderFrame(scene, 1), b = synth.RenderFrame(scene, 1);
+  EXPECT_EQ(cv::countNonZero(a.depth != b.depth), 0);
+  // A folder that is not a frame folder is refused by name.
+  SynthOptions bad = o;
+  bad.backgrounds = {OutDir("no_background")};
+  EXPECT_THROW(Synthesizer{bad}, InputError);
+}
+
 // Same seed: byte-identical files, whatever the thread count; another seed: other scenes.
 TEST(Synthesizer, SameSeedIdenticalFilesDifferentSeedDifferentScenes) {
   SynthOptions o = SmallOptions();
