@@ -5,14 +5,18 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <memory>
 
 #include "core/errors.h"
+#include "io/io.h"
 #include "synth/synth.h"
 #include "templatedb/templatedb.h"
 
 namespace cascade {
 namespace {
+
+namespace fs = std::filesystem;
 
 // Parts of DefaultParts(): 5 t_pipe (2-fold), 8 connector_3pin, 9 l_bracket (asymmetric).
 constexpr int kTPipe = 5, kConnector = 8, kBracket = 9;
@@ -264,6 +268,52 @@ TEST_F(PipelineTest, CoarseScreenAbandonsWeakRefinementsAndKeepsTheFoundObjects)
   EXPECT_GE(found_screened, found_full);
   EXPECT_GT(abandoned, 0);
   EXPECT_LT(abandoned, refined);
+}
+
+// Real clutter: the LM-O cat composited onto a real IC-BIN frame (its desk, bin and carton, real
+// depth noise and holes; the frame's own camera, fx 550 against the templates' 572) is found in
+// most frames by the full detector, with at most one other detection in all.
+TEST_F(PipelineTest, CatCompositedOnARealBinFrameIsFound) {
+  const fs::path data = fs::path(CASCADE_SHARED_DATA_DIR);
+  const fs::path background = data / "real" / "icbin" / "scene1_0";
+  const fs::path models_dir = data / "lmo" / "models";
+  if (!fs::is_directory(background) || !fs::is_directory(models_dir))
+    GTEST_SKIP() << "real frames or LM-O models not found under " << data
+                 << "; skipping the real-data test";
+  const std::vector<ObjectModel> cat = LoadObjectModels(models_dir, {6});
+  ASSERT_EQ(cat.size(), 1u);
+  TrainingOptions training;
+  training.viewpoints = ViewpointOptions::Hemisphere();
+  const auto db = std::make_shared<TemplateDb>(
+      TrainTemplateDb(cat, Camera::KinectV1(), training, HashingOptions()));
+  DetectorOptions options;
+  options.refine = RefineMode::kPso;
+  const Detector detector(db, cat, options);
+  SynthOptions o = Scenes({6}, 0, 61);
+  o.models_dir = models_dir;
+  o.backgrounds = {background};
+  Synthesizer synth(o);
+  const SynthScene scene = synth.MakeScene(1);
+  int found = 0, frames = 0, others = 0;
+  for (int im = 0; im < 4; ++im) {
+    const SynthFrame f = synth.RenderFrame(scene, im);
+    ASSERT_EQ(f.gt.size(), 1u);
+    ++frames;
+    const DetectionOutput out = detector.Detect(ToFrame(f));
+    bool hit = false;
+    for (const Detection& d : out.detections) {
+      const bool right =
+          AddError(cat[0], d.cam_from_model, f.gt[0].cam_from_model) < 0.1 * cat[0].diameter;
+      hit |= right;
+      others += !right;
+    }
+    found += hit;
+    std::printf("frame %d: cat at %.0f mm %s, %zu detections\n", im,
+                f.gt[0].cam_from_model.translation.z(), hit ? "found" : "missed",
+                out.detections.size());
+  }
+  EXPECT_GE(found, frames - 1) << found << " of " << frames;
+  EXPECT_LE(others, 1);
 }
 
 // Plane and clutter only, the detector's full output (PSO refinement and the final
