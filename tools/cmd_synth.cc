@@ -38,8 +38,7 @@ void RunSynth(const SynthFlags& f, const CLI::App& sub) {
   CASCADE_INPUT_CHECK(f.noise == "on" || f.noise == "off",
                       "--noise: expected 'on' or 'off', got '" << f.noise << "'");
   CASCADE_INPUT_CHECK(f.surroundings == "plain" || f.surroundings == "real",
-                      "--surroundings: expected 'plain' or 'real', got '" << f.surroundings
-                                                                            << "'");
+                      "--surroundings: expected 'plain' or 'real', got '" << f.surroundings << "'");
   SynthOptions o;
   if (!f.common.config.empty()) {
     LoadOptionsFile(f.common.config, nullptr, nullptr, nullptr, &o);

@@ -80,9 +80,9 @@ void HypothesisOptions::Check() const {
   CASCADE_INPUT_CHECK(inherited_min_initial_score >= 0 && inherited_min_initial_score <= 1,
                       "hypotheses.inherited_min_initial_score must be in [0, 1] (got "
                           << inherited_min_initial_score << ")");
-  CASCADE_INPUT_CHECK(min_coarse_score >= 0 && min_coarse_score <= 1,
-                      "hypotheses.min_coarse_score must be in [0, 1] (got " << min_coarse_score
-                                                                              << ")");
+  CASCADE_INPUT_CHECK(
+      min_coarse_score >= 0 && min_coarse_score <= 1,
+      "hypotheses.min_coarse_score must be in [0, 1] (got " << min_coarse_score << ")");
 }
 
 void DetectorOptions::Check() const {
@@ -834,7 +834,8 @@ void Detector::RefinePlace(const FinalScene& final_scene, const RefineScene& sce
   };
   // A refinement whose coarse stage ends below the coarse screen is abandoned there.
   const double coarse_screen =
-      verify ? std::min(options_.hypotheses.min_coarse_score, options_.final_verify.min_score) : 0.0;
+      verify ? std::min(options_.hypotheses.min_coarse_score, options_.final_verify.min_score)
+             : 0.0;
   auto coarse_check = [&](double verify_score) -> RefineStageCheck {
     if (coarse_screen <= 0) return {};
     return [&, verify_score](const Rigid3d& pose) {

@@ -167,8 +167,8 @@ struct StageStats {
   RejectionCounts rejected;        // candidates rejected, per test
   long long verified = 0;
   long long after_nms = 0;
-  long long hypotheses_refined = 0;   // refinements run (several per place: HypothesisOptions)
-  long long hypotheses_screened = 0;  // not refined: their final score at the initial pose was low
+  long long hypotheses_refined = 0;    // refinements run (several per place: HypothesisOptions)
+  long long hypotheses_screened = 0;   // not refined: their final score at the initial pose was low
   long long hypotheses_abandoned = 0;  // of those refined, stopped after the coarse PSO stage
   long long after_final = 0;  // detections output (after the final verification and its NMS)
   int scales = 0;

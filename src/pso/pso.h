@@ -62,8 +62,8 @@ struct SwarmOptions {
 
 // Evaluates `points` (offsets from the box centre) at objective stage `stage`, writing one
 // value per point into `values` (already sized). It may evaluate in parallel.
-using SwarmObjective =
-    std::function<void(int stage, const std::vector<Vector6d>& points, std::vector<double>& values)>;
+using SwarmObjective = std::function<void(int stage, const std::vector<Vector6d>& points,
+                                          std::vector<double>& values)>;
 
 struct SwarmResult {
   Vector6d best = Vector6d::Zero();  // offset from the centre
@@ -72,8 +72,8 @@ struct SwarmResult {
   int generations = 0;               // generations run (initial evaluation not counted)
   int stages_run = 0;
   long long evaluations = 0;
-  bool converged = false;            // false: stopped at the generation limit
-  bool abandoned = false;            // the stage check stopped it before the last stage
+  bool converged = false;  // false: stopped at the generation limit
+  bool abandoned = false;  // the stage check stopped it before the last stage
 };
 
 // Called when a stage other than the last ends, with that stage's index and global best (offset
@@ -90,12 +90,12 @@ SwarmResult MinimizeSwarm(const SwarmObjective& f, const Vector6d& half_width,
 // Options of the pose refinement.
 
 struct PolishOptions {
-  int rounds = 3;               // re-association rounds (render, associate, solve)
-  int solver_iterations = 5;    // Levenberg-Marquardt iterations per round
-  int stride = 2;               // px, grid of the rendered model points used
-  double loss_scale = 5.0;      // mm, Cauchy loss on the point-to-plane residual
-  double max_distance = 20.0;   // mm, associations farther apart are dropped
-  int min_correspondences = 30; // fewer: the polish is skipped
+  int rounds = 3;                // re-association rounds (render, associate, solve)
+  int solver_iterations = 5;     // Levenberg-Marquardt iterations per round
+  int stride = 2;                // px, grid of the rendered model points used
+  double loss_scale = 5.0;       // mm, Cauchy loss on the point-to-plane residual
+  double max_distance = 20.0;    // mm, associations farther apart are dropped
+  int min_correspondences = 30;  // fewer: the polish is skipped
   // The polish is rejected when it moves the pose farther than this from the PSO result.
   double max_translation = 20.0;  // mm
   double max_rotation = 0.2;      // rad
@@ -114,7 +114,7 @@ struct PsoOptions {
   double rotation_range = 0.26;     // rad (~15 deg), half-size per angle
 
   // Objective (Eqs. (2)-(4)).
-  double depth_threshold = 20.0;   // d_T, mm: larger depth differences count as infinite
+  double depth_threshold = 20.0;  // d_T, mm: larger depth differences count as infinite
   // b: the initial projection's axis-aligned box grown by this fraction of its width / height
   // on each side; as the box shrinks with distance, the margin stays a fixed metric fraction
   // of the object (the paper inflates "proportionally to the distance").
@@ -127,11 +127,11 @@ struct PsoOptions {
   double render_edge_threshold = 20.0;
 
   // Scene preparation (PrepareRefineScene).
-  int median_kernel = 5;           // px, 3 or 5 (paper: 5)
+  int median_kernel = 5;  // px, 3 or 5 (paper: 5)
   // E = DepthEdges(D, edge_threshold) (core/image_ops.h): Sobel magnitude of D read as the
   // step in mm between neighbouring pixels, thresholded; valid pixels next to unknown ones too.
-  double edge_threshold = 10.0;    // mm
-  NormalEstimationOptions normals; // N = EstimateNormals(D) (core/image_ops.h)
+  double edge_threshold = 10.0;     // mm
+  NormalEstimationOptions normals;  // N = EstimateNormals(D) (core/image_ops.h)
 
   // Speed: the render grid strides, coarse to fine, one PSO stage each (generations split
   // evenly); stall-based early stop per stage and swarm-convergence stop (see SwarmOptions).
@@ -234,16 +234,16 @@ enum class RefineTermination { kConverged, kMaxGenerations, kInsufficientData, k
 std::string ToString(RefineTermination termination);
 
 struct RefineResult {
-  Rigid3d cam_from_model;           // refined (the initial pose when data was insufficient)
-  Rigid3d pso_cam_from_model;       // after PSO, before the polish
-  double initial_objective = 0.0;   // o at the initial pose (finest stride)
-  double final_objective = 0.0;     // o at the PSO result (finest stride)
+  Rigid3d cam_from_model;          // refined (the initial pose when data was insufficient)
+  Rigid3d pso_cam_from_model;      // after PSO, before the polish
+  double initial_objective = 0.0;  // o at the initial pose (finest stride)
+  double final_objective = 0.0;    // o at the PSO result (finest stride)
   int generations = 0;
-  long long evaluations = 0;        // objective evaluations (renders)
+  long long evaluations = 0;  // objective evaluations (renders)
   RefineTermination termination = RefineTermination::kMaxGenerations;
-  double time_ms = 0.0;             // wall time of the whole refinement
-  cv::Rect box;                     // b
-  bool polished = false;            // the Ceres polish ran and was kept
+  double time_ms = 0.0;   // wall time of the whole refinement
+  cv::Rect box;           // b
+  bool polished = false;  // the Ceres polish ran and was kept
   int polish_correspondences = 0;
 };
 

@@ -39,16 +39,18 @@ void PsoOptions::Check() const {
   swarm.Check("pso");
   CASCADE_INPUT_CHECK(std::isfinite(translation_range) && translation_range >= 0,
                       "pso.translation_range must be >= 0 mm (got " << translation_range << ")");
-  CASCADE_INPUT_CHECK(std::isfinite(rotation_range) && rotation_range >= 0 && rotation_range <= M_PI,
-                      "pso.rotation_range must be in [0, pi] rad (got " << rotation_range << ")");
+  CASCADE_INPUT_CHECK(
+      std::isfinite(rotation_range) && rotation_range >= 0 && rotation_range <= M_PI,
+      "pso.rotation_range must be in [0, pi] rad (got " << rotation_range << ")");
   CASCADE_INPUT_CHECK(positive(depth_threshold),
                       "pso.depth_threshold must be > 0 mm (got " << depth_threshold << ")");
   CASCADE_INPUT_CHECK(std::isfinite(box_inflation) && box_inflation >= 0,
                       "pso.box_inflation must be >= 0 (got " << box_inflation << ")");
   CASCADE_INPUT_CHECK(std::isfinite(obb_margin) && obb_margin >= 0,
                       "pso.obb_margin must be >= 0 mm (got " << obb_margin << ")");
-  CASCADE_INPUT_CHECK(positive(render_edge_threshold), "pso.render_edge_threshold must be > 0 mm (got "
-                                                           << render_edge_threshold << ")");
+  CASCADE_INPUT_CHECK(
+      positive(render_edge_threshold),
+      "pso.render_edge_threshold must be > 0 mm (got " << render_edge_threshold << ")");
   CASCADE_INPUT_CHECK(median_kernel == 1 || median_kernel == 3 || median_kernel == 5,
                       "pso.median_kernel must be 1, 3 or 5 (got " << median_kernel << ")");
   CASCADE_INPUT_CHECK(positive(edge_threshold),
@@ -56,15 +58,18 @@ void PsoOptions::Check() const {
   normals.Check();
   CASCADE_INPUT_CHECK(!strides.empty(), "pso.strides must list at least one stride");
   for (int s : strides)
-    CASCADE_INPUT_CHECK(s >= 1 && s <= 16, "pso.strides entries must be in [1, 16] (got " << s << ")");
+    CASCADE_INPUT_CHECK(s >= 1 && s <= 16,
+                        "pso.strides entries must be in [1, 16] (got " << s << ")");
   for (int s : grid_samples)
     CASCADE_INPUT_CHECK(s >= 2, "pso.grid_samples entries must be >= 2 (got " << s << ")");
-  CASCADE_INPUT_CHECK(min_inside_fraction >= 0 && min_inside_fraction <= 1,
-                      "pso.min_inside_fraction must be in [0, 1] (got " << min_inside_fraction << ")");
+  CASCADE_INPUT_CHECK(
+      min_inside_fraction >= 0 && min_inside_fraction <= 1,
+      "pso.min_inside_fraction must be in [0, 1] (got " << min_inside_fraction << ")");
   CASCADE_INPUT_CHECK(min_valid_pixels >= 0,
                       "pso.min_valid_pixels must be >= 0 (got " << min_valid_pixels << ")");
-  CASCADE_INPUT_CHECK(min_valid_fraction >= 0 && min_valid_fraction <= 1,
-                      "pso.min_valid_fraction must be in [0, 1] (got " << min_valid_fraction << ")");
+  CASCADE_INPUT_CHECK(
+      min_valid_fraction >= 0 && min_valid_fraction <= 1,
+      "pso.min_valid_fraction must be in [0, 1] (got " << min_valid_fraction << ")");
   polish.Check();
 }
 
@@ -144,10 +149,9 @@ RefineResult RefinePose(const RefineScene& scene, const Renderer& renderer, int 
       initial.known < options.min_valid_fraction * initial.rendered || initial.close_pairs == 0)
     return finish();
 
-  const Vector6d half_width =
-      (Vector6d() << Eigen::Vector3d::Constant(options.translation_range),
-       Eigen::Vector3d::Constant(options.rotation_range))
-          .finished();
+  const Vector6d half_width = (Vector6d() << Eigen::Vector3d::Constant(options.translation_range),
+                               Eigen::Vector3d::Constant(options.rotation_range))
+                                  .finished();
   const SwarmObjective f = [&](int stage, const std::vector<Vector6d>& points,
                                std::vector<double>& values) {
     const int stride = strides[stage];
@@ -158,8 +162,7 @@ RefineResult RefinePose(const RefineScene& scene, const Renderer& renderer, int 
   SwarmStageCheck swarm_check;
   if (stage_check)
     swarm_check = [&](int, const Vector6d& best) {
-      return stage_check(
-          ApplyPoseOffset(initial_cam_from_model, objective.centroid_cam(), best));
+      return stage_check(ApplyPoseOffset(initial_cam_from_model, objective.centroid_cam(), best));
     };
   const SwarmResult swarm = MinimizeSwarm(f, half_width, options.Swarm(), swarm_check);
   result.generations = swarm.generations;
@@ -183,8 +186,8 @@ RefineResult RefinePose(const RefineScene& scene, const Renderer& renderer, int 
   if (polish) {
     int correspondences = 0;
     const Rigid3d polished =
-        PolishPose(scene, renderer, model_index, model, result.pso_cam_from_model,
-                   objective.box(), options.polish, &correspondences);
+        PolishPose(scene, renderer, model_index, model, result.pso_cam_from_model, objective.box(),
+                   options.polish, &correspondences);
     result.polish_correspondences = correspondences;
     result.polished = correspondences > 0;
     result.cam_from_model = polished;

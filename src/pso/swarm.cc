@@ -69,12 +69,12 @@ SwarmResult MinimizeSwarm(const SwarmObjective& f, const Vector6d& half_width,
   result.initial_value = value[0];
   best_position = position;
   best_value = value;
-  int global = static_cast<int>(std::min_element(best_value.begin(), best_value.end()) -
-                                best_value.begin());
+  int global =
+      static_cast<int>(std::min_element(best_value.begin(), best_value.end()) - best_value.begin());
 
   const int per_stage = std::max(1, options.generations / options.stages);
-  int stage_generation = 0;      // generations run in the current stage
-  std::vector<double> history;   // global best value per generation of the current stage
+  int stage_generation = 0;     // generations run in the current stage
+  std::vector<double> history;  // global best value per generation of the current stage
   history.push_back(best_value[global]);
 
   // Ends the current stage; false when the stage check abandons the search.

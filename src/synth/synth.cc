@@ -265,9 +265,9 @@ SupportPlane FitSupportPlane(const RgbdFrame& frame, uint64_t seed, int* inliers
     for (int u = 0; u < frame.depth.cols; u += 4)
       if (d[u] > 0) points.push_back(frame.camera.Backproject(u, v, d[u]));
   }
-  CASCADE_INPUT_CHECK(points.size() >= 100,
-                      frame.name << ": too little depth to find a support plane ("
-                                 << points.size() << " points on a 4 px grid)");
+  CASCADE_INPUT_CHECK(points.size() >= 100, frame.name
+                                                << ": too little depth to find a support plane ("
+                                                << points.size() << " points on a 4 px grid)");
   Rng rng(seed);
   SupportPlane best;
   int best_count = -1;
@@ -403,8 +403,8 @@ void SynthOptions::Check() const {
       "synth.clutter_size_min_mm / clutter_size_max_mm must satisfy 0 < min <= max, got "
           << clutter_size_min_mm << ", " << clutter_size_max_mm);
   for (const fs::path& b : backgrounds)
-    CASCADE_INPUT_CHECK(fs::is_directory(b), "synth.backgrounds: " << b.string()
-                                                                   << " is not a frame folder");
+    CASCADE_INPUT_CHECK(fs::is_directory(b),
+                        "synth.backgrounds: " << b.string() << " is not a frame folder");
   CASCADE_INPUT_CHECK(walls >= 0 && walls <= 4, "synth.walls must be in [0, 4], got " << walls);
   CASCADE_INPUT_CHECK(
       wall_height_min_mm > 0 && wall_height_max_mm >= wall_height_min_mm,
@@ -416,10 +416,9 @@ void SynthOptions::Check() const {
                       "synth.wall_thickness_mm must be > 0 mm, got " << wall_thickness_mm);
   CASCADE_INPUT_CHECK(large_boxes >= 0 && large_boxes <= 20,
                       "synth.large_boxes must be in [0, 20], got " << large_boxes);
-  CASCADE_INPUT_CHECK(
-      large_box_min_mm > 0 && large_box_max_mm >= large_box_min_mm,
-      "synth.large_box_min_mm / large_box_max_mm must satisfy 0 < min <= max, got "
-          << large_box_min_mm << ", " << large_box_max_mm);
+  CASCADE_INPUT_CHECK(large_box_min_mm > 0 && large_box_max_mm >= large_box_min_mm,
+                      "synth.large_box_min_mm / large_box_max_mm must satisfy 0 < min <= max, got "
+                          << large_box_min_mm << ", " << large_box_max_mm);
   CASCADE_INPUT_CHECK(object_gap_mm >= 0,
                       "synth.object_gap_mm must be >= 0 mm, got " << object_gap_mm);
   CASCADE_INPUT_CHECK(max_occlusion >= 0 && max_occlusion <= 1,
@@ -457,8 +456,8 @@ void SynthOptions::Check() const {
 struct Synthesizer::Background {
   RgbdFrame frame;
   SupportPlane plane;
-  cv::Mat on_plane;                 // CV_8U, 1 where the depth lies on the plane
-  std::vector<cv::Point> free;      // those pixels, 8 px or more from the border
+  cv::Mat on_plane;             // CV_8U, 1 where the depth lies on the plane
+  std::vector<cv::Point> free;  // those pixels, 8 px or more from the border
 };
 
 Synthesizer::Synthesizer(SynthOptions options) : options_(std::move(options)) {
@@ -499,8 +498,8 @@ Synthesizer::Synthesizer(SynthOptions options) : options_(std::move(options)) {
   for (size_t b = 0; b < options_.backgrounds.size(); ++b) {
     Background bg;
     bg.frame = ReadFrameFolder(options_.backgrounds[b]);
-    CASCADE_INPUT_CHECK(bg.frame.HasDepth(),
-                        options_.backgrounds[b].string() << ": a background needs depth.png");
+    CASCADE_INPUT_CHECK(bg.frame.HasDepth(), options_.backgrounds[b].string()
+                                                 << ": a background needs depth.png");
     int inliers = 0;
     bg.plane = FitSupportPlane(bg.frame, DeriveSeed(options_.seed, b, 0, kPlaneStream), &inliers);
     const cv::Mat& d = bg.frame.depth;
@@ -653,16 +652,15 @@ SynthScene Synthesizer::MakeScene(int scene_id) {
       const double inner = scene.radius + gap;
       const double length = 2 * (inner + o.wall_thickness_mm);
       const Eigen::Vector3f color = RandomColor(rng, 0.2, 0.85).cast<float>();
-      const Mesh wall =
-          MakeBoxMesh(Eigen::Vector3d(o.wall_thickness_mm, length, height), color);
+      const Mesh wall = MakeBoxMesh(Eigen::Vector3d(o.wall_thickness_mm, length, height), color);
       SynthObject w;
       w.model = renderer_.AddMesh(wall);
       model_boxes_.push_back(ComputeAlignedBox(wall.vertices));
       const double d = inner + 0.5 * o.wall_thickness_mm;
-      w.world_from_model = Rigid3d(
-          Eigen::AngleAxisd(phi, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
-          Eigen::Vector3d(centre.x() + d * std::cos(phi), centre.y() + d * std::sin(phi),
-                          0.5 * height));
+      w.world_from_model =
+          Rigid3d(Eigen::AngleAxisd(phi, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+                  Eigen::Vector3d(centre.x() + d * std::cos(phi), centre.y() + d * std::sin(phi),
+                                  0.5 * height));
       scene.objects.push_back(w);
     }
   }
@@ -805,9 +803,9 @@ SynthFrame Synthesizer::CompositeFrame(const SynthScene& scene, int im_id) const
   std::vector<double> radii;
   for (const SynthObject& obj : scene.objects) {
     if (!obj.target) continue;
-    const int t = static_cast<int>(std::find(target_models_.begin(), target_models_.end(),
-                                             obj.model) -
-                                   target_models_.begin());
+    const int t =
+        static_cast<int>(std::find(target_models_.begin(), target_models_.end(), obj.model) -
+                         target_models_.begin());
     double radius = 0;
     Rigid3d pose = RestingPose(targets_[t].mesh, targets_[t].box, o.upright, rng, &radius);
     bool ok = false;
@@ -822,8 +820,8 @@ SynthFrame Synthesizer::CompositeFrame(const SynthScene& scene, int im_id) const
         ok = (c - centres[k]).norm() >= radius + radii[k] + o.object_gap_mm;
       for (int k = 0; k < 16 && ok; ++k) {
         const double a = 2 * M_PI * k / 16;
-        ok = on_free_plane(Eigen::Vector3d(c.x() + radius * std::cos(a),
-                                           c.y() + radius * std::sin(a), 0));
+        ok = on_free_plane(
+            Eigen::Vector3d(c.x() + radius * std::cos(a), c.y() + radius * std::sin(a), 0));
       }
       if (ok) {
         pose.translation.head<2>() = c;
@@ -871,8 +869,8 @@ SynthFrame Synthesizer::CompositeFrame(const SynthScene& scene, int im_id) const
       frame.clean_depth.at<float>(v, u) = z;
     }
   }
-  frame.gt_info = ComputeGtInfo(renderer_, model_boxes_, inst, which, camera, instance,
-                                frame.depth, &frame.visible_masks);
+  frame.gt_info = ComputeGtInfo(renderer_, model_boxes_, inst, which, camera, instance, frame.depth,
+                                &frame.visible_masks);
   const double min_visib = 1.0 - o.max_occlusion;
   for (size_t k = 0; k < inst.size(); ++k) {
     frame.gt.push_back({placed_obj[k], inst[k].cam_from_model});

@@ -290,8 +290,8 @@ struct SynthObject {
 
 struct SynthScene {
   int scene_id = 0;
-  int background = -1;  // index into SynthOptions::backgrounds, -1 = a rendered scene
-  std::vector<SynthObject> objects;                  // targets first
+  int background = -1;               // index into SynthOptions::backgrounds, -1 = a rendered scene
+  std::vector<SynthObject> objects;  // targets first
   Eigen::Vector3d center = Eigen::Vector3d::Zero();  // world, on the plane
   double radius = 0.0;                               // mm, of the occupied disc
   Eigen::Vector3d plane_color = Eigen::Vector3d::Constant(0.5);

@@ -645,9 +645,9 @@ TEST_F(BadInput, SynthZeroScenes) {
 
 TEST_F(BadInput, SynthUnknownSurroundings) {
   const fs::path d = Dir("synth_surroundings");
-  ExpectRefused(RunCascade("synth --scenes 1 --frames 1 --surroundings bin --out " +
-                           (d / "out").string()),
-                {"--surroundings", "plain", "real"});
+  ExpectRefused(
+      RunCascade("synth --scenes 1 --frames 1 --surroundings bin --out " + (d / "out").string()),
+      {"--surroundings", "plain", "real"});
   EXPECT_FALSE(fs::exists(d / "out"));
 }
 
@@ -662,8 +662,8 @@ TEST_F(BadInput, SynthBackgroundsWithoutFrames) {
   WriteFile(d / "nodepth" / "camera.json",
             R"({"cam_K": [572.4, 0, 325.3, 0, 573.6, 242.0, 0, 0, 1], "depth_scale": 1.0})");
   cv::imwrite((d / "nodepth" / "rgb.png").string(), cv::Mat(480, 640, CV_8UC3, cv::Scalar(90)));
-  ExpectRefused(RunCascade("synth --scenes 1 --frames 1 --backgrounds " +
-                           (d / "nodepth").string() + " --out " + (d / "out2").string()),
+  ExpectRefused(RunCascade("synth --scenes 1 --frames 1 --backgrounds " + (d / "nodepth").string() +
+                           " --out " + (d / "out2").string()),
                 {"nodepth", "depth"});
 }
 

@@ -150,8 +150,8 @@ TEST_F(RefineTest, StageCheckAbandonsAtTheCoarsePoseWithoutPolish) {
   const RefineScene scene = PrepareRefineScene(det.frame, options);
   Rigid3d seen;
   int checks = 0;
-  const RefineResult r = RefinePose(scene, *renderer_, model_index_, *model_, det.initial,
-                                    options, /*polish=*/true, [&](const Rigid3d& pose) {
+  const RefineResult r = RefinePose(scene, *renderer_, model_index_, *model_, det.initial, options,
+                                    /*polish=*/true, [&](const Rigid3d& pose) {
                                       seen = pose;
                                       ++checks;
                                       return false;
@@ -240,8 +240,8 @@ TEST_F(RefineTest, PsoPlusCeresIsAtLeastAsGoodOnAverage) {
     PsoOptions options = PsoOptions::Fast();
     options.swarm.seed = trial;
     const RefineScene scene = PrepareRefineScene(det.frame, options);
-    const RefineResult r = RefinePose(scene, *renderer_, model_index_, *model_, det.initial,
-                                      options, /*polish=*/true);
+    const RefineResult r =
+        RefinePose(scene, *renderer_, model_index_, *model_, det.initial, options, /*polish=*/true);
     ASSERT_NE(r.termination, RefineTermination::kInsufficientData);
     pso_sum += Add(model_->mesh, r.pso_cam_from_model, det.gt);
     polished_sum += Add(model_->mesh, r.cam_from_model, det.gt);

@@ -215,12 +215,12 @@ TEST(MinimizeSwarm, StageCheckAbandonsAfterTheCoarseStage) {
   o.generations = 20;
   o.stages = 2;
   int checks = 0;
-  const SwarmResult stopped = MinimizeSwarm(f, Vector6d::Constant(1.0), o,
-                                            [&](int stage, const Vector6d&) {
-                                              EXPECT_EQ(stage, 0);
-                                              ++checks;
-                                              return false;
-                                            });
+  const SwarmResult stopped =
+      MinimizeSwarm(f, Vector6d::Constant(1.0), o, [&](int stage, const Vector6d&) {
+        EXPECT_EQ(stage, 0);
+        ++checks;
+        return false;
+      });
   EXPECT_EQ(checks, 1);
   EXPECT_TRUE(stopped.abandoned);
   EXPECT_FALSE(stopped.converged);
@@ -238,9 +238,9 @@ TEST(MinimizeSwarm, StageCheckAbandonsAfterTheCoarseStage) {
 }
 
 TEST(ApplyPoseOffset, ZeroIsIdentityAndRotationKeepsTheCentroid) {
-  const Rigid3d initial(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())
-                            .toRotationMatrix(),
-                        Eigen::Vector3d(10, -20, 800));
+  const Rigid3d initial(
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix(),
+      Eigen::Vector3d(10, -20, 800));
   const Eigen::Vector3d centroid_model(5, 6, 7);
   const Eigen::Vector3d c = initial * centroid_model;
   const Rigid3d same = ApplyPoseOffset(initial, c, Vector6d::Zero());

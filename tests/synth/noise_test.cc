@@ -202,8 +202,8 @@ TEST(SensorNoise, DarkSurfacesLoseDepthWithTheirProbability) {
   DropDarkDepth(bgr, o, 7, &b);
   EXPECT_NEAR(dropped(a, 0, c.width / 2), 0.5, 0.02);
   EXPECT_EQ(dropped(a, c.width / 2, c.width), 0.0);  // light pixels keep their depth
-  EXPECT_EQ(cv::countNonZero(a != b), 0);             // same seed, same holes
-  o.dark_value = 10;                                   // grey 20 is no longer dark
+  EXPECT_EQ(cv::countNonZero(a != b), 0);            // same seed, same holes
+  o.dark_value = 10;                                 // grey 20 is no longer dark
   cv::Mat none = depth.clone();
   DropDarkDepth(bgr, o, 7, &none);
   EXPECT_EQ(cv::countNonZero(none == 0), 0);

@@ -304,7 +304,8 @@ TEST(Synthesizer, WallsStandBesideThePlacementAreaAndLargeBoxesAmongTheObjects) 
             h.cam_from_world * (w * Eigen::Vector3d(side * o.wall_thickness_mm, 0, 0));
         if (p.z() <= 0) continue;
         const Eigen::Vector2d uv = h.camera.Project(p);
-        const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
+        const int u = static_cast<int>(std::lround(uv.x())),
+                  v = static_cast<int>(std::lround(uv.y()));
         if (u < 0 || v < 0 || u >= h.camera.width || v >= h.camera.height) continue;
         const float z = h.clean_depth.at<float>(v, u);
         EXPECT_GT(z, 0.0f);
@@ -322,7 +323,8 @@ fs::path WriteBackground(const std::string& name, const Camera& camera) {
   const fs::path dir = OutDir(name);
   fs::create_directories(dir);
   Renderer renderer;
-  const int plane = renderer.AddMesh(MakeBoxMesh(Eigen::Vector3d(3000, 3000, 10), {0.6f, 0.5f, 0.4f}));
+  const int plane =
+      renderer.AddMesh(MakeBoxMesh(Eigen::Vector3d(3000, 3000, 10), {0.6f, 0.5f, 0.4f}));
   const int box = renderer.AddMesh(MakeBoxMesh(Eigen::Vector3d(300, 40, 400), {0.2f, 0.3f, 0.8f}));
   const Eigen::Matrix3d tilt = Rot(M_PI - M_PI / 4, Eigen::Vector3d::UnitX());
   const Rigid3d cam_from_world(tilt, Eigen::Vector3d(0, 0, 800));
@@ -361,9 +363,9 @@ TEST(Synthesizer, TargetsCompositedOntoABackgroundRestOnItsPlaneBehindWhatIsInFr
     cv::Mat any_visible = cv::Mat::zeros(bg.depth.size(), CV_8U);
     for (size_t g = 0; g < f.gt.size(); ++g) {
       // Resting on the plane: the lowest vertex in the plane's frame at height 0.
-      const ObjectModel& model = *std::find_if(
-          synth.targets().begin(), synth.targets().end(),
-          [&](const ObjectModel& m) { return m.id == f.gt[g].obj_id; });
+      const ObjectModel& model =
+          *std::find_if(synth.targets().begin(), synth.targets().end(),
+                        [&](const ObjectModel& m) { return m.id == f.gt[g].obj_id; });
       const Rigid3d world_from_model = f.cam_from_world.Inverse() * f.gt[g].cam_from_model;
       double lowest = 1e30;
       for (const Eigen::Vector3f& v : model.mesh.vertices)
