@@ -123,7 +123,8 @@ CASCADE_REGISTER_COMMAND(synth, 40) {
                   "real RGB-D backgrounds: a frame folder (rgb.png, depth.png, camera.json) or a "
                   "folder of them; scene s uses the s-th (cycling) with its camera, and each "
                   "frame places the targets anew on its dominant plane, hidden where the real "
-                  "scene is in front (no synthetic clutter; --camera is not used)");
+                  "scene is in front (no synthetic clutter; --camera is not used). Use backgrounds "
+                  "without the targets in them: real instances are not annotated");
   sub->add_option("--camera", flags->camera,
                   "camera.json with intrinsics, size and depth_scale (default: Kinect v1, "
                   "640x480, depth_scale 1)");
