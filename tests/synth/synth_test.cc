@@ -290,8 +290,11 @@ TEST(Synthesizer, WallsStandBesideThePlacementAreaAndLargeBoxesAmongTheObjects) 
   for (size_t k = 1; k < angles.size(); ++k)
     EXPECT_NEAR(std::cos(angles[k] - angles[k - 1]), 0.0, 1e-9);
   const SynthFrame f = with.RenderFrame(scene, 0);
-  for (size_t t = 0; t < f.gt_info.size(); ++t)
-    if (f.is_target[t]) EXPECT_GE(f.gt_info[t].visib_fract, 0.7 - 1e-9);
+  for (size_t t = 0; t < f.gt_info.size(); ++t) {
+    if (f.is_target[t]) {
+      EXPECT_GE(f.gt_info[t].visib_fract, 0.7 - 1e-9);
+    }
+  }
   // The walls render: along the ray to a point of a wall's faces nothing lies beyond it, and
   // some wall is seen at its point.
   int seen = 0;
