@@ -306,7 +306,8 @@ struct SynthFrame {
   Rigid3d cam_from_world;
   cv::Mat rgb;                         // CV_8UC3 BGR
   cv::Mat depth;                       // CV_32F mm, sensor depth (noiseless when noise is off)
-  cv::Mat clean_depth;                 // CV_32F mm, the noiseless render
+  cv::Mat clean_depth;  // CV_32F mm, the noiseless render (on a background: its real depth
+                        // with the targets' noiseless depth where they are seen)
   std::vector<GtInstance> gt;          // target instances
   std::vector<GtInfo> gt_info;         // per gt entry
   std::vector<cv::Mat> visible_masks;  // per gt entry, CV_8U 0/255
