@@ -304,10 +304,11 @@ struct SynthFrame {
   int im_id = 0;
   Camera camera;
   Rigid3d cam_from_world;
-  cv::Mat rgb;                         // CV_8UC3 BGR
-  cv::Mat depth;                       // CV_32F mm, sensor depth (noiseless when noise is off)
-  cv::Mat clean_depth;  // CV_32F mm, the noiseless render (on a background: its real depth
-                        // with the targets' noiseless depth where they are seen)
+  cv::Mat rgb;    // CV_8UC3 BGR
+  cv::Mat depth;  // CV_32F mm, sensor depth (noiseless when noise is off)
+  // CV_32F mm, the noiseless render; on a background, its real depth with the targets' noiseless
+  // depth where they are seen.
+  cv::Mat clean_depth;
   std::vector<GtInstance> gt;          // target instances
   std::vector<GtInfo> gt_info;         // per gt entry
   std::vector<cv::Mat> visible_masks;  // per gt entry, CV_8U 0/255
