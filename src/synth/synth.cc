@@ -258,7 +258,7 @@ struct SupportPlane {
 
 // RANSAC over every fourth pixel with depth: the plane with the most points within tolerance
 // among those seen at less than 80 degrees from their normal; then refit to its inliers.
-SupportPlane FitSupportPlane(const RgbdFrame& frame, uint64_t seed, int* inliers) {
+SupportPlane FitSupportPlane(const RgbdFrame& frame, uint64_t seed) {
   std::vector<Eigen::Vector3d> points;
   for (int v = 0; v < frame.depth.rows; v += 4) {
     const float* d = frame.depth.ptr<float>(v);
@@ -313,7 +313,6 @@ SupportPlane FitSupportPlane(const RgbdFrame& frame, uint64_t seed, int* inliers
   }
   best.n = n;
   best.c = c;
-  *inliers = static_cast<int>(in.size());
   return best;
 }
 
@@ -500,8 +499,7 @@ Synthesizer::Synthesizer(SynthOptions options) : options_(std::move(options)) {
     bg.frame = ReadFrameFolder(options_.backgrounds[b]);
     CASCADE_INPUT_CHECK(bg.frame.HasDepth(), options_.backgrounds[b].string()
                                                  << ": a background needs depth.png");
-    int inliers = 0;
-    bg.plane = FitSupportPlane(bg.frame, DeriveSeed(options_.seed, b, 0, kPlaneStream), &inliers);
+    bg.plane = FitSupportPlane(bg.frame, DeriveSeed(options_.seed, b, 0, kPlaneStream));
     const cv::Mat& d = bg.frame.depth;
     bg.on_plane = cv::Mat::zeros(d.size(), CV_8U);
     for (int v = 0; v < d.rows; ++v) {
@@ -772,13 +770,14 @@ SynthFrame Synthesizer::CompositeFrame(const SynthScene& scene, int im_id) const
   frame.scene_id = scene.scene_id;
   frame.im_id = im_id;
   frame.camera = camera;
-  // The plane's frame: z along its normal (towards the camera), origin below the image centre.
+  // The plane's frame: z along its normal (towards the camera), origin at the plane's point
+  // nearest the camera.
   const Eigen::Vector3d n = bg.plane.n;
-  const Eigen::Vector3d ray = camera.Backproject(camera.cx(), camera.cy(), 1.0).normalized();
-  const Eigen::Vector3d origin = ray * (-bg.plane.c / n.dot(ray));
-  Eigen::Vector3d e1 = (std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY())
-                           .cross(n)
-                           .normalized();
+  const Eigen::Vector3d origin = -bg.plane.c * n;
+  const Eigen::Vector3d e1 =
+      (std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY())
+          .cross(n)
+          .normalized();
   const Eigen::Vector3d e2 = n.cross(e1);
   Eigen::Matrix3d r;
   r << e1, e2, n;
