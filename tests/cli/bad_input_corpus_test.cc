@@ -692,8 +692,9 @@ TEST_F(BadInput, SynthOnAFullDisk) {
   std::error_code ec;
   for (const auto& e : fs::recursive_directory_iterator(out, ec)) {
     EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
-    if (e.path().extension() == ".png")
+    if (e.path().extension() == ".png") {
       EXPECT_FALSE(cv::imread(e.path().string(), cv::IMREAD_UNCHANGED).empty()) << e.path();
+    }
   }
 }
 

@@ -117,7 +117,9 @@ TEST_F(AnyPose, ViewsFromBelowAtThePolesAndRolledNearHalfATurnAreRecovered) {
         VsdErrors(detector.renderer(), detector.RenderIndex(model_->id), eval_model,
                   d.cam_from_model, truth, frame.depth, frame.camera, vsd)[0];
     EXPECT_LT(error, 0.3) << c.view.name << ": ADD " << add << " mm";
-    if (c.unambiguous) EXPECT_LT(add, 0.1 * model_->diameter) << c.view.name;
+    if (c.unambiguous) {
+      EXPECT_LT(add, 0.1 * model_->diameter) << c.view.name;
+    }
   }
 }
 

@@ -89,8 +89,12 @@ TEST(Prefilter, WindowsAreThoseWithEnoughEdgesInTheirLevelsBand) {
     EXPECT_GE(w.edges, 20);
     // Level 0 counts only edge pixels at 800-850 mm (x < 80), level 1 only those at
     // 1600-1700 mm (x >= 80).
-    if (w.level == 0) EXPECT_LT(w.x0, 80);
-    if (w.level == 1) EXPECT_GT(w.x0 + 40, 80);
+    if (w.level == 0) {
+      EXPECT_LT(w.x0, 80);
+    }
+    if (w.level == 1) {
+      EXPECT_GT(w.x0 + 40, 80);
+    }
   }
   EXPECT_GT(per_level[0], 0);
   EXPECT_GT(per_level[1], 0);
