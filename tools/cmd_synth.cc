@@ -119,12 +119,14 @@ CASCADE_REGISTER_COMMAND(synth, 40) {
                   "frames, 2 walls beside them, a large box among them and more distractors "
                   "(synth.walls, synth.large_boxes and the distractor counts in a --config)")
       ->capture_default_str();
-  sub->add_option("--backgrounds", flags->backgrounds,
-                  "real RGB-D backgrounds: a frame folder (rgb.png, depth.png, camera.json) or a "
-                  "folder of them; scene s uses the s-th (cycling) with its camera, and each "
-                  "frame places the targets anew on its dominant plane, hidden where the real "
-                  "scene is in front (no synthetic clutter; --camera is not used). Use backgrounds "
-                  "without the targets in them: real instances are not annotated");
+  sub->add_option(
+      "--backgrounds", flags->backgrounds,
+      "real RGB-D backgrounds: a frame folder (rgb.png, depth.png, camera.json) or a "
+      "folder of them; scene s uses the s-th (cycling) with its camera, and each "
+      "frame places the targets anew on its dominant plane, hidden where the real "
+      "scene is in front (no synthetic clutter; --camera is not used, --surroundings real is "
+      "refused). Use backgrounds "
+      "without the targets in them: real instances are not annotated");
   sub->add_option("--camera", flags->camera,
                   "camera.json with intrinsics, size and depth_scale (default: Kinect v1, "
                   "640x480, depth_scale 1)");

@@ -404,6 +404,9 @@ void SynthOptions::Check() const {
   for (const fs::path& b : backgrounds)
     CASCADE_INPUT_CHECK(fs::is_directory(b),
                         "synth.backgrounds: " << b.string() << " is not a frame folder");
+  CASCADE_INPUT_CHECK(backgrounds.empty() || (walls == 0 && large_boxes == 0),
+                      "synth.walls / synth.large_boxes (--surroundings real) cannot be used with "
+                      "backgrounds: the real frame is the surroundings");
   CASCADE_INPUT_CHECK(walls >= 0 && walls <= 4, "synth.walls must be in [0, 4], got " << walls);
   CASCADE_INPUT_CHECK(
       wall_height_min_mm > 0 && wall_height_max_mm >= wall_height_min_mm,

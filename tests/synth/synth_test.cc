@@ -393,6 +393,10 @@ TEST(Synthesizer, TargetsCompositedOntoABackgroundRestOnItsPlaneBehindWhatIsInFr
   SynthOptions bad = o;
   bad.backgrounds = {OutDir("no_background")};
   EXPECT_THROW(Synthesizer{bad}, InputError);
+  // Synthetic surroundings on a real background are refused, not ignored.
+  SynthOptions walls = o;
+  UseRealSurroundings(&walls);
+  EXPECT_THROW(walls.Check(), InputError);
 }
 
 // Same seed: byte-identical files, whatever the thread count; another seed: other scenes.
