@@ -133,6 +133,7 @@ verify:                        # verify/verify.h VerifyOptions (paper Sec. III-C
   dim_value: 20                # test V: a chromatic colour also matches a saturated pixel of close hue down to this value (shadow; 256 = off)
   silhouette_fraction: 0.1     # test VI (not in the paper): contour points on depth edges
   silhouette_edge: 6.0         # test VI: mm per pixel step of a depth edge (at 1 m)
+  sequential_z: 3.5           # test III: shuffled reading, rejected every 10 features below a just-passing candidate by this many s.d. (not in the paper; 0 = exact exit only)
   test_size: true              # I
   test_normals: true           # II
   test_gradients: true         # III

@@ -153,6 +153,7 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   verify.Get("dim_value", &o->verify.dim_value);
   verify.Get("silhouette_fraction", &o->verify.silhouette_fraction);
   verify.Get("silhouette_edge", &o->verify.silhouette_edge);
+  verify.Get("sequential_z", &o->verify.sequential_z);
   verify.Get("test_silhouette", &o->verify.test_silhouette);
   verify.Get("test_size", &o->verify.test_size);
   verify.Get("test_normals", &o->verify.test_normals);

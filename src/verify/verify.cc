@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <opencv2/imgproc.hpp>
 
 #include "core/errors.h"
@@ -15,6 +16,8 @@ void VerifyOptions::Check() const {
       "verify.silhouette_fraction must be in [0, 1] (got " << silhouette_fraction << ")");
   CASCADE_INPUT_CHECK(silhouette_edge > 0,
                       "verify.silhouette_edge must be > 0 mm (got " << silhouette_edge << ")");
+  CASCADE_INPUT_CHECK(sequential_z >= 0,
+                      "verify.sequential_z must be >= 0 (got " << sequential_z << ")");
   CASCADE_INPUT_CHECK(theta_c > 0 && theta_c <= 1,
                       "verify.theta_c must be in (0, 1] (got " << theta_c << ")");
   CASCADE_INPUT_CHECK(neighbourhood >= 1 && neighbourhood % 2 == 1 && neighbourhood <= 31,
@@ -172,16 +175,72 @@ double CountNormalMatches(const CandidateView& c, Match match) {
   return missed > allowed_misses ? -1.0 : static_cast<double>(matched) / c.n_normals;
 }
 
+}  // namespace
+
+const SequentialPlan& SequentialPlanFor(int n, int needed, double z) {
+  CASCADE_CHECK(n >= 1 && n <= 65535 && needed >= 0 && needed <= n && z >= 0,
+                "SequentialPlanFor: " << needed << " of " << n << " features, z " << z);
+  // One plan per n and thread, built on first use and rebuilt when needed or z change.
+  thread_local std::vector<std::unique_ptr<SequentialPlan>> plans;
+  thread_local std::vector<std::pair<int, double>> keys;
+  if (plans.size() <= static_cast<size_t>(n)) {
+    plans.resize(n + 1);
+    keys.resize(n + 1, {-1, -1.0});
+  }
+  if (!plans[n]) plans[n] = std::make_unique<SequentialPlan>();
+  SequentialPlan& plan = *plans[n];
+  if (keys[n] == std::make_pair(needed, z)) return plan;
+  keys[n] = {needed, z};
+  plan.order.resize(n);
+  std::iota(plan.order.begin(), plan.order.end(), 0);
+  // Fisher-Yates with splitmix64 from a fixed seed: the same order on every platform.
+  uint64_t state = 0x9e3779b97f4a7c15ull * static_cast<uint64_t>(n + 1);
+  for (int i = n - 1; i > 0; --i) {
+    state += 0x9e3779b97f4a7c15ull;
+    uint64_t x = state;
+    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+    x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+    x ^= x >> 31;
+    std::swap(plan.order[i], plan.order[x % static_cast<uint64_t>(i + 1)]);
+  }
+  plan.least.clear();
+  const double p = static_cast<double>(needed) / n;
+  for (int k = SequentialPlan::kEvery; k < n && z > 0; k += SequentialPlan::kEvery) {
+    const double sd = std::sqrt(k * p * (1.0 - p) * (n - k) / std::max(1, n - 1));
+    plan.least.push_back(static_cast<int>(std::ceil(k * p - z * sd)));
+  }
+  return plan;
+}
+
+namespace {
+
 // III: colour gradients. The fraction matched, or -1 when the test fails.
 double TestGradients(const CandidateView& c) {
   const cv::Mat& spread_g = c.scene.SpreadGradients(c.spread);
-  const int needed = static_cast<int>(std::ceil(c.options.theta_c * c.n_gradients));
-  const int allowed_misses = c.n_gradients - needed;
-  const auto [matched, missed] =
-      CountGradientMatches(c, allowed_misses, [&](const FeaturePoint& g, const MappedPoint& m) {
-        return g.bin < 8 && (spread_g.at<uint8_t>(m.v, m.u) & (1u << g.bin));
-      });
-  return missed > allowed_misses ? -1.0 : static_cast<double>(matched) / c.n_gradients;
+  const int n = c.n_gradients;
+  const int needed = static_cast<int>(std::ceil(c.options.theta_c * n));
+  const int allowed_misses = n - needed;
+  auto match = [&](const FeaturePoint& g) {
+    const MappedPoint m = c.lut.Map(c.placement, g.x, g.y);
+    return m.inside && g.bin < 8 && (spread_g.at<uint8_t>(m.v, m.u) & (1u << g.bin));
+  };
+  if (c.options.sequential_z <= 0) {
+    const auto [matched, missed] = CountGradientMatches(
+        c, allowed_misses, [&](const FeaturePoint& g, const MappedPoint&) { return match(g); });
+    return missed > allowed_misses ? -1.0 : static_cast<double>(matched) / n;
+  }
+  const SequentialPlan& plan = SequentialPlanFor(n, needed, c.options.sequential_z);
+  int matched = 0, read = 0;
+  for (const int least : plan.least) {
+    for (const int end = read + SequentialPlan::kEvery; read < end; ++read)
+      matched += match(c.t.gradient_features[plan.order[read]]);
+    if (matched < least || read - matched > allowed_misses) return -1.0;
+  }
+  for (; read < n; ++read) {
+    matched += match(c.t.gradient_features[plan.order[read]]);
+    if (read + 1 - matched > allowed_misses) return -1.0;
+  }
+  return static_cast<double>(matched) / n;
 }
 
 // I: the distance of the object centre, measured over the normal features as the scene depth

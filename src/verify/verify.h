@@ -56,6 +56,11 @@ struct VerifyOptions {
   // the pre-filter's reference depth, on the pre-filter's smoothed depth. Not added to the score.
   double silhouette_fraction = 0.1;
   double silhouette_edge = 6.0;  // mm
+  // Sequential rejection in test III (not in the paper): the gradient features are read in a
+  // fixed pseudo-random order and, every 10 of them, a candidate is rejected whose matches fall
+  // more than this many standard deviations below those of one that just reaches theta_c
+  // (hypergeometric: k of n read, theta_c n of them matching). 0 = off (the exact exit only).
+  double sequential_z = 3.5;
   // Each test can be switched off (it then neither rejects nor adds to the score).
   bool test_silhouette = true;
   bool test_size = true;
@@ -66,6 +71,18 @@ struct VerifyOptions {
 
   void Check() const;
 };
+
+// Test III's reading order and sequential bounds for templates of n gradient features, `needed`
+// of which must match (see VerifyOptions::sequential_z). The reference stays valid on the calling
+// thread until a call with the same n and another `needed` or z.
+struct SequentialPlan {
+  static constexpr int kEvery = 10;  // features read between two checks
+  std::vector<uint16_t> order;       // a fixed permutation of 0 .. n - 1, the same everywhere
+  // least[j]: after kEvery (j + 1) features, a candidate with fewer matches is rejected (empty
+  // when z is 0).
+  std::vector<int> least;
+};
+const SequentialPlan& SequentialPlanFor(int n, int needed, double z);
 
 // The tests, numbered as in the paper (VI, silhouette, is not in the paper).
 enum class VerifyTest : int {

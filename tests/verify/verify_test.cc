@@ -202,6 +202,54 @@ TEST(Verify, NmsRemovesTheSameObjectInsideItself) {
   EXPECT_THROW(o.Check(), InputError);
 }
 
+TEST(Verify, SequentialPlanRejectsFewJustPassingCandidatesAndWeakOnesEarly) {
+  const int n = 100, needed = 60;
+  const SequentialPlan& plan = SequentialPlanFor(n, needed, 3.5);
+  std::vector<uint16_t> sorted = plan.order;
+  std::sort(sorted.begin(), sorted.end());
+  for (int i = 0; i < n; ++i) ASSERT_EQ(sorted[i], i);
+  EXPECT_NE(plan.order[0] + plan.order[1] + plan.order[2], 0 + 1 + 2);  // shuffled
+  ASSERT_EQ(plan.least.size(), 9u);
+  for (size_t j = 0; j < plan.least.size(); ++j)
+    EXPECT_LE(plan.least[j], needed * SequentialPlan::kEvery * static_cast<int>(j + 1) / n);
+  // The reading test III does: rejected (and after how many features) or not.
+  auto run = [&](const std::vector<bool>& match, int* read_out) {
+    int matched = 0, read = 0;
+    for (const int least : plan.least) {
+      for (const int end = read + SequentialPlan::kEvery; read < end; ++read)
+        matched += match[plan.order[read]];
+      if (matched < least || read - matched > n - needed) break;
+    }
+    *read_out = read;
+    return read < n &&
+           (read - matched > n - needed || matched < plan.least[read / SequentialPlan::kEvery - 1]);
+  };
+  std::mt19937 rng(7);
+  auto draw = [&](int matches) {
+    std::vector<bool> m(n, false);
+    std::fill(m.begin(), m.begin() + matches, true);
+    std::shuffle(m.begin(), m.end(), rng);
+    return m;
+  };
+  int rejected = 0, read = 0;
+  long long weak_read = 0;
+  const int trials = 20000;
+  for (int i = 0; i < trials; ++i) rejected += run(draw(needed), &read);
+  EXPECT_LT(rejected, trials / 200) << "just-passing candidates rejected";  // < 0.5 %
+  rejected = 0;
+  for (int i = 0; i < trials; ++i) rejected += run(draw(70), &read);
+  EXPECT_LE(rejected, 4) << "candidates matching 70 % rejected";
+  int weak_rejected = 0;
+  for (int i = 0; i < trials; ++i) {
+    weak_rejected += run(draw(30), &read);
+    weak_read += read;
+  }
+  EXPECT_EQ(weak_rejected, trials);
+  // The exact exit alone reads 58.6 features on average at 30 % matching.
+  EXPECT_LT(static_cast<double>(weak_read) / trials, 35.0);
+  EXPECT_TRUE(SequentialPlanFor(n, needed, 0.0).least.empty());
+}
+
 // A few templates of the bracket and frames rendered from their poses.
 class VerifyScene : public ::testing::Test {
  protected:
@@ -266,6 +314,30 @@ TEST_F(VerifyScene, TemplateOnItsOwnRenderingPassesEveryTest) {
     EXPECT_GT(r.score, 0.9);
     EXPECT_NEAR(r.measured_distance, t.z_t, 2.0);
   }
+}
+
+TEST_F(VerifyScene, SequentialRejectionKeepsWhatPassesAndItsScore) {
+  VerifyOptions exact;
+  exact.sequential_z = 0;
+  int passed = 0, compared = 0;
+  for (const Template& t : *templates_) {
+    const SceneFeatures scene = Scene(t.cam_from_model);
+    for (const int dx : {0, 3, 6, 12}) {
+      WindowPlacement p;
+      p.x0 = t.offset.x + dx;
+      p.y0 = t.offset.y;
+      const VerifyResult a = VerifyCandidate(scene, t, model_->diameter, p, exact);
+      const VerifyResult b = VerifyCandidate(scene, t, model_->diameter, p, VerifyOptions());
+      ++compared;
+      if (dx == 0) ASSERT_TRUE(b.passed) << "view " << t.view_index;
+      if (!b.passed) continue;
+      ++passed;
+      ASSERT_TRUE(a.passed);
+      EXPECT_EQ(a.score, b.score);
+      for (int k = 0; k < 4; ++k) EXPECT_EQ(a.fractions[k], b.fractions[k]);
+    }
+  }
+  EXPECT_LT(passed, compared);  // some shifted windows fail
 }
 
 TEST_F(VerifyScene, MisplacedOrMisscaledWindowsFail) {
