@@ -77,6 +77,10 @@ struct VoteScratch {
   std::vector<uint32_t> reached;  // the templates that reached min_votes in this vote
   std::vector<uint16_t> keys;     // per table
   std::vector<std::pair<uint32_t, uint32_t>> bins;  // per table: its probed bin's id range
+  // MinVotesFor by the number of tables entered, for the options below.
+  std::vector<int> least_votes;
+  int least_votes_min = -1;
+  double least_votes_slope = -1.0;
 };
 
 // Restricts a vote to some objects. Template t may be returned only when
