@@ -225,7 +225,8 @@ ImageEvaluation EvaluateImage(const std::vector<Target>& targets, const std::vec
 // threshold, by default), refinement or the final score lost it.
 enum class MissCause { kNoCandidate, kWrongRotation, kBelowThreshold, kNotBest, kLater };
 inline constexpr int kNumMissCauses = 5;
-// "no candidate", "wrong rotation", "below threshold", "not best", "nms, refinement or final".
+// "no candidate", "wrong rotation", "below threshold", "not best", "lost after verification"
+// (in the NMS, the refinement or the final verification); none holds a comma (misses.csv).
 std::string ToString(MissCause cause);
 
 struct CandidatePose {

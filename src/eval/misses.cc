@@ -14,7 +14,7 @@ std::string ToString(MissCause cause) {
     case MissCause::kNotBest:
       return "not best";
     case MissCause::kLater:
-      return "nms, refinement or final";
+      return "lost after verification";
   }
   return "?";
 }

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -153,6 +154,7 @@ TEST(EvalBatch, ExplainSaysWhyEachMissedTargetWasMissed) {
   int rows = 0;
   while (std::getline(csv, line)) {
     ++rows;
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), 5) << "six fields: " << line;
     bool known = false;
     for (int c = 0; c < kNumMissCauses; ++c)
       known |= line.size() > ToString(static_cast<MissCause>(c)).size() &&

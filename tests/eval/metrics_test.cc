@@ -213,7 +213,7 @@ TEST(Misses, EachCauseFromHandPlacedCandidates) {
             MissCause::kNotBest);
   EXPECT_EQ(cause({{kBracket, 0.95, moved(0.1 * d, 5)}, {kBracket, 0.9, moved(0, 90)}}),
             MissCause::kLater);
-  EXPECT_EQ(ToString(MissCause::kLater), "nms, refinement or final");
+  EXPECT_EQ(ToString(MissCause::kLater), "lost after verification");
 
   const EvalModel& nut = Eval(kHexNut);
   Rigid3d turned = truth;  // a sixth of a turn about the nut's axis: the same pose
