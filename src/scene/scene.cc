@@ -262,18 +262,25 @@ void SampleWindowGrid(const SceneFeatures& scene, const WindowPlacement& placeme
     rows[i] = static_cast<int>(std::lround(p.y));
   }
   grid->resize(grid_points.size());
-  for (size_t g = 0; g < grid_points.size(); ++g) {
-    const int u = columns[g % grid_size], v = rows[g / grid_size];
-    GridSample& sample = (*grid)[g];
-    if (u < 0 || v < 0 || u >= scene.depth.cols || v >= scene.depth.rows) {
-      sample = GridSample();  // outside the image (a window over the border): invalid
-      continue;
+  GridSample* sample = grid->data();
+  for (int r = 0; r < grid_size; ++r) {
+    const int v = rows[r];
+    const bool row_inside = v >= 0 && v < scene.depth.rows;
+    const float* depth = row_inside ? scene.depth.ptr<float>(v) : nullptr;
+    const uint8_t* bins = row_inside ? scene.normal_bins.ptr<uint8_t>(v) : nullptr;
+    const uint8_t* alt_bins = row_inside ? scene.normal_alt_bins.ptr<uint8_t>(v) : nullptr;
+    for (int c = 0; c < grid_size; ++c, ++sample) {
+      const int u = columns[c];
+      if (!row_inside || u < 0 || u >= scene.depth.cols) {
+        *sample = GridSample();  // outside the image (a window over the border): invalid
+        continue;
+      }
+      sample->depth = depth[u];
+      sample->normal_bin = bins[u];
+      sample->alt_normal_bin = alt_bins[u];
+      sample->valid = sample->depth > 0 && sample->normal_bin != kInvalidBin;
+      if (!sample->valid) sample->depth = 0;
     }
-    sample.depth = scene.depth.at<float>(v, u);
-    sample.normal_bin = scene.normal_bins.at<uint8_t>(v, u);
-    sample.alt_normal_bin = scene.normal_alt_bins.at<uint8_t>(v, u);
-    sample.valid = sample.depth > 0 && sample.normal_bin != kInvalidBin;
-    if (!sample.valid) sample.depth = 0;
   }
 }
 
