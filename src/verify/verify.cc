@@ -56,9 +56,13 @@ struct MappedPoint {
   bool inside;
 };
 
+// std::lround for the coordinates here (|q| < 2^31), without the library call: half away from
+// zero.
+inline int RoundToInt(double q) { return static_cast<int>(q < 0 ? q - 0.5 : q + 0.5); }
+
 inline MappedPoint MapPoint(const WindowPlacement& p, int tx, int ty, int cols, int rows) {
   const cv::Point2d q = p.Map(tx, ty);
-  const int u = static_cast<int>(std::lround(q.x)), v = static_cast<int>(std::lround(q.y));
+  const int u = RoundToInt(q.x), v = RoundToInt(q.y);
   return {u, v, u >= 0 && v >= 0 && u < cols && v < rows};
 }
 
@@ -78,8 +82,8 @@ class PlacementLut {
     extent_ = extent;
     for (int i = 0; i < extent; ++i) {
       const cv::Point2d q = p.Map(i, i);
-      u_[i] = static_cast<int>(std::lround(q.x));
-      v_[i] = static_cast<int>(std::lround(q.y));
+      u_[i] = RoundToInt(q.x);
+      v_[i] = RoundToInt(q.y);
     }
     x0_ = p.x0, y0_ = p.y0, scale_ = p.scale, cols_ = cols, rows_ = rows;
     valid_ = true;
