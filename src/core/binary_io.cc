@@ -101,6 +101,14 @@ BinaryPayload::BinaryPayload(BinaryPayload&& o) noexcept
 
 namespace {
 
+// Whether the checksum stored after the payload [data, data + size) is the payload's.
+bool ChecksumMatches(const char* data, size_t size, const BinaryFormat& format) {
+  uint64_t stored;
+  std::memcpy(&stored, data + size, 8);
+  const uint64_t computed = format.word_checksum ? WordChecksum64(data, size) : Fnv1a64(data, size);
+  return computed == stored;
+}
+
 // Maps a whole regular file read-only; nullptr for an empty one.
 void* MapFile(const std::string& name, const std::string& kind, size_t* size) {
   const int fd = ::open(name.c_str(), O_RDONLY);
@@ -120,7 +128,8 @@ void* MapFile(const std::string& name, const std::string& kind, size_t* size) {
 
 }  // namespace
 
-BinaryPayload ReadBinaryFile(const fs::path& path, const BinaryFormat& format) {
+BinaryPayload ReadBinaryFile(const fs::path& path, const BinaryFormat& format,
+                             bool verify_checksum) {
   const std::string name = path.string();
   const std::string kind = format.kind;
   size_t size = 0;
@@ -150,14 +159,35 @@ BinaryPayload ReadBinaryFile(const fs::path& path, const BinaryFormat& format) {
   CASCADE_INPUT_CHECK(size == header + payload_size + 8,
                       name << ": corrupted " << kind << " (" << size - (header + payload_size + 8)
                            << " bytes after the end of the " << kind << ")");
-  uint64_t stored;
-  std::memcpy(&stored, data + header + payload_size, 8);
-  const uint64_t computed = format.word_checksum ? WordChecksum64(data + header, payload_size)
-                                                 : Fnv1a64(data + header, payload_size);
-  CASCADE_INPUT_CHECK(computed == stored, name << ": corrupted " << kind << " (checksum mismatch)");
   file.data_ += header;
   file.size_ = payload_size;
+  if (verify_checksum) {
+    CASCADE_INPUT_CHECK(ChecksumMatches(file.data_, payload_size, format),
+                        name << ": corrupted " << kind << " (checksum mismatch)");
+  }
   return file;
+}
+
+PendingChecksum::PendingChecksum(std::shared_ptr<const BinaryPayload> payload,
+                                 const BinaryFormat& format)
+    : payload_(std::move(payload)) {
+  const char* data = payload_->data();
+  const size_t size = payload_->size();
+  const BinaryFormat f = format;
+  matches_ =
+      std::async(std::launch::async, [data, size, f] { return ChecksumMatches(data, size, f); });
+}
+
+PendingChecksum::~PendingChecksum() {
+  if (matches_.valid()) matches_.wait();
+}
+
+void PendingChecksum::Verify() {
+  if (verified_) return;
+  const bool matches = matches_.get();
+  verified_ = true;
+  CASCADE_INPUT_CHECK(
+      matches, payload_->file_ << ": corrupted " << payload_->kind_ << " (checksum mismatch)");
 }
 
 void WriteCamera(BinaryWriter& w, const Camera& c) {

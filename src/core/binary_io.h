@@ -11,7 +11,9 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <future>
 #include <limits>
+#include <memory>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -172,8 +174,9 @@ class BinaryPayload {
   BinaryReader Reader() const { return BinaryReader(data_, size_, file_, kind_); }
 
  private:
-  friend BinaryPayload ReadBinaryFile(const std::filesystem::path& path,
-                                      const BinaryFormat& format);
+  friend BinaryPayload ReadBinaryFile(const std::filesystem::path& path, const BinaryFormat& format,
+                                      bool verify_checksum);
+  friend class PendingChecksum;
   // Owns `mapped` (munmap); the payload is the whole mapping until ReadBinaryFile narrows it.
   BinaryPayload(std::string file, std::string kind, void* mapped, size_t mapped_size);
 
@@ -187,8 +190,27 @@ class BinaryPayload {
 
 // Reads a container written by WriteBinaryFile. Throws InputError naming the file when it is
 // missing or unreadable, not of this format (magic), of another format version, truncated, longer
-// than the header says or corrupted (checksum).
-BinaryPayload ReadBinaryFile(const std::filesystem::path& path, const BinaryFormat& format);
+// than the header says or corrupted (checksum). With verify_checksum false the checksum is left to
+// a PendingChecksum.
+BinaryPayload ReadBinaryFile(const std::filesystem::path& path, const BinaryFormat& format,
+                             bool verify_checksum = true);
+
+// The payload's checksum computed on a thread of its own while the caller parses the payload (a
+// large template DB's checksum takes as long as its parsing). Verify() waits for it and throws
+// ReadBinaryFile's InputError when it does not match; the destructor waits as well.
+class PendingChecksum {
+ public:
+  PendingChecksum(std::shared_ptr<const BinaryPayload> payload, const BinaryFormat& format);
+  ~PendingChecksum();
+  PendingChecksum(const PendingChecksum&) = delete;
+  PendingChecksum& operator=(const PendingChecksum&) = delete;
+  void Verify();
+
+ private:
+  std::shared_ptr<const BinaryPayload> payload_;
+  std::future<bool> matches_;
+  bool verified_ = false;
+};
 
 // The camera (intrinsics, image size, depth scale) as stored in the containers.
 void WriteCamera(BinaryWriter& w, const Camera& camera);

@@ -523,9 +523,10 @@ void SaveTemplateDb(const fs::path& path, const TemplateDb& db) {
   WriteBinaryFile(path, kFormat, w.buffer());
 }
 
-TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
-  // The mapping stays alive with the DB: the bulk arrays are read in place.
-  const auto payload = std::make_shared<const BinaryPayload>(ReadBinaryFile(path, kFormat));
+namespace {
+
+// The DB in `payload` (its checksum not yet known).
+TemplateDb ParseTemplateDb(const std::shared_ptr<const BinaryPayload>& payload, bool with_masks) {
   const size_t payload_size = payload->size();
   Reader r = payload->Reader();
   TemplateDb db;
@@ -599,6 +600,26 @@ TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
   if (!r.AtEnd()) r.Fail("unread bytes at the end of the payload");
   CheckTables(r, db, grid_size, depth_bins, table_templates, tables);
   db.tables = HashTables(grid_size, depth_bins, std::move(tables), table_templates);
+  return db;
+}
+
+}  // namespace
+
+TemplateDb LoadTemplateDb(const fs::path& path, bool with_masks) {
+  // The mapping stays alive with the DB: the bulk arrays are read in place. The checksum runs on
+  // a thread of its own meanwhile; a corrupted file is reported as corrupted even when the parse
+  // fails first.
+  const auto payload = std::make_shared<const BinaryPayload>(
+      ReadBinaryFile(path, kFormat, /*verify_checksum=*/false));
+  PendingChecksum checksum(payload, kFormat);
+  TemplateDb db;
+  try {
+    db = ParseTemplateDb(payload, with_masks);
+  } catch (const InputError&) {
+    checksum.Verify();
+    throw;
+  }
+  checksum.Verify();
   return db;
 }
 

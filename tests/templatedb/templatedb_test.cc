@@ -11,6 +11,7 @@
 #include <fstream>
 #include <set>
 
+#include "core/binary_io.h"
 #include "core/errors.h"
 #include "pyramid/pyramid.h"
 #include "support/trained_db.h"
@@ -139,6 +140,15 @@ TEST_F(DbFile, DamagedFilesAreRefusedWithTheirOwnMessage) {
   EXPECT_NE(e2.find("corrupted"), std::string::npos) << e2;
   EXPECT_NE(e2.find("checksum"), std::string::npos) << e2;
   EXPECT_NE(e2.find(corrupted.string()), std::string::npos) << e2;
+  // Damage the parse trips over first (the training options at the payload's start) is still
+  // reported as a checksum mismatch: the checksum runs beside the parse.
+  for (const size_t at : {kBinaryHeaderSize + 1, kBinaryHeaderSize + 9, bytes.size() - 20}) {
+    std::string early = bytes;
+    early[at] ^= 0x7f;
+    Write(corrupted, early);
+    const std::string e = LoadError(corrupted);
+    EXPECT_NE(e.find("checksum"), std::string::npos) << "byte " << at << ": " << e;
+  }
 
   const fs::path foreign = Path("foreign.tdb");
   Write(foreign, "ply\nformat binary_little_endian 1.0\nelement vertex 3\n" + bytes);
