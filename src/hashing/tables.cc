@@ -113,12 +113,13 @@ void HashingOptions::Check() const {
 }
 
 HashTables::HashTables(int grid_size, int depth_bins, std::vector<HashTable> tables,
-                       uint32_t num_templates)
+                       uint32_t num_templates, bool check_sorted)
     : grid_size_(grid_size),
       depth_bins_(depth_bins),
       num_templates_(num_templates),
       tables_(std::move(tables)) {
   for (const HashTable& table : tables_) {
+    if (!check_sorted) break;
     const size_t bins = table.offsets.empty() ? 0 : table.offsets.size() - 1;
     for (size_t k = 0; k < bins; ++k)
       for (uint32_t i = table.offsets[k] + 1; i < table.offsets[k + 1]; ++i)

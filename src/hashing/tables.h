@@ -90,11 +90,12 @@ struct HashTable {
 };
 
 // Template ids within each bin are ascending (FillHashTables and the DB loader keep that order;
-// the constructor checks it).
+// the constructor checks it unless the caller has: the DB loader's checks include it).
 class HashTables {
  public:
   HashTables() = default;
-  HashTables(int grid_size, int depth_bins, std::vector<HashTable> tables, uint32_t num_templates);
+  HashTables(int grid_size, int depth_bins, std::vector<HashTable> tables, uint32_t num_templates,
+             bool check_sorted = true);
 
   int grid_size() const { return grid_size_; }
   int depth_bins() const { return depth_bins_; }

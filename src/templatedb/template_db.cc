@@ -599,7 +599,8 @@ TemplateDb ParseTemplateDb(const std::shared_ptr<const BinaryPayload>& payload, 
   }
   if (!r.AtEnd()) r.Fail("unread bytes at the end of the payload");
   CheckTables(r, db, grid_size, depth_bins, table_templates, tables);
-  db.tables = HashTables(grid_size, depth_bins, std::move(tables), table_templates);
+  db.tables = HashTables(grid_size, depth_bins, std::move(tables), table_templates,
+                         /*check_sorted=*/false);  // CheckTables did
   return db;
 }
 
