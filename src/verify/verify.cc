@@ -224,15 +224,14 @@ double TestGradients(const CandidateView& c) {
   const int n = c.n_gradients;
   const int needed = static_cast<int>(std::ceil(c.options.theta_c * n));
   const int allowed_misses = n - needed;
-  auto match = [&](const FeaturePoint& g) {
-    const MappedPoint m = c.lut.Map(c.placement, g.x, g.y);
+  auto match_at = [&](const FeaturePoint& g, const MappedPoint& m) {
     return m.inside && g.bin < 8 && (spread_g.at<uint8_t>(m.v, m.u) & (1u << g.bin));
   };
   if (c.options.sequential_z <= 0) {
-    const auto [matched, missed] = CountGradientMatches(
-        c, allowed_misses, [&](const FeaturePoint& g, const MappedPoint&) { return match(g); });
+    const auto [matched, missed] = CountGradientMatches(c, allowed_misses, match_at);
     return missed > allowed_misses ? -1.0 : static_cast<double>(matched) / n;
   }
+  auto match = [&](const FeaturePoint& g) { return match_at(g, c.lut.Map(c.placement, g.x, g.y)); };
   const SequentialPlan& plan = SequentialPlanFor(n, needed, c.options.sequential_z);
   int matched = 0, read = 0;
   for (const int least : plan.least) {
