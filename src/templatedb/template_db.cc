@@ -280,7 +280,13 @@ void ReadTemplate(Reader& r, Template& t, bool with_masks, MaskStorage& storage,
   const int cols = r.Pod<int32_t>(), rows = r.Pod<int32_t>();
   if (cols < 0 || rows < 0 || cols > 4096 || rows > 4096) r.Fail("bad mask size");
   t.size = cv::Size(cols, rows);
-  const std::vector<uint32_t> runs = r.Vector<uint32_t>();
+  if (!with_masks) {
+    // The mask's runs are skipped, not copied (most of a template record's bytes).
+    const uint64_t num_runs = r.Pod<uint64_t>();
+    if (num_runs > (uint64_t{1} << 40)) r.Fail("array length out of range");
+    r.Skip(num_runs * sizeof(uint32_t));
+  }
+  const std::vector<uint32_t> runs = with_masks ? r.Vector<uint32_t>() : std::vector<uint32_t>();
   if (with_masks && cols > 0 && rows > 0) {
     t.mask = storage.Get(index, rows, cols);
     uint8_t* p = t.mask.ptr<uint8_t>();
