@@ -63,11 +63,17 @@ ObjectBins MakeObjectBins(const HashTables& tables, const std::vector<uint32_t>&
                 "MakeObjectBins: object starts must end with the number of templates");
   ObjectBins out;
   out.num_objects = static_cast<int>(object_first.size()) - 1;
-  const int stride = out.num_objects + 1, num_bins = tables.NumBins();
+  const int num_bins = tables.NumBins();
+  const size_t entries = static_cast<size_t>(out.num_objects) + 1;
+  out.row_stride = 1;
+  while (out.row_stride < entries && out.row_stride < 16) out.row_stride *= 2;
+  if (out.row_stride < entries) out.row_stride = (entries + 15) / 16 * 16;
   out.bins_per_table = static_cast<size_t>(num_bins);
-  const size_t count = tables.size() * out.bins_per_table * stride;
+  const size_t count = tables.size() * out.bins_per_table * out.row_stride;
   if (count == 0) return out;
-  out.bounds.reset(new uint32_t[count]);
+  const size_t bytes = (count * sizeof(uint32_t) + 63) / 64 * 64;
+  out.bounds.reset(static_cast<uint32_t*>(std::aligned_alloc(64, bytes)));
+  CASCADE_CHECK(out.bounds != nullptr, "MakeObjectBins: cannot allocate " << bytes << " bytes");
 #pragma omp parallel for schedule(dynamic)
   for (int t = 0; t < static_cast<int>(tables.size()); ++t) {
     const HashTable& table = tables.tables()[t];
@@ -76,7 +82,7 @@ ObjectBins MakeObjectBins(const HashTables& tables, const std::vector<uint32_t>&
       const uint32_t* begin_id = ids + table.offsets[k];
       const uint32_t* end_id = ids + table.offsets[k + 1];
       const uint32_t* p = begin_id;
-      uint32_t* row = out.bounds.get() + (t * out.bins_per_table + k) * stride;
+      uint32_t* row = out.bounds.get() + (t * out.bins_per_table + k) * out.row_stride;
       for (int o = 0; o < out.num_objects; ++o) {
         while (p < end_id && *p < object_first[o]) ++p;
         row[o] = static_cast<uint32_t>(p - ids);
