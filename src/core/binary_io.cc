@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <system_error>
 
 namespace cascade {
 namespace fs = std::filesystem;
@@ -174,8 +175,12 @@ PendingChecksum::PendingChecksum(std::shared_ptr<const BinaryPayload> payload,
   const char* data = payload_->data();
   const size_t size = payload_->size();
   const BinaryFormat f = format;
-  matches_ =
-      std::async(std::launch::async, [data, size, f] { return ChecksumMatches(data, size, f); });
+  auto check = [data, size, f] { return ChecksumMatches(data, size, f); };
+  try {
+    matches_ = std::async(std::launch::async, check);
+  } catch (const std::system_error&) {
+    matches_ = std::async(std::launch::deferred, check);  // no thread to spare: in Verify()
+  }
 }
 
 PendingChecksum::~PendingChecksum() {

@@ -244,7 +244,7 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSa
   std::vector<VoteCandidate> out;
   const bool filtered = filter != nullptr && filter->template_object && filter->object_allowed;
   const std::vector<uint16_t>& entered = tables.tables_per_template();
-  // A template is in at most every table once.
+  // Thresholds by tables entered (a template is entered in at most every table).
   if (s.least_votes_min != options.min_votes || s.least_votes_slope != options.votes_per_table ||
       s.least_votes.size() != all_tables.size() + 1) {
     s.least_votes.resize(all_tables.size() + 1);

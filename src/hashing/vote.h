@@ -111,14 +111,14 @@ struct VoteFilter {
 struct ObjectBins {
   int num_objects = 0;
   size_t bins_per_table = 0;
-  // Every table's rows, table after table: NumBins() * (num_objects + 1) each.
+  // Entries per row: num_objects + 1 padded to a power of two up to 16, or to a multiple of 16,
+  // so that a row (64-byte aligned storage) never straddles two cache lines.
+  size_t row_stride = 0;
+  // Every table's rows, table after table: NumBins() rows of row_stride entries each.
   std::unique_ptr<uint32_t[], void (*)(uint32_t*)> bounds{nullptr,
                                                           [](uint32_t* p) { std::free(p); }};
 
   bool empty() const { return bounds == nullptr; }
-  // Entries per row: num_objects + 1 padded to a power of two up to 16, or to a multiple of 16,
-  // so that a row (64-byte aligned storage) never straddles two cache lines.
-  size_t row_stride = 0;
   const uint32_t* Row(size_t table, uint16_t key) const {
     return bounds.get() + (table * bins_per_table + key) * row_stride;
   }
