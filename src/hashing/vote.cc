@@ -244,7 +244,8 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSa
   std::vector<VoteCandidate> out;
   const bool filtered = filter != nullptr && filter->template_object && filter->object_allowed;
   const std::vector<uint16_t>& entered = tables.tables_per_template();
-  // Thresholds by tables entered (a template is entered in at most every table).
+  // Thresholds by tables entered: HashTables counts a template once per table, so at most the
+  // number of tables.
   if (s.least_votes_min != options.min_votes || s.least_votes_slope != options.votes_per_table ||
       s.least_votes.size() != all_tables.size() + 1) {
     s.least_votes.resize(all_tables.size() + 1);
@@ -254,12 +255,10 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSa
     s.least_votes_slope = options.votes_per_table;
   }
   const int* least_votes = s.least_votes.data();
-  const size_t most_entered = all_tables.size();
   for (size_t i = 0; i < num_reached; ++i) {
     const uint32_t id = reached[i];
     const int votes = static_cast<int>(counts[id] & 0xffffu);
-    const size_t n = entered[id];
-    if (votes >= (n <= most_entered ? least_votes[n] : MinVotesFor(options, static_cast<int>(n))) &&
+    if (votes >= least_votes[entered[id]] &&
         (!filtered || filter->object_allowed[filter->template_object[id]]))
       out.push_back({id, votes});
   }
