@@ -47,7 +47,7 @@ hashing:                       # hashing/tables.h HashingOptions, vote.h VoteOpt
   saturation_bits: 0.001       # joint-entropy gain below which a new table group starts
   seed: 1
   min_votes: 3                 # v (paper: 3)
-  max_candidates: 20           # N (paper: 100; 20 with the full-pose DB, see docs/DECISIONS.md)
+  max_candidates: 10           # N (paper: 100; 10 with the full-pose DB, see docs/DECISIONS.md)
   min_vote_ratio: 0.6          # candidates below this fraction of the window's most votes dropped (0 = off)
   entry_depth_margin: 3.0      # mm, multi-entry (training, stored in the DB): a template whose
                                # relative depth is this close to a depth-bin boundary is entered
@@ -63,7 +63,7 @@ hashing:                       # hashing/tables.h HashingOptions, vote.h VoteOpt
   min_capped_bin: 100          # (and more than this many) does not vote (not in the paper; 1 = off)
   votes_per_table: 0.07        # a template in n tables needs max(v, round(0.07 n)) votes
                                # (not in the paper; 0 = the fixed v)
-  depth_gate: 1.0              # window votes for an object only if its central depth is within
+  depth_gate: 0.5              # window votes for an object only if its central depth is within
                                # test I's band widened by depth_gate x bounding radius (0 = off)
 
 pyramid:                       # pyramid/pyramid.h PyramidOptions (template pyramid paper); stored in each pyramid file
@@ -97,7 +97,7 @@ pyramid:                       # pyramid/pyramid.h PyramidOptions (template pyra
       radius: 2
       max_depth_difference: 20.0
       min_valid: 6
-  search:                      # coarse-to-fine search (detect.pyramid_levels and hashing.max_candidates override the first and last at detection)
+  search:                      # coarse-to-fine search (detect.pyramid_levels and detect.pyramid_max_results override the first and last at detection)
     num_levels: 3
     spread: [7, 11, 15, 15, 15]          # px per level (paper)
     thresholds: [0.80, 0.75, 0.60, 0.50, 0.50]  # score per level (paper)
@@ -153,6 +153,7 @@ detect:
   refine: none                 # none | pso | pso+ceres
   candidates: hashing          # hashing (paper) | pyramid | exhaustive (template pyramid, LINE2D)
   pyramid_levels: 3            # pyramid search height (pyramid paper: 3)
+  pyramid_max_results: 20      # pyramid matches kept per object and frame
 
 hypotheses:                    # pipeline/pipeline.h HypothesisOptions (with refinement and final verification)
   per_place: 3                 # the NMS winner and up to 2 suppressed candidates of its place refined (1 where the winner was below detect.min_score and handed the place on)

@@ -18,9 +18,9 @@ namespace cascade {
 
 struct VoteOptions {
   // At least `min_votes` votes (v), at most `max_candidates` (N) per window (paper: 3 and 100;
-  // 20 here, see docs/DECISIONS.md).
+  // 10 here, see docs/DECISIONS.md).
   int min_votes = 3;
-  int max_candidates = 20;
+  int max_candidates = 10;
   // Candidates with fewer votes than this fraction of the window's most voted template are
   // dropped before verification (not in the paper; 0 = off).
   double min_vote_ratio = 0.6;
@@ -50,7 +50,7 @@ struct VoteOptions {
   // the objects for which the median depth of the central grid points (the middle half of the grid
   // in each direction) lies in [Z_e / sqrt f - g R, Z_e sqrt f + g R], g = depth_gate; windows with
   // no such object are skipped. Applied by the Detector. 0 = off (every window votes).
-  double depth_gate = 1.0;
+  double depth_gate = 0.5;
 
   // Throws InputError naming the config key (hashing.min_votes, ...) of a value out of range.
   void Check() const;

@@ -169,6 +169,7 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   detect.Get("max_detections", &o->max_detections);
   detect.Get("objects", &o->objects);
   detect.Get("pyramid_levels", &o->pyramid_levels);
+  detect.Get("pyramid_max_results", &o->pyramid_max_results);
   std::string candidates = ToString(o->candidates);
   detect.Get("candidates", &candidates);
   try {

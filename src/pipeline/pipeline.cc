@@ -98,6 +98,8 @@ void DetectorOptions::Check() const {
   vote.Check();
   CASCADE_INPUT_CHECK(pyramid_levels >= 1 && pyramid_levels <= 10,
                       "detect.pyramid_levels must be in [1, 10] (got " << pyramid_levels << ")");
+  CASCADE_INPUT_CHECK(pyramid_max_results >= 1, "detect.pyramid_max_results must be >= 1 (got "
+                                                    << pyramid_max_results << ")");
   CASCADE_INPUT_CHECK(min_score >= 0 && min_score <= 1,
                       "detect.min_score must be in [0, 1] (got " << min_score << ")");
   CASCADE_INPUT_CHECK(max_detections >= 0,
@@ -449,7 +451,7 @@ std::vector<Candidate> Detector::PyramidCandidates(const RgbdFrame& frame,
     PyramidSearchOptions search = pyramid.options.search;
     search.num_levels =
         std::min<int>(options_.pyramid_levels, static_cast<int>(pyramid.levels.size()));
-    search.max_results = options_.vote.max_candidates;
+    search.max_results = options_.pyramid_max_results;
     PyramidMatchStats match_stats;
     const std::vector<PyramidMatch> found =
         exhaustive ? MatchExhaustive(pyramid, frame, search, &match_stats)

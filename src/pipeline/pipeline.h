@@ -106,7 +106,8 @@ struct DetectorOptions {
   // pyramid (Detector::SetPyramids) and its mesh: each match is verified by tests I-VI with a
   // template rendered at the matched grid pose (cached), then NMS and refinement as usual.
   CandidateSource candidates = CandidateSource::kHashing;
-  int pyramid_levels = 3;  // search height (the paper's set-up: 3)
+  int pyramid_levels = 3;        // search height (the paper's set-up: 3)
+  int pyramid_max_results = 20;  // matches per object and frame kept by the pyramid search
   // Candidates from the edgelets (Detector::SetEdgelets): its detections, each verified by tests
   // I-VI with a template rendered at its coarse pose. Its min_score is lower than RGB-only
   // detection's, since the depth tests follow.
