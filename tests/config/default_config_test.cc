@@ -57,6 +57,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   d.vote.depth_gate = -1;
   d.vote.votes_per_table = -1;
   d.pyramid_levels = 99;
+  d.pyramid_max_results = 1;
   d.candidates = CandidateSource::kExhaustive;
   d.verify.silhouette_fraction = -1;
   d.verify.silhouette_edge = -1;
@@ -159,6 +160,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_DOUBLE_EQ(d.vote.depth_gate, d0.vote.depth_gate);
   EXPECT_DOUBLE_EQ(d.vote.votes_per_table, d0.vote.votes_per_table);
   EXPECT_EQ(d.pyramid_levels, d0.pyramid_levels);
+  EXPECT_EQ(d.pyramid_max_results, d0.pyramid_max_results);
   EXPECT_TRUE(d.candidates == d0.candidates);
   EXPECT_DOUBLE_EQ(d.verify.silhouette_fraction, d0.verify.silhouette_fraction);
   EXPECT_DOUBLE_EQ(d.verify.silhouette_edge, d0.verify.silhouette_edge);

@@ -145,6 +145,9 @@ TEST_F(PipelineTest, OptionsDefaultsPassAndBadValuesFail) {
   o = DetectorOptions();
   o.nms.iou_threshold = 0;
   EXPECT_THROW(o.Check(), InputError);
+  o = DetectorOptions();
+  o.pyramid_max_results = 0;
+  EXPECT_THROW(o.Check(), InputError);
   EXPECT_THROW(ParseRefineMode("icp"), InputError);
   DetectorOptions unknown;
   unknown.objects = {42};
