@@ -261,7 +261,7 @@ int main(int argc, char** argv) {
           if (vote_diagnostics)
             scene =
                 ComputeSceneFeatures(frame, run.db->training.normals, run.db->training.gradients,
-                                     {}, o.vote.normal_probe_margin);
+                                     {}, o.vote.normal_probe_margin, o.normals_along_rays);
           for (size_t g = 0; g < f.gt.size(); ++g) {
             const GtInstance& gt = f.gt[g];
             const ObjectEntry* e = run.db->FindObject(gt.obj_id);

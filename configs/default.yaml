@@ -154,6 +154,7 @@ detect:
   candidates: hashing          # hashing (paper) | pyramid | exhaustive (template pyramid, LINE2D)
   pyramid_levels: 3            # pyramid search height (pyramid paper: 3)
   pyramid_max_results: 20      # pyramid matches kept per object and frame
+  normals_along_rays: false    # scene normals turned with their viewing rays before hashing and test II
 
 hypotheses:                    # pipeline/pipeline.h HypothesisOptions (with refinement and final verification)
   per_place: 3                 # the NMS winner and up to 2 suppressed candidates of its place refined (1 where the winner was below detect.min_score and handed the place on)

@@ -210,6 +210,30 @@ inline uint8_t NeighbourOfAngle(double angle, int bin, double margin) {
 
 }  // namespace
 
+void TurnNormalsToRays(const Camera& camera, cv::Mat* normals) {
+  CASCADE_CHECK(normals->type() == CV_32FC3, "TurnNormalsToRays needs a CV_32FC3 image");
+  const double fx = camera.fx(), fy = camera.fy(), cx = camera.cx(), cy = camera.cy();
+#pragma omp parallel for schedule(static) if (normals->rows * normals->cols > 40000)
+  for (int v = 0; v < normals->rows; ++v) {
+    cv::Vec3f* row = normals->ptr<cv::Vec3f>(v);
+    const float y = static_cast<float>((v - cy) / fy);
+    for (int u = 0; u < normals->cols; ++u) {
+      cv::Vec3f& n = row[u];
+      if (n[0] == 0 && n[1] == 0 && n[2] == 0) continue;
+      const float x = static_cast<float>((u - cx) / fx);
+      const float inv = 1.0f / std::sqrt(x * x + y * y + 1.0f);
+      const float dx = x * inv, dy = y * inv, dz = inv;
+      // Rodrigues for the rotation taking d onto z: n + w x n + w x (w x n) / (1 + d.z), with
+      // w = d x z = (dy, -dx, 0).
+      const float wx = dy, wy = -dx;
+      const float cx1 = wy * n[2], cy1 = -wx * n[2], cz1 = wx * n[1] - wy * n[0];
+      const float cx2 = wy * cz1, cy2 = -wx * cz1, cz2 = wx * cy1 - wy * cx1;
+      const float k = 1.0f / (1.0f + dz);
+      n = cv::Vec3f(n[0] + cx1 + k * cx2, n[1] + cy1 + k * cy2, n[2] + cz1 + k * cz2);
+    }
+  }
+}
+
 uint8_t QuantizeNormal(float nx, float ny, float nz) {
   if (nx == 0 && ny == 0 && nz == 0) return kInvalidBin;
   float w, u;

@@ -40,6 +40,12 @@ struct NormalEstimationOptions {
 cv::Mat EstimateNormals(const cv::Mat& depth, const Camera& camera,
                         const NormalEstimationOptions& options = {});
 
+// Turns each pixel's normal (CV_32FC3, camera frame; zero = none) by the smallest rotation that
+// takes the pixel's viewing ray onto the optical axis, the inverse of the turn that carries a
+// template from the axis onto the ray (InitialPose): an object seen off the axis then has the
+// normals of its view along the axis, where its templates were rendered.
+void TurnNormalsToRays(const Camera& camera, cv::Mat* normals);
+
 // Quantises one normal into 8 bins of its orientation around the optical axis (the angle of
 // its (x, y) component, 45 degree sectors starting at +x): the LINEMOD scheme of 8 reference
 // normals on a cone around the viewing direction, of which the nearest is taken.

@@ -170,6 +170,7 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   detect.Get("objects", &o->objects);
   detect.Get("pyramid_levels", &o->pyramid_levels);
   detect.Get("pyramid_max_results", &o->pyramid_max_results);
+  detect.Get("normals_along_rays", &o->normals_along_rays);
   std::string candidates = ToString(o->candidates);
   detect.Get("candidates", &candidates);
   try {

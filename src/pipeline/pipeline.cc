@@ -516,8 +516,9 @@ Detector::PreparedScene Detector::PrepareScene(const RgbdFrame& frame, const Sca
   std::vector<int> spreads;
   for (const ScanLevel& level : plan.levels) spreads.push_back(level.spread);
   PreparedScene scene;
-  scene.features = ComputeSceneFeatures(frame, db.training.normals, db.training.gradients, spreads,
-                                        options_.vote.normal_probe_margin);
+  scene.features =
+      ComputeSceneFeatures(frame, db.training.normals, db.training.gradients, spreads,
+                           options_.vote.normal_probe_margin, options_.normals_along_rays);
   // Per scale, only the edge pixels at a distance where some loaded object of that scale can be
   // (its Z_e band in the working range, widened by the object's diameter) count.
   std::vector<DepthBand> bands;

@@ -108,6 +108,10 @@ struct DetectorOptions {
   CandidateSource candidates = CandidateSource::kHashing;
   int pyramid_levels = 3;        // search height (the paper's set-up: 3)
   int pyramid_max_results = 20;  // matches per object and frame kept by the pyramid search
+  // Scene normals turned with their viewing rays before hashing and test II (not in the paper):
+  // the templates are views along the optical axis, and an object off the axis is matched as the
+  // same view turned with its ray. Off by default (docs/DECISIONS.md).
+  bool normals_along_rays = false;
   // Candidates from the edgelets (Detector::SetEdgelets): its detections, each verified by tests
   // I-VI with a template rendered at its coarse pose. Its min_score is lower than RGB-only
   // detection's, since the depth tests follow.

@@ -220,12 +220,13 @@ void AddSilhouetteEdges(const cv::Mat& depth, double threshold, double reference
 
 SceneFeatures ComputeSceneFeatures(const RgbdFrame& frame, const NormalEstimationOptions& normals,
                                    const GradientOptions& gradients,
-                                   const std::vector<int>& spread_sizes,
-                                   double normal_probe_margin) {
+                                   const std::vector<int>& spread_sizes, double normal_probe_margin,
+                                   bool normals_along_rays) {
   SceneFeatures f;
   f.camera = frame.camera;
   f.depth = frame.depth.empty() ? cv::Mat(frame.rgb.size(), CV_32F, cv::Scalar(0)) : frame.depth;
-  const cv::Mat n = EstimateNormals(f.depth, frame.camera, normals);
+  cv::Mat n = EstimateNormals(f.depth, frame.camera, normals);
+  if (normals_along_rays) TurnNormalsToRays(frame.camera, &n);
   QuantizeNormals(n, normal_probe_margin, &f.normal_bins, &f.normal_alt_bins);
   f.gradient_bins = ColorGradientBins(frame.rgb, gradients);
   f.hsv = BgrToHsv(frame.rgb);

@@ -94,11 +94,13 @@ struct SceneFeatures {
 };
 
 // Computes the scene features; `spread_sizes` lists the neighbourhoods to prepare;
-// normal_probe_margin (rad) sets normal_alt_bins (0: none).
+// normal_probe_margin (rad) sets normal_alt_bins (0: none). With normals_along_rays each normal is
+// turned with its pixel's viewing ray (TurnNormalsToRays) before it is quantised.
 SceneFeatures ComputeSceneFeatures(const RgbdFrame& frame, const NormalEstimationOptions& normals,
                                    const GradientOptions& gradients,
                                    const std::vector<int>& spread_sizes,
-                                   double normal_probe_margin = 0.0);
+                                   double normal_probe_margin = 0.0,
+                                   bool normals_along_rays = false);
 
 // Prepares test VI: DepthEdges(depth, threshold, reference_depth) dilated over each
 // neighbourhood of scene->spread_sizes. `depth`: CV_32F mm, the frame's size (e.g. the

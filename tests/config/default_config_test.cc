@@ -58,6 +58,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   d.vote.votes_per_table = -1;
   d.pyramid_levels = 99;
   d.pyramid_max_results = 1;
+  d.normals_along_rays = true;
   d.candidates = CandidateSource::kExhaustive;
   d.verify.silhouette_fraction = -1;
   d.verify.silhouette_edge = -1;
@@ -161,6 +162,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_DOUBLE_EQ(d.vote.votes_per_table, d0.vote.votes_per_table);
   EXPECT_EQ(d.pyramid_levels, d0.pyramid_levels);
   EXPECT_EQ(d.pyramid_max_results, d0.pyramid_max_results);
+  EXPECT_EQ(d.normals_along_rays, d0.normals_along_rays);
   EXPECT_TRUE(d.candidates == d0.candidates);
   EXPECT_DOUBLE_EQ(d.verify.silhouette_fraction, d0.verify.silhouette_fraction);
   EXPECT_DOUBLE_EQ(d.verify.silhouette_edge, d0.verify.silhouette_edge);

@@ -4,10 +4,12 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <random>
 
 #include "core/errors.h"
+#include "core/image_ops.h"
 
 namespace cascade {
 namespace {
@@ -54,6 +56,41 @@ RgbdFrame Flat(double depth_mm) {
   frame.rgb = cv::Mat(480, 640, CV_8UC3, cv::Scalar(90, 90, 90));
   frame.depth = cv::Mat(480, 640, CV_32F, cv::Scalar(depth_mm));
   return frame;
+}
+
+// A plane seen off the optical axis, whose normal in the frame of its viewing ray is n_t: with the
+// normals turned along the rays its bin is n_t's (the bin of the same view on the axis, as a
+// template has it); in the camera frame it is another.
+TEST(Scene, NormalsAlongRaysBinAnOffAxisViewAsOnTheAxis) {
+  RgbdFrame frame = Flat(0);
+  const Camera& camera = frame.camera;
+  const int pu = 560, pv = 400;  // about 25 degrees off the axis
+  const Eigen::Vector3d ray =
+      Eigen::Vector3d((pu - camera.cx()) / camera.fx(), (pv - camera.cy()) / camera.fy(), 1)
+          .normalized();
+  const double tilt = 30 * M_PI / 180, azimuth = 120 * M_PI / 180;  // camera frame: 159 deg
+  const Eigen::Vector3d n_t(std::sin(tilt) * std::cos(azimuth), std::sin(tilt) * std::sin(azimuth),
+                            -std::cos(tilt));
+  const Eigen::Vector3d n = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ray) * n_t;
+  const Eigen::Vector3d point = 800.0 * ray;
+  for (int v = 0; v < frame.depth.rows; ++v)
+    for (int u = 0; u < frame.depth.cols; ++u) {
+      const Eigen::Vector3d r((u - camera.cx()) / camera.fx(), (v - camera.cy()) / camera.fy(), 1);
+      const double z = n.dot(point) / n.dot(r);
+      frame.depth.at<float>(v, u) = z > 300 && z < 3000 ? static_cast<float>(z) : 0.0f;
+    }
+  const uint8_t view_bin = QuantizeNormal(static_cast<float>(n_t.x()), static_cast<float>(n_t.y()),
+                                          static_cast<float>(n_t.z()));
+  const uint8_t camera_bin = QuantizeNormal(static_cast<float>(n.x()), static_cast<float>(n.y()),
+                                            static_cast<float>(n.z()));
+  ASSERT_NE(view_bin, camera_bin);
+  const SceneFeatures turned = ComputeSceneFeatures(frame, {}, {}, {5}, 0.0, true);
+  const SceneFeatures plain = ComputeSceneFeatures(frame, {}, {}, {5}, 0.0, false);
+  EXPECT_EQ(turned.normal_bins.at<uint8_t>(pv, pu), view_bin);
+  EXPECT_EQ(plain.normal_bins.at<uint8_t>(pv, pu), camera_bin);
+  // At the principal point the two agree.
+  const int cu = static_cast<int>(camera.cx()), cv_ = static_cast<int>(camera.cy());
+  EXPECT_EQ(turned.normal_bins.at<uint8_t>(cv_, cu), plain.normal_bins.at<uint8_t>(cv_, cu));
 }
 
 TEST(Scene, FixedScalesAreThePapersNine) {

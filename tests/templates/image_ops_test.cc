@@ -186,6 +186,56 @@ TEST(ImageOps, NormalQuantisationBins) {
   }
 }
 
+// Each normal is turned by the smallest rotation taking its pixel's ray onto the optical axis:
+// unchanged at the principal point, the ray's own reverse becomes -z, lengths are kept and zero
+// normals (none) stay zero.
+TEST(ImageOps, NormalsTurnedWithTheirViewingRays) {
+  const Camera camera = Camera::KinectV1();
+  cv::Mat normals(camera.height, camera.width, CV_32FC3, cv::Scalar::all(0));
+  cv::RNG rng(4);
+  for (int v = 0; v < normals.rows; ++v)
+    for (int u = 0; u < normals.cols; ++u) {
+      if ((u + v) % 7 == 0) continue;  // no normal
+      Eigen::Vector3f n(rng.uniform(-1.f, 1.f), rng.uniform(-1.f, 1.f), rng.uniform(-1.f, 0.f));
+      n.normalize();
+      normals.at<cv::Vec3f>(v, u) = cv::Vec3f(n.x(), n.y(), n.z());
+    }
+  const int cu = static_cast<int>(camera.cx()), cv_ = static_cast<int>(camera.cy());
+  const Eigen::Vector3d ray_c((cu - camera.cx()) / camera.fx(), (cv_ - camera.cy()) / camera.fy(),
+                              1);
+  // The reverse of the ray at a corner pixel.
+  const Eigen::Vector3d corner =
+      -Eigen::Vector3d((5 - camera.cx()) / camera.fx(), (470 - camera.cy()) / camera.fy(), 1)
+           .normalized();
+  normals.at<cv::Vec3f>(470, 5) = cv::Vec3f(corner.x(), corner.y(), corner.z());
+  cv::Mat turned = normals.clone();
+  TurnNormalsToRays(camera, &turned);
+  int checked = 0;
+  for (int v = 0; v < normals.rows; v += 13)
+    for (int u = 0; u < normals.cols; u += 11) {
+      const cv::Vec3f a = normals.at<cv::Vec3f>(v, u), b = turned.at<cv::Vec3f>(v, u);
+      if (a == cv::Vec3f(0, 0, 0)) {
+        EXPECT_EQ(b, cv::Vec3f(0, 0, 0));
+        continue;
+      }
+      const Eigen::Vector3d ray((u - camera.cx()) / camera.fx(), (v - camera.cy()) / camera.fy(),
+                                1);
+      const Eigen::Vector3d expected =
+          Eigen::Quaterniond::FromTwoVectors(ray, Eigen::Vector3d::UnitZ()) *
+          Eigen::Vector3d(a[0], a[1], a[2]);
+      EXPECT_LT(AngleDeg(Eigen::Vector3d(b[0], b[1], b[2]), expected), 0.01) << u << "," << v;
+      EXPECT_NEAR(cv::norm(b), 1.0, 1e-5);
+      ++checked;
+    }
+  EXPECT_GT(checked, 1500);
+  const cv::Vec3f c = turned.at<cv::Vec3f>(470, 5);
+  EXPECT_LT(AngleDeg(Eigen::Vector3d(c[0], c[1], c[2]), -Eigen::Vector3d::UnitZ()), 0.01);
+  const cv::Vec3f p = normals.at<cv::Vec3f>(cv_, cu), q = turned.at<cv::Vec3f>(cv_, cu);
+  EXPECT_LT(cv::norm(p - q), 1e-3 + 1e-3 * ray_c.head<2>().norm());
+  cv::Mat wrong(4, 4, CV_32F);
+  EXPECT_THROW(TurnNormalsToRays(camera, &wrong), std::exception);
+}
+
 // A normal's turn (1/256 of a turn) lies in its bin, and the neighbouring bin found from the turn
 // is the one found from the exact angle wherever the angle is more than a turn from the margin.
 TEST(ImageOps, NeighbourBinsFromTurnsMatchTheExactOnes) {
