@@ -145,6 +145,7 @@ nms:                           # paper Sec. III-D
   iou_threshold: 0.5
   across_objects: true
   containment: 0.5             # same object: also removed at this overlap of the smaller box (not in the paper; 0 = off)
+  weak_across_objects: false   # a candidate below detect.min_score removes other objects' candidates (the paper's order: true)
 
 detect:
   min_score: 0.8               # normalised score m / 4 below which detections are dropped

@@ -164,6 +164,7 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   nms.Get("iou_threshold", &o->nms.iou_threshold);
   nms.Get("across_objects", &o->nms.across_objects);
   nms.Get("containment", &o->nms.containment);
+  nms.Get("weak_across_objects", &o->nms.weak_across_objects);
   const ConfigSection detect = config.Section("detect");
   detect.Get("min_score", &o->min_score);
   detect.Get("max_detections", &o->max_detections);

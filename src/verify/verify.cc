@@ -473,7 +473,7 @@ bool Suppresses(const Candidate& kept, const Candidate& other, const NmsOptions&
 }
 
 std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
-                                            const NmsOptions& options) {
+                                            const NmsOptions& options, double strong_score) {
   std::stable_sort(candidates.begin(), candidates.end(),
                    [](const Candidate& a, const Candidate& b) {
                      if (a.nms_score != b.nms_score) return a.nms_score > b.nms_score;
@@ -484,8 +484,9 @@ std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
   for (size_t i = 0; i < candidates.size(); ++i) {
     if (removed[i]) continue;
     kept.push_back(candidates[i]);
+    const bool strong = candidates[i].score >= strong_score;
     for (size_t j = i + 1; j < candidates.size(); ++j) {
-      if (removed[j]) continue;
+      if (removed[j] || (!strong && candidates[j].obj_id != candidates[i].obj_id)) continue;
       if (Suppresses(candidates[i], candidates[j], options)) removed[j] = true;
     }
   }
@@ -510,7 +511,8 @@ std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double
   });
   std::vector<bool> inherited(all.size(), false);
   std::vector<NmsPlace> places;
-  for (Candidate& winner : NonMaximaSuppression(std::move(candidates), options)) {
+  const double strong = options.weak_across_objects ? -1.0 : min_score;
+  for (Candidate& winner : NonMaximaSuppression(std::move(candidates), options, strong)) {
     const bool inherited_place = winner.score < min_score;
     if (inherited_place) {
       // A winner below the threshold hands its place to its best-m candidate above it (the

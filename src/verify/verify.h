@@ -161,6 +161,10 @@ struct NmsOptions {
   // paper): a view of a part of the object found inside the whole, or the whole around a part,
   // which IoU lets through when the sizes differ. 0 = off.
   double containment = 0.5;
+  // Whether a candidate below the score threshold (detect.min_score) removes candidates of other
+  // objects (the paper's order: NMS over every candidate). false: it removes only its own
+  // object's, so that a weak view of one object cannot erase another object found there.
+  bool weak_across_objects = false;
 
   void Check() const;
 };
@@ -169,9 +173,10 @@ struct NmsOptions {
 // alike unless !across_objects), or, of one object, by containment.
 bool Suppresses(const Candidate& kept, const Candidate& other, const NmsOptions& options);
 
-// Greedy NMS by nms_score, highest first. Returns the kept candidates in that order.
+// Greedy NMS by nms_score, highest first. Returns the kept candidates in that order. A kept
+// candidate scoring below `strong_score` (m / 4) removes only candidates of its own object.
 std::vector<Candidate> NonMaximaSuppression(std::vector<Candidate> candidates,
-                                            const NmsOptions& options);
+                                            const NmsOptions& options, double strong_score = -1.0);
 
 // Initial 6D pose of a verified candidate (Sec. III-D): the template's rotation turned by the
 // rotation that takes the optical axis onto the viewing ray of the object centre, and the centre
@@ -185,10 +190,11 @@ struct NmsPlace {
 };
 
 // The places of NMS and score threshold (min_score, m / 4). By default the paper's order: NMS
-// over every candidate, then the threshold on the winners; a winner below min_score hands its
-// place to the best-m candidate of its object above it with IoU >= iou_threshold (one not already
-// an heir; among equal m the best NMS score), and the place is dropped when there is none. Members
-// are those of IoU >= iou_threshold with the (new) winner's box, best NMS score first. With
+// over every candidate, then the threshold on the winners (a winner below min_score removes
+// other objects' candidates only with options.weak_across_objects); a winner below min_score hands
+// its place to the best-m candidate of its object above it with IoU >= iou_threshold (one not
+// already an heir; among equal m the best NMS score), and the place is dropped when there is none.
+// Members are those of IoU >= iou_threshold with the (new) winner's box, best NMS score first. With
 // by_verify_score the threshold runs first (none below it suppresses one above), members are what
 // Suppresses removed (containment too), best m / 4 first (ties: best NMS score). `with_members`:
 // members are filled in.

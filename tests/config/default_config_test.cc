@@ -50,6 +50,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   d.verify.theta_c = -1;
   d.verify.depth_k = -1;
   d.nms.iou_threshold = -1;
+  d.nms.weak_across_objects = true;
   d.min_score = -1;
   d.vote.min_votes = 99;
   d.vote.max_candidates = 1;
@@ -162,6 +163,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_DOUBLE_EQ(d.vote.votes_per_table, d0.vote.votes_per_table);
   EXPECT_EQ(d.pyramid_levels, d0.pyramid_levels);
   EXPECT_EQ(d.pyramid_max_results, d0.pyramid_max_results);
+  EXPECT_EQ(d.nms.weak_across_objects, d0.nms.weak_across_objects);
   EXPECT_EQ(d.normals_along_rays, d0.normals_along_rays);
   EXPECT_TRUE(d.candidates == d0.candidates);
   EXPECT_DOUBLE_EQ(d.verify.silhouette_fraction, d0.verify.silhouette_fraction);

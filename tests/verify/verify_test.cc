@@ -104,6 +104,12 @@ TEST(Verify, NmsKeepsBestAndSuppressesOverlaps) {
   kept = NonMaximaSuppression(input, o);
   ASSERT_EQ(kept.size(), 3u);
   EXPECT_EQ(kept[1].obj_id, 2);
+  // Below strong_score the best removes only its own object's candidates.
+  o.across_objects = true;
+  kept = NonMaximaSuppression(input, o, /*strong_score=*/0.95);
+  ASSERT_EQ(kept.size(), 3u);
+  EXPECT_EQ(kept[1].obj_id, 2);
+  EXPECT_EQ(NonMaximaSuppression(input, o, /*strong_score=*/0.9).size(), 2u);
   EXPECT_NEAR(BoxIoU({0, 0, 10, 10}, {5, 0, 10, 10}), 50.0 / 150.0, 1e-12);
   o.iou_threshold = 1.5;
   EXPECT_THROW(o.Check(), InputError);
@@ -111,8 +117,9 @@ TEST(Verify, NmsKeepsBestAndSuppressesOverlaps) {
 
 // A large view below the threshold (best m a s) over a smaller one above it. In the paper's order
 // (NMS, then the threshold) it hands its place to the best-m candidate above the threshold that
-// overlaps it by IoU; with by_verify_score the threshold runs first and the place's members are
-// what its winner suppressed, containment too, best m / 4 first.
+// overlaps it by IoU (and, with nms.weak_across_objects, removes other objects' candidates); with
+// by_verify_score the threshold runs first and the place's members are what its winner suppressed,
+// containment too, best m / 4 first.
 TEST(Verify, PlacesInThePapersOrderOrThresholdFirst) {
   auto candidate = [](int obj, uint32_t id, cv::Rect box, double score, double nms_score) {
     return NmsCandidate(obj, box, score, nms_score, id);
@@ -125,7 +132,8 @@ TEST(Verify, PlacesInThePapersOrderOrThresholdFirst) {
       candidate(1, 4, {400, 0, 100, 100}, 0.9, 4.0),   // a place of its own
       candidate(1, 5, {405, 0, 100, 100}, 0.95, 3.0),  // IoU 0.90 with it: a member
   };
-  const NmsOptions o;
+  NmsOptions o;
+  o.weak_across_objects = true;  // the paper's order; the default is checked below
   auto ids = [](const std::vector<Candidate>& members) {
     std::vector<uint32_t> out;
     for (const Candidate& c : members) out.push_back(c.template_id);
@@ -175,6 +183,27 @@ TEST(Verify, PlacesInThePapersOrderOrThresholdFirst) {
   ASSERT_EQ(places.size(), 1u);
   EXPECT_EQ(places[0].winner.template_id, 2u);
   EXPECT_TRUE(places[0].inherited);
+
+  // By default the large view below the threshold removes only its own object's candidates: the
+  // other object's 3 keeps a place of its own (candidate 1, which would have removed it, was
+  // removed first), and the rest is as in the paper's order.
+  o.weak_across_objects = false;
+  EXPECT_FALSE(NmsOptions().weak_across_objects);
+  places = SuppressToPlaces(input, 0.8, o, true, /*by_verify_score=*/false);
+  ASSERT_EQ(places.size(), 3u);
+  EXPECT_EQ(places[0].winner.template_id, 1u);
+  EXPECT_TRUE(places[0].inherited);
+  EXPECT_EQ(places[1].winner.template_id, 4u);
+  EXPECT_EQ(places[2].winner.template_id, 3u);
+  EXPECT_FALSE(places[2].inherited);
+  // A winner above the threshold still removes other objects' candidates.
+  const std::vector<Candidate> strong = {
+      candidate(1, 0, {0, 0, 100, 100}, 0.85, 9.0),
+      candidate(2, 1, {5, 5, 100, 100}, 0.99, 1.0),
+  };
+  places = SuppressToPlaces(strong, 0.8, o, false, /*by_verify_score=*/false);
+  ASSERT_EQ(places.size(), 1u);
+  EXPECT_EQ(places[0].winner.template_id, 0u);
 }
 
 // Boxes of one object that lie mostly inside each other suppress each other whatever their IoU;
