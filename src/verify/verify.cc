@@ -521,7 +521,7 @@ std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double
       size_t heir = all.size();
       for (size_t i = 0; i < all.size(); ++i)
         if (!inherited[i] && all[i].obj_id == winner.obj_id &&
-            BoxIoU(all[i].bbox, winner.bbox) >= options.iou_threshold &&
+            Suppresses(winner, all[i], options) &&
             (heir == all.size() || all[i].score > all[heir].score))
           heir = i;
       if (heir == all.size()) continue;
@@ -532,10 +532,7 @@ std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double
     // The winner is among its members (a box has IoU 1 with itself).
     if (with_members)
       for (const Candidate& c : all)
-        if (c.obj_id == winner.obj_id &&
-            (by_verify_score ? Suppresses(winner, c, options)
-                             : BoxIoU(c.bbox, winner.bbox) >= options.iou_threshold))
-          place.members.push_back(c);
+        if (c.obj_id == winner.obj_id && Suppresses(winner, c, options)) place.members.push_back(c);
     place.inherited = inherited_place;
     place.winner = std::move(winner);
     places.push_back(std::move(place));

@@ -192,12 +192,12 @@ struct NmsPlace {
 // The places of NMS and score threshold (min_score, m / 4). By default the paper's order: NMS
 // over every candidate, then the threshold on the winners (a winner below min_score removes
 // other objects' candidates only with options.weak_across_objects); a winner below min_score hands
-// its place to the best-m candidate of its object above it with IoU >= iou_threshold (one not
-// already an heir; among equal m the best NMS score), and the place is dropped when there is none.
-// Members are those of IoU >= iou_threshold with the (new) winner's box, best NMS score first. With
-// by_verify_score the threshold runs first (none below it suppresses one above), members are what
-// Suppresses removed (containment too), best m / 4 first (ties: best NMS score). `with_members`:
-// members are filled in.
+// its place to the best-m candidate of its object above it that it removed (Suppresses: IoU or
+// containment; one not already an heir; among equal m the best NMS score), and the place is
+// dropped when there is none. Members are the candidates of its object above the threshold that
+// the (new) winner removes (Suppresses), best NMS score first. With by_verify_score the threshold
+// runs first (none below it suppresses one above) and members are best m / 4 first (ties: best
+// NMS score). `with_members`: members are filled in.
 std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double min_score,
                                        const NmsOptions& options, bool with_members,
                                        bool by_verify_score);

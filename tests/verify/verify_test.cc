@@ -148,22 +148,36 @@ TEST(Verify, PlacesInThePapersOrderOrThresholdFirst) {
   EXPECT_EQ(ids(places[1].members), (std::vector<uint32_t>{5, 4}));
   EXPECT_TRUE(SuppressToPlaces(input, 0.8, o, false, true)[0].members.empty());
 
-  // The paper's order: the large view removes 1, 2 and the other object's 3; its place goes to
-  // 1 (IoU 0.69 with it, above the threshold), not to 2 (IoU 0.17). Members by IoU with the
-  // heir's box, best NMS score first.
+  // The paper's order: the large view removes 1, 2 (inside it) and the other object's 3; its
+  // place goes to the best m / 4 of its object that it removed, 2. Members: what the heir removes
+  // of its object (1 by containment), best NMS score first.
   places = SuppressToPlaces(input, 0.8, o, true, /*by_verify_score=*/false);
   ASSERT_EQ(places.size(), 2u);
-  EXPECT_EQ(places[0].winner.template_id, 1u);
+  EXPECT_EQ(places[0].winner.template_id, 2u);
   EXPECT_TRUE(places[0].inherited);
   EXPECT_FALSE(places[1].inherited);
-  EXPECT_EQ(ids(places[0].members), (std::vector<uint32_t>{1}));
+  EXPECT_EQ(ids(places[0].members), (std::vector<uint32_t>{1, 2}));
   EXPECT_EQ(places[1].winner.template_id, 4u);
   EXPECT_EQ(ids(places[1].members), (std::vector<uint32_t>{4, 5}));
   EXPECT_TRUE(SuppressToPlaces(input, 0.8, o, false, false)[0].members.empty());
-  // Nothing above the threshold overlaps it: the place is dropped.
+  // At 0.9 only 2 can inherit the large view's place (1 is below); 4 keeps its own.
   places = SuppressToPlaces(input, 0.9, o, false, /*by_verify_score=*/false);
+  ASSERT_EQ(places.size(), 2u);
+  EXPECT_EQ(places[0].winner.template_id, 2u);
+  EXPECT_EQ(places[1].winner.template_id, 4u);
+  // At 0.96 nothing of object 1 above the threshold was removed by either winner below it: both
+  // places are dropped (and the other object's 3 was removed across objects).
+  EXPECT_TRUE(SuppressToPlaces(input, 0.96, o, false, /*by_verify_score=*/false).empty());
+  // Only what the winner removes inherits: a candidate beside it (IoU 0.25, 40 % of it inside)
+  // keeps a place of its own.
+  const std::vector<Candidate> beside = {
+      candidate(1, 0, {0, 0, 100, 100}, 0.7, 9.0),
+      candidate(1, 1, {60, 0, 100, 100}, 0.9, 1.0),
+  };
+  places = SuppressToPlaces(beside, 0.8, o, false, /*by_verify_score=*/false);
   ASSERT_EQ(places.size(), 1u);
-  EXPECT_EQ(places[0].winner.template_id, 4u);
+  EXPECT_EQ(places[0].winner.template_id, 1u);
+  EXPECT_FALSE(places[0].inherited);
   // Two winners below the threshold that overlap one candidate: only the first inherits it.
   const std::vector<Candidate> twins = {
       candidate(1, 0, {0, 0, 100, 100}, 0.7, 9.0),
@@ -185,13 +199,13 @@ TEST(Verify, PlacesInThePapersOrderOrThresholdFirst) {
   EXPECT_TRUE(places[0].inherited);
 
   // By default the large view below the threshold removes only its own object's candidates: the
-  // other object's 3 keeps a place of its own (candidate 1, which would have removed it, was
-  // removed first), and the rest is as in the paper's order.
+  // other object's 3 keeps a place of its own (candidates 1 and 2, which would have removed it,
+  // were removed first), and the rest is as in the paper's order.
   o.weak_across_objects = false;
   EXPECT_FALSE(NmsOptions().weak_across_objects);
   places = SuppressToPlaces(input, 0.8, o, true, /*by_verify_score=*/false);
   ASSERT_EQ(places.size(), 3u);
-  EXPECT_EQ(places[0].winner.template_id, 1u);
+  EXPECT_EQ(places[0].winner.template_id, 2u);
   EXPECT_TRUE(places[0].inherited);
   EXPECT_EQ(places[1].winner.template_id, 4u);
   EXPECT_EQ(places[2].winner.template_id, 3u);
