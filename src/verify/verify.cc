@@ -537,7 +537,25 @@ std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double
     place.winner = std::move(winner);
     places.push_back(std::move(place));
   }
-  return places;
+  // An heir that a place of its object already covers (the NMS would remove it there) adds
+  // nothing but a second refinement of the same object: the places that won the NMS themselves
+  // are kept, then each inherited one unless a kept place removes its heir.
+  std::vector<bool> keep(places.size());
+  std::vector<const Candidate*> kept;
+  for (size_t i = 0; i < places.size(); ++i)
+    if (!places[i].inherited) keep[i] = true, kept.push_back(&places[i].winner);
+  for (size_t i = 0; i < places.size(); ++i) {
+    if (keep[i]) continue;
+    const Candidate& heir = places[i].winner;
+    keep[i] = std::none_of(kept.begin(), kept.end(), [&](const Candidate* k) {
+      return k->obj_id == heir.obj_id && Suppresses(*k, heir, options);
+    });
+    if (keep[i]) kept.push_back(&heir);
+  }
+  std::vector<NmsPlace> out;
+  for (size_t i = 0; i < places.size(); ++i)
+    if (keep[i]) out.push_back(std::move(places[i]));
+  return out;
 }
 
 Rigid3d InitialPose(const Template& t, const Eigen::Vector3d& model_center,

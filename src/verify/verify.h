@@ -194,7 +194,8 @@ struct NmsPlace {
 // other objects' candidates only with options.weak_across_objects); a winner below min_score hands
 // its place to the best-m candidate of its object above it that it removed (Suppresses: IoU or
 // containment; one not already an heir; among equal m the best NMS score), and the place is
-// dropped when there is none. Members are the candidates of its object above the threshold that
+// dropped when there is none, or when a place of its object that won the NMS (or an earlier heir)
+// removes the heir (Suppresses). Members are the candidates of its object above the threshold that
 // the (new) winner removes (Suppresses), best NMS score first. With by_verify_score the threshold
 // runs first (none below it suppresses one above) and members are best m / 4 first (ties: best
 // NMS score). `with_members`: members are filled in.

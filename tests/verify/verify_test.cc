@@ -178,6 +178,36 @@ TEST(Verify, PlacesInThePapersOrderOrThresholdFirst) {
   ASSERT_EQ(places.size(), 1u);
   EXPECT_EQ(places[0].winner.template_id, 1u);
   EXPECT_FALSE(places[0].inherited);
+  // Two large views below the threshold at two places: each hands its place to the best of what
+  // it removed.
+  const std::vector<Candidate> two = {
+      candidate(1, 0, {0, 0, 120, 120}, 0.7, 9.0),    candidate(1, 1, {300, 0, 120, 120}, 0.7, 8.5),
+      candidate(1, 2, {10, 10, 60, 60}, 0.9, 2.0),     // inside 0
+      candidate(1, 3, {310, 0, 100, 100}, 0.95, 3.0),  // IoU 0.69 with 1
+      candidate(1, 4, {305, 5, 110, 110}, 0.85, 1.0),  // inside 1
+  };
+  places = SuppressToPlaces(two, 0.8, o, false, /*by_verify_score=*/false);
+  ASSERT_EQ(places.size(), 2u);
+  EXPECT_EQ(places[0].winner.template_id, 2u);
+  EXPECT_EQ(places[1].winner.template_id, 3u);
+  EXPECT_TRUE(places[1].inherited);
+  // An heir that a place which won the NMS removes (half of it inside that place's box) is that
+  // place again: it is dropped (without that rule: 2, 1 and 5).
+  const std::vector<Candidate> covered = {
+      candidate(1, 0, {0, 0, 120, 120}, 0.7, 9.0),
+      candidate(1, 1, {100, 0, 120, 120}, 0.9, 8.0),  // beside 0 (IoU 0.09): a place of its own
+      candidate(1, 2, {80, 0, 40, 120}, 0.95, 2.0),   // inside 0, half inside 1
+      candidate(1, 3, {-400, 0, 120, 120}, 0.7, 7.0),
+      candidate(1, 4, {-430, 0, 120, 120}, 0.7, 6.5),  // IoU 0.6 with 3: removed by it
+      candidate(1, 5, {-390, 10, 60, 60}, 0.9, 1.5),   // inside 3: its heir
+      candidate(1, 6, {-395, 10, 60, 60}, 0.85, 1.0),  // inside 3 and 5
+  };
+  places = SuppressToPlaces(covered, 0.8, o, false, /*by_verify_score=*/false);
+  ASSERT_EQ(places.size(), 2u);
+  EXPECT_EQ(places[0].winner.template_id, 1u);
+  EXPECT_FALSE(places[0].inherited);
+  EXPECT_EQ(places[1].winner.template_id, 5u);
+  EXPECT_TRUE(places[1].inherited);
   // Two winners below the threshold that overlap one candidate: only the first inherits it.
   const std::vector<Candidate> twins = {
       candidate(1, 0, {0, 0, 100, 100}, 0.7, 9.0),
