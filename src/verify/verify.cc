@@ -542,8 +542,11 @@ std::vector<NmsPlace> SuppressToPlaces(std::vector<Candidate> candidates, double
   // are kept, then each inherited one unless a kept place removes its heir.
   std::vector<bool> keep(places.size());
   std::vector<const Candidate*> kept;
-  for (size_t i = 0; i < places.size(); ++i)
-    if (!places[i].inherited) keep[i] = true, kept.push_back(&places[i].winner);
+  for (size_t i = 0; i < places.size(); ++i) {
+    if (places[i].inherited) continue;
+    keep[i] = true;
+    kept.push_back(&places[i].winner);
+  }
   for (size_t i = 0; i < places.size(); ++i) {
     if (keep[i]) continue;
     const Candidate& heir = places[i].winner;
