@@ -163,6 +163,8 @@ hypotheses:                    # pipeline/pipeline.h HypothesisOptions (with ref
   stop_score: 0.75             # no further hypothesis once one's final score reaches this
   min_initial_score: 0.2       # not refined when the final score at the template's pose is below (at most final.min_score)
   inherited_min_initial_score: 0.4  # the same where the NMS winner was below detect.min_score and handed the place on
+  fallbacks: 3                 # when the first is screened out, up to this many other candidates of its place (best m first) are screened in turn, the first passing refined in its stead (0 = none)
+  fallback_min_initial_score: 0.4  # their screen (at most final.min_score)
   min_coarse_score: 0.0        # a refinement is abandoned after its coarse PSO stage when the final score there is below (at most final.min_score; 0 = off, 0.3 halves the refinement on real clutter)
   by_verify_score: false       # true: threshold before the NMS, a place's candidates best m first (more found on synthetic frames, more false on real clutter)
   best_m_first: true           # a place's hypotheses best m / 4 first; false: the NMS winner (best m a s) first, then the members in NMS order

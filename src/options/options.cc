@@ -192,6 +192,8 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   hypotheses.Get("stop_score", &o->hypotheses.stop_score);
   hypotheses.Get("min_initial_score", &o->hypotheses.min_initial_score);
   hypotheses.Get("inherited_min_initial_score", &o->hypotheses.inherited_min_initial_score);
+  hypotheses.Get("fallbacks", &o->hypotheses.fallbacks);
+  hypotheses.Get("fallback_min_initial_score", &o->hypotheses.fallback_min_initial_score);
   hypotheses.Get("min_coarse_score", &o->hypotheses.min_coarse_score);
   hypotheses.Get("by_verify_score", &o->hypotheses.by_verify_score);
   hypotheses.Get("best_m_first", &o->hypotheses.best_m_first);

@@ -80,6 +80,11 @@ void HypothesisOptions::Check() const {
   CASCADE_INPUT_CHECK(inherited_min_initial_score >= 0 && inherited_min_initial_score <= 1,
                       "hypotheses.inherited_min_initial_score must be in [0, 1] (got "
                           << inherited_min_initial_score << ")");
+  CASCADE_INPUT_CHECK(fallbacks >= 0 && fallbacks <= 100,
+                      "hypotheses.fallbacks must be in [0, 100] (got " << fallbacks << ")");
+  CASCADE_INPUT_CHECK(fallback_min_initial_score >= 0 && fallback_min_initial_score <= 1,
+                      "hypotheses.fallback_min_initial_score must be in [0, 1] (got "
+                          << fallback_min_initial_score << ")");
   CASCADE_INPUT_CHECK(
       min_coarse_score >= 0 && min_coarse_score <= 1,
       "hypotheses.min_coarse_score must be in [0, 1] (got " << min_coarse_score << ")");
@@ -716,6 +721,33 @@ std::vector<int> ChooseAlternatives(const Eigen::Matrix3d& first,
   return out;
 }
 
+std::vector<int> ChooseFallbacks(const std::vector<double>& scores, int first,
+                                 const std::vector<int>& alternatives, int count) {
+  std::vector<int> order(scores.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return scores[a] > scores[b]; });
+  std::vector<int> out;
+  for (const int k : order) {
+    if (static_cast<int>(out.size()) >= count) break;
+    if (k == first || std::find(alternatives.begin(), alternatives.end(), k) != alternatives.end())
+      continue;
+    out.push_back(k);
+  }
+  return out;
+}
+
+int FirstRefined(const std::function<double(int)>& initial_score, int num_fallbacks, double screen,
+                 double fallback_screen, int* screened) {
+  if (screen <= 0) return 0;
+  if (initial_score(0) >= screen) return 0;
+  ++*screened;
+  for (int k = 1; k <= num_fallbacks; ++k) {
+    if (initial_score(k) >= std::max(screen, fallback_screen)) return k;
+    ++*screened;
+  }
+  return -1;
+}
+
 Rigid3d Detector::InitialPoseOf(const Candidate& c, const RgbdFrame& frame) const {
   const Template& t = c.verify_template ? *c.verify_template : db_->templates[c.template_id];
   return InitialPose(t, db_->FindObject(c.obj_id)->center, c.placement, c.measured_distance,
@@ -765,10 +797,20 @@ std::vector<Detection> Detector::SuppressAndPose(std::vector<Candidate> candidat
       rotations.push_back(poses.back().rotation);
       scores.push_back(a.score);
     }
-    for (const int k : ChooseAlternatives(d.initial_cam_from_model.rotation, rotations, scores,
-                                          place.inherited, options_.hypotheses)) {
+    const std::vector<int> alternatives = ChooseAlternatives(
+        d.initial_cam_from_model.rotation, rotations, scores, place.inherited, options_.hypotheses);
+    for (const int k : alternatives) {
       const Candidate& a = place.members[k];
       d.alternatives.push_back({a.template_id, a.score, a.placement, poses[k]});
+    }
+    // The first hypothesis among the members (the winner is the first member).
+    const int first = place.members.empty()              ? -1
+                      : options_.hypotheses.best_m_first ? static_cast<int>(best_m)
+                                                         : 0;
+    for (const int k :
+         ChooseFallbacks(scores, first, alternatives, options_.hypotheses.fallbacks)) {
+      const Candidate& a = place.members[k];
+      d.fallbacks.push_back({a.template_id, a.score, a.placement, poses[k]});
     }
     detections.push_back(d);
   }
@@ -846,10 +888,32 @@ void Detector::RefinePlace(const FinalScene& final_scene, const RefineScene& sce
       return final_score(pose, verify_score, &scores) >= coarse_screen;
     };
   };
-  // The NMS winner first; an alternative replaces it when its final score is higher.
+  // The first hypothesis, or in its stead the first fallback that passes their screen; an
+  // alternative replaces it when its final score is higher.
   FinalScores best_scores;
   double best = -1.0;
-  if (screened_out(d.initial_cam_from_model, d.verify_score, &best_scores)) {
+  const double fallback_screen = verify ? std::min(options_.hypotheses.fallback_min_initial_score,
+                                                   options_.final_verify.min_score)
+                                        : 0.0;
+  auto initial_score = [&](int k) {
+    if (k == 0) return final_score(d.initial_cam_from_model, d.verify_score, &best_scores);
+    FinalScores scores;
+    const Hypothesis& h = d.fallbacks[k - 1];
+    return final_score(h.initial_cam_from_model, h.verify_score, &scores);
+  };
+  const int chosen = FirstRefined(initial_score, static_cast<int>(d.fallbacks.size()), screen,
+                                  fallback_screen, screened);
+  if (chosen > 0) {
+    const Hypothesis& h = d.fallbacks[chosen - 1];
+    d.fallback = chosen;
+    d.template_id = h.template_id;
+    d.verify_score = h.verify_score;
+    d.window = h.window;
+    d.scale = h.window.scale;
+    d.initial_cam_from_model = h.initial_cam_from_model;
+  }
+  const bool first_out = chosen < 0;
+  if (first_out) {
     d.final = best_scores;
   } else {
     RefineResult r = RefinePose(scene, *renderer_, index, *model, d.initial_cam_from_model,

@@ -5,6 +5,7 @@
 // counts and timings are reported for every frame.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -60,6 +61,12 @@ struct HypothesisOptions {
   // The same at an inherited place (its NMS winner was below detect.min_score and handed it to
   // its best candidate above: verify.h SuppressToPlaces), weaker evidence.
   double inherited_min_initial_score = 0.4;
+  // When a place's first hypothesis scores below its screen at its initial pose, up to
+  // `fallbacks` other members of the place (best m / 4 first, its alternatives excepted) are
+  // screened in turn, and the first whose final score at its initial pose reaches
+  // fallback_min_initial_score (final.min_score when lower) is refined in its stead. 0 = none.
+  int fallbacks = 3;
+  double fallback_min_initial_score = 0.4;
   // A refinement is abandoned after its coarse PSO stage when the final score there is below this
   // (final.min_score when lower; 0 = every refinement runs to the end).
   double min_coarse_score = 0.0;
@@ -82,6 +89,18 @@ std::vector<int> ChooseAlternatives(const Eigen::Matrix3d& first,
                                     const std::vector<Eigen::Matrix3d>& rotations,
                                     const std::vector<double>& scores, bool inherited,
                                     const HypothesisOptions& options);
+// The fallbacks of a place (HypothesisOptions::fallbacks): indices into its members' m / 4
+// `scores`, best first (ties: in order), neither the first hypothesis `first` (-1 when it is not
+// a member) nor one of `alternatives`, up to `count`.
+std::vector<int> ChooseFallbacks(const std::vector<double>& scores, int first,
+                                 const std::vector<int>& alternatives, int count);
+// Which hypothesis of a place is refined first: 0 when `screen` is off (<= 0) or the first
+// hypothesis's final score at its initial pose, initial_score(0), reaches it; else the first
+// fallback k in 1 .. num_fallbacks whose initial_score(k) reaches max(screen, fallback_screen);
+// -1 when none does. Scores are asked for in that order and no further; *screened counts those
+// below their screen.
+int FirstRefined(const std::function<double(int)>& initial_score, int num_fallbacks, double screen,
+                 double fallback_screen, int* screened);
 
 // The edgelet options of candidates edgelets: a lower score threshold (0.3) and at most 100
 // hypotheses, the depth tests deciding.
@@ -156,6 +175,11 @@ struct Detection {
   // of them (0 = the first: the place's best verified candidate, or without best_m_first the NMS
   // winner; k = alternatives[k - 1]) gave the detection, and how many ran.
   std::vector<Hypothesis> alternatives;
+  // Members of its place that stand in for the first hypothesis, in order, when it is screened
+  // out at its initial pose (HypothesisOptions::fallbacks); `fallback` is 1 + the index of the
+  // one refined in its stead, 0 when none was.
+  std::vector<Hypothesis> fallbacks;
+  int fallback = 0;
   bool inherited = false;  // its place's NMS winner was below detect.min_score (SuppressToPlaces)
   int hypothesis = 0;
   int hypotheses_refined = 0;

@@ -156,6 +156,9 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_DOUBLE_EQ(d.hypotheses.inherited_min_initial_score,
                    d0.hypotheses.inherited_min_initial_score);
   EXPECT_DOUBLE_EQ(d.hypotheses.min_coarse_score, d0.hypotheses.min_coarse_score);
+  EXPECT_EQ(d.hypotheses.fallbacks, d0.hypotheses.fallbacks);
+  EXPECT_DOUBLE_EQ(d.hypotheses.fallback_min_initial_score,
+                   d0.hypotheses.fallback_min_initial_score);
   EXPECT_EQ(d.verify.dim_value, d0.verify.dim_value);
   EXPECT_NEAR(d.hypotheses.min_rotation, d0.hypotheses.min_rotation, 1e-12);
   EXPECT_DOUBLE_EQ(d.hypotheses.stop_score, d0.hypotheses.stop_score);

@@ -100,6 +100,42 @@ std::shared_ptr<TemplateDb> PipelineTest::bracket_db_;
 std::unique_ptr<std::vector<ObjectModel>> PipelineTest::models_ =
     std::make_unique<std::vector<ObjectModel>>();
 
+// A place's fallbacks: its members best m / 4 first (ties in order), without the first hypothesis
+// and the alternatives, up to the count.
+TEST(ChooseFallbacks, BestFirstWithoutTheFirstAndTheAlternatives) {
+  const std::vector<double> scores = {0.90, 0.95, 0.85, 0.95, 0.80};
+  EXPECT_EQ(ChooseFallbacks(scores, 1, {}, 3), (std::vector<int>{3, 0, 2}));
+  EXPECT_EQ(ChooseFallbacks(scores, 1, {0}, 3), (std::vector<int>{3, 2, 4}));
+  EXPECT_EQ(ChooseFallbacks(scores, -1, {3}, 2), (std::vector<int>{1, 0}));
+  EXPECT_TRUE(ChooseFallbacks(scores, 1, {}, 0).empty());
+  EXPECT_TRUE(ChooseFallbacks({0.9}, 0, {}, 3).empty());
+  // The first fallback that reaches the higher of the two screens is refined in the first's stead.
+  const std::vector<double> initial = {0.1, 0.3, 0.5, 0.9};
+  std::vector<int> asked;
+  auto score = [&](int k) {
+    asked.push_back(k);
+    return initial[k];
+  };
+  int screened = 0;
+  EXPECT_EQ(FirstRefined(score, 3, 0.2, 0.4, &screened), 2);
+  EXPECT_EQ(asked, (std::vector<int>{0, 1, 2}));  // no further than the one taken
+  EXPECT_EQ(screened, 2);
+  screened = 0;
+  EXPECT_EQ(FirstRefined(score, 1, 0.2, 0.4, &screened), -1);
+  EXPECT_EQ(screened, 2);
+  EXPECT_EQ(FirstRefined(score, 0, 0.2, 0.4, &screened), -1);
+  EXPECT_EQ(FirstRefined(score, 3, 0.05, 0.4, &screened), 0);  // the first passes its screen
+  asked.clear();
+  EXPECT_EQ(FirstRefined(score, 3, 0.0, 0.4, &screened), 0);  // no screen: nothing is scored
+  EXPECT_TRUE(asked.empty());
+  HypothesisOptions o;
+  o.fallbacks = -1;
+  EXPECT_THROW(o.Check(), InputError);
+  o.fallbacks = 3;
+  o.fallback_min_initial_score = 1.2;
+  EXPECT_THROW(o.Check(), InputError);
+}
+
 // A place's alternatives: members turned at least min_rotation from the first and from each
 // other, best m / 4 first (in order without best_m_first), up to per_place hypotheses in all;
 // none at an inherited place.
