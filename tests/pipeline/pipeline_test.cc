@@ -146,7 +146,8 @@ TEST(ChooseAlternatives, DistinctRotationsUpToTheBudget) {
   const Eigen::Matrix3d first = turn(0);
   const std::vector<Eigen::Matrix3d> members = {turn(10), turn(40), turn(55), turn(90), turn(180)};
   const std::vector<double> equal(members.size(), 0.9);
-  HypothesisOptions o;  // per_place 3, min_rotation 30 deg
+  HypothesisOptions o;  // per_place 3
+  o.min_rotation = 30 * M_PI / 180;
   EXPECT_EQ(ChooseAlternatives(first, members, equal, false, o), (std::vector<int>{1, 3}));
   EXPECT_TRUE(ChooseAlternatives(first, members, equal, true, o).empty());
   o.per_place = 5;
@@ -165,6 +166,7 @@ TEST(ChooseAlternatives, DistinctRotationsUpToTheBudget) {
   const std::vector<double> scores = {0.99, 0.85, 0.97, 0.80, 0.90};
   o = HypothesisOptions();
   o.per_place = 5;
+  o.min_rotation = 30 * M_PI / 180;
   EXPECT_EQ(ChooseAlternatives(first, members, scores, false, o), (std::vector<int>{2, 4, 3}));
   o.best_m_first = false;
   EXPECT_EQ(ChooseAlternatives(first, members, scores, false, o), (std::vector<int>{1, 3, 4}));
