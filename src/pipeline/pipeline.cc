@@ -901,17 +901,17 @@ void Detector::RefinePlace(const FinalScene& final_scene, const RefineScene& sce
     const Hypothesis& h = d.fallbacks[k - 1];
     return final_score(h.initial_cam_from_model, h.verify_score, &scores);
   };
-  const int chosen = FirstRefined(initial_score, static_cast<int>(d.fallbacks.size()), screen,
-                                  fallback_screen, screened);
-  if (chosen > 0) {
-    const Hypothesis& h = d.fallbacks[chosen - 1];
-    d.fallback = chosen;
+  // The detection takes on a hypothesis's template, window and initial pose.
+  auto take = [&](const Hypothesis& h) {
     d.template_id = h.template_id;
     d.verify_score = h.verify_score;
     d.window = h.window;
     d.scale = h.window.scale;
     d.initial_cam_from_model = h.initial_cam_from_model;
-  }
+  };
+  const int chosen = FirstRefined(initial_score, static_cast<int>(d.fallbacks.size()), screen,
+                                  fallback_screen, screened);
+  if (chosen > 0) take(d.fallbacks[chosen - 1]);
   const bool first_out = chosen < 0;
   if (first_out) {
     d.final = best_scores;
@@ -938,11 +938,7 @@ void Detector::RefinePlace(const FinalScene& final_scene, const RefineScene& sce
     if (score <= best) continue;
     best = score;
     d.hypothesis = static_cast<int>(k) + 1;
-    d.template_id = h.template_id;
-    d.verify_score = h.verify_score;
-    d.window = h.window;
-    d.scale = h.window.scale;
-    d.initial_cam_from_model = h.initial_cam_from_model;
+    take(h);
     d.cam_from_model = alt.cam_from_model;
     d.refine = std::move(alt);
     d.final = scores;

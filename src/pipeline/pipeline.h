@@ -176,10 +176,9 @@ struct Detection {
   // winner; k = alternatives[k - 1]) gave the detection, and how many ran.
   std::vector<Hypothesis> alternatives;
   // Members of its place that stand in for the first hypothesis, in order, when it is screened
-  // out at its initial pose (HypothesisOptions::fallbacks); `fallback` is 1 + the index of the
-  // one refined in its stead, 0 when none was.
+  // out at its initial pose (HypothesisOptions::fallbacks); the one refined in its stead is then
+  // hypothesis 0 (template_id and window say which).
   std::vector<Hypothesis> fallbacks;
-  int fallback = 0;
   bool inherited = false;  // its place's NMS winner was below detect.min_score (SuppressToPlaces)
   int hypothesis = 0;
   int hypotheses_refined = 0;
