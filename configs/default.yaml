@@ -7,6 +7,7 @@
 training:                      # templates/templates.h TrainingOptions (paper Sec. III, V-A)
   template_size: 108           # px, square template (paper: 108 x 108)
   grid_size: 12                # reference grid points per side for hashing (paper: 12 x 12)
+  entry_grid_scale: 1.063      # the grid also sampled at 1/k and k about the centre, for scale-tolerant hash entries (1 = off)
   num_normal_features: 100     # surface-normal feature points (paper: 100)
   num_gradient_features: 100   # colour-gradient feature points (paper: 100)
   min_feature_spacing: 1.4142135623730951  # px, smallest spacing between features (sqrt 2: no two are 4-neighbours)
@@ -55,6 +56,7 @@ hashing:                       # hashing/tables.h HashingOptions, vote.h VoteOpt
   entry_normal_margin_deg: 12  # multi-entry likewise for grid normals near a normal-bin boundary
   min_tables_per_template: 12  # reachability (training): tables are replaced by triplets on the
   max_coverage_tables: 40      # least-entered templates until each is in this many (at most 40)
+  scaled_entry_bin_fraction: 0.002  # training: the scaled grids' keys enter only bins that then hold at most this fraction of all templates
   normal_probe_margin_deg: 0   # multi-probe (detection): scene normals this close to a boundary
                                # probe both bins; 0 when the DB's entry_normal_margin_deg is not
   depth_probe_margin: 0        # mm, multi-probe for relative depths; 0 when entry_depth_margin

@@ -110,6 +110,9 @@ void HashingOptions::Check() const {
   CASCADE_INPUT_CHECK(max_coverage_tables >= 0 && max_coverage_tables <= num_tables,
                       "hashing.max_coverage_tables must be in [0, hashing.num_tables] (got "
                           << max_coverage_tables << ")");
+  CASCADE_INPUT_CHECK(scaled_entry_bin_fraction >= 0 && scaled_entry_bin_fraction <= 1,
+                      "hashing.scaled_entry_bin_fraction must be in [0, 1] (got "
+                          << scaled_entry_bin_fraction << ")");
 }
 
 HashTables::HashTables(int grid_size, int depth_bins, std::vector<HashTable> tables,
@@ -419,33 +422,54 @@ int EntryKeys(const TableSpec& spec, int depth_bins, const GridSample* grid, dou
 
 HashTables FillHashTables(const std::vector<TableSpec>& specs,
                           const std::vector<Template>& templates, int grid_size, int depth_bins,
-                          double entry_depth_margin, double entry_normal_margin) {
+                          double entry_depth_margin, double entry_normal_margin,
+                          size_t scaled_entry_cap) {
   const uint32_t num_bins = depth_bins * depth_bins * kNormalTriples;
   std::vector<HashTable> tables(specs.size());
 #pragma omp parallel for schedule(dynamic, 1)
   for (long h = 0; h < static_cast<long>(specs.size()); ++h) {
     HashTable& table = tables[h];
     table.spec = specs[h];
-    // Keys of template t: keys[first[t] .. first[t + 1]).
+    // Keys of template t: keys[first[t] .. first[t + 1]); those from its scaled grids (not
+    // already among its own) are flagged in `scaled`.
     std::vector<uint16_t> keys;
+    std::vector<uint8_t> scaled;
     std::vector<uint32_t> first(templates.size() + 1, 0);
-    std::vector<uint32_t> offsets(num_bins + 1, 0);
-    uint16_t own[kMaxKeysPerTable];
+    std::vector<uint32_t> own_count(num_bins, 0), scaled_count(num_bins, 0);
+    uint16_t own[kMaxKeysPerTable], more[kMaxKeysPerTable];
     for (size_t t = 0; t < templates.size(); ++t) {
       const int n = EntryKeys(table.spec, depth_bins, templates[t].grid.data(), entry_depth_margin,
                               entry_normal_margin, own);
+      const size_t begin = keys.size();
       for (int i = 0; i < n; ++i) {
         keys.push_back(own[i]);
-        ++offsets[own[i] + 1];
+        scaled.push_back(0);
+        ++own_count[own[i]];
+      }
+      for (const auto& g : templates[t].scaled_grids) {
+        const int m = EntryKeys(table.spec, depth_bins, g.data(), entry_depth_margin,
+                                entry_normal_margin, more);
+        for (int i = 0; i < m; ++i) {
+          if (std::find(keys.begin() + begin, keys.end(), more[i]) != keys.end()) continue;
+          keys.push_back(more[i]);
+          scaled.push_back(1);
+          ++scaled_count[more[i]];
+        }
       }
       first[t + 1] = static_cast<uint32_t>(keys.size());
     }
-    for (uint32_t k = 0; k < num_bins; ++k) offsets[k + 1] += offsets[k];
+    // A bin takes its scaled entries only while they keep it within the cap.
+    std::vector<uint8_t> takes_scaled(num_bins);
+    std::vector<uint32_t> offsets(num_bins + 1, 0);
+    for (uint32_t k = 0; k < num_bins; ++k) {
+      takes_scaled[k] = own_count[k] + scaled_count[k] <= scaled_entry_cap;
+      offsets[k + 1] = offsets[k] + own_count[k] + (takes_scaled[k] ? scaled_count[k] : 0);
+    }
     std::vector<uint32_t> ids(offsets[num_bins]);
     std::vector<uint32_t> fill(offsets.begin(), offsets.end() - 1);
     for (size_t t = 0; t < templates.size(); ++t)
       for (uint32_t i = first[t]; i < first[t + 1]; ++i)
-        ids[fill[keys[i]]++] = static_cast<uint32_t>(t);
+        if (!scaled[i] || takes_scaled[keys[i]]) ids[fill[keys[i]]++] = static_cast<uint32_t>(t);
     table.offsets = std::move(offsets);
     table.ids = std::move(ids);
   }
@@ -606,8 +630,11 @@ HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size
   const double selection_ms = selection_timer.ElapsedMs();
 
   Timer fill_timer;
-  HashTables tables = FillHashTables(final_specs, templates, grid_size, options.depth_bins,
-                                     options.entry_depth_margin, options.entry_normal_margin);
+  const size_t scaled_entry_cap = static_cast<size_t>(options.scaled_entry_bin_fraction *
+                                                      static_cast<double>(templates.size()));
+  HashTables tables =
+      FillHashTables(final_specs, templates, grid_size, options.depth_bins,
+                     options.entry_depth_margin, options.entry_normal_margin, scaled_entry_cap);
   if (stats) {
     *stats = HashingStats();
     stats->selection_ms = selection_ms;

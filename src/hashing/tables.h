@@ -61,6 +61,11 @@ struct HashingOptions {
   // max_coverage_tables of them.
   int min_tables_per_template = 12;
   int max_coverage_tables = 40;
+  // Scale-tolerant entries (not in the paper): the keys of a template's scaled grids
+  // (TrainingOptions::entry_grid_scale) that its own grid does not give are entered only in bins
+  // that then hold at most this fraction of all templates, so that they never push a bin past the
+  // vote's cap (VoteOptions::max_bin_fraction), which would silence the bin for every template.
+  double scaled_entry_bin_fraction = 0.002;
 
   void Check() const;
 };
@@ -222,9 +227,12 @@ int EnsureTemplateCoverage(const std::vector<Template>& templates, int grid_poin
 // Generates candidates, selects and fills the tables; template ids index `templates`.
 HashTables BuildHashTables(const std::vector<Template>& templates, int grid_size,
                            const HashingOptions& options, HashingStats* stats = nullptr);
-// Fills tables for given specs, each template under its EntryKeys (margins 0: its one key).
+// Fills tables for given specs, each template under its EntryKeys (margins 0: its one key), and
+// under those of its scaled grids (Template::scaled_grids) in the bins that then hold at most
+// `scaled_entry_cap` ids.
 HashTables FillHashTables(const std::vector<TableSpec>& specs,
                           const std::vector<Template>& templates, int grid_size, int depth_bins,
-                          double entry_depth_margin = 0.0, double entry_normal_margin = 0.0);
+                          double entry_depth_margin = 0.0, double entry_normal_margin = 0.0,
+                          size_t scaled_entry_cap = 0);
 
 }  // namespace cascade

@@ -22,6 +22,7 @@ void BindTraining(const Config& config, TrainingOptions* o) {
   const ConfigSection s = config.Section("training");
   s.Get("template_size", &o->template_size);
   s.Get("grid_size", &o->grid_size);
+  s.Get("entry_grid_scale", &o->entry_grid_scale);
   s.Get("num_normal_features", &o->num_normal_features);
   s.Get("num_gradient_features", &o->num_gradient_features);
   s.Get("min_feature_spacing", &o->min_feature_spacing);
@@ -71,6 +72,7 @@ void BindHashing(const Config& config, HashingOptions* o) {
   hs.GetDegrees("entry_normal_margin_deg", &o->entry_normal_margin);
   hs.Get("min_tables_per_template", &o->min_tables_per_template);
   hs.Get("max_coverage_tables", &o->max_coverage_tables);
+  hs.Get("scaled_entry_bin_fraction", &o->scaled_entry_bin_fraction);
 }
 
 // `pyramid` (pyramid/pyramid.h PyramidOptions, stored in each pyramid file).

@@ -96,6 +96,7 @@ void WriteOptions(Writer& w, const TrainingOptions& o) {
   w.Pod<int32_t>(o.gradients.blur_size);
   w.Pod<double>(o.depth_edge_fraction);
   w.Pod<int32_t>(o.batch_size);
+  w.Pod<double>(o.entry_grid_scale);
 }
 
 TrainingOptions ReadTrainingOptions(Reader& r) {
@@ -124,6 +125,7 @@ TrainingOptions ReadTrainingOptions(Reader& r) {
   o.gradients.blur_size = r.Pod<int32_t>();
   o.depth_edge_fraction = r.Pod<double>();
   o.batch_size = r.Pod<int32_t>();
+  o.entry_grid_scale = r.Pod<double>();
   return o;
 }
 
@@ -137,6 +139,7 @@ void WriteOptions(Writer& w, const HashingOptions& o) {
   w.Pod<double>(o.entry_normal_margin);
   w.Pod<int32_t>(o.min_tables_per_template);
   w.Pod<int32_t>(o.max_coverage_tables);
+  w.Pod<double>(o.scaled_entry_bin_fraction);
 }
 
 HashingOptions ReadHashingOptions(Reader& r) {
@@ -150,6 +153,7 @@ HashingOptions ReadHashingOptions(Reader& r) {
   o.entry_normal_margin = r.Pod<double>();
   o.min_tables_per_template = r.Pod<int32_t>();
   o.max_coverage_tables = r.Pod<int32_t>();
+  o.scaled_entry_bin_fraction = r.Pod<double>();
   return o;
 }
 

@@ -25,11 +25,12 @@
 
 namespace cascade {
 
-// Version 5: the features, grids and hash tables stored as they lie in memory, aligned, and read
-// in place from the mapped file (zero-copy: processes that load one DB share its pages); a word
-// checksum. Version 4: the viewpoint options' view_step and use_symmetries, the hashing options'
-// reachability settings, the objects' symmetries.
-constexpr uint32_t kTemplateDbVersion = 5;
+// Version 6: the training option entry_grid_scale and the hashing option
+// scaled_entry_bin_fraction. Version 5: the features, grids and hash tables stored as they lie in
+// memory, aligned, and read in place from the mapped file (zero-copy: processes that load one DB
+// share its pages); a word checksum. Version 4: the viewpoint options' view_step and
+// use_symmetries, the hashing options' reachability settings, the objects' symmetries.
+constexpr uint32_t kTemplateDbVersion = 6;
 // The most templates one DB holds (T-LESS's 30 objects at the default sphere: 0.5 M); training
 // and loading refuse more.
 constexpr size_t kMaxTemplates = 1'000'000;

@@ -82,6 +82,9 @@ void TrainingOptions::Check() const {
   CASCADE_INPUT_CHECK(depth_edge_fraction > 0 && depth_edge_fraction <= 10,
                       "training.depth_edge_fraction must be in (0, 10]");
   CASCADE_INPUT_CHECK(batch_size >= 1, "training.batch_size must be >= 1");
+  CASCADE_INPUT_CHECK(
+      entry_grid_scale >= 1.0 && entry_grid_scale <= 1.5,
+      "training.entry_grid_scale must be in [1, 1.5] (got " << entry_grid_scale << ")");
 }
 
 double BoundingRadius(const ObjectModel& model) {
@@ -141,6 +144,19 @@ std::vector<cv::Point> GridPoints(int window_size, int grid_size) {
                           static_cast<int>(std::lround((j + 0.5) * cell - 0.5)));
     }
   }
+  return points;
+}
+
+std::vector<cv::Point> ScaledGridPoints(int window_size, int grid_size, double scale) {
+  std::vector<cv::Point> points;
+  points.reserve(grid_size * grid_size);
+  const double cell = static_cast<double>(window_size) / grid_size;
+  const double centre = (window_size - 1) / 2.0;
+  auto at = [&](int i) {
+    return static_cast<int>(std::lround(centre + ((i + 0.5) * cell - 0.5 - centre) * scale));
+  };
+  for (int j = 0; j < grid_size; ++j)
+    for (int i = 0; i < grid_size; ++i) points.emplace_back(at(i), at(j));
   return points;
 }
 
@@ -259,12 +275,13 @@ std::vector<FeaturePoint> SelectGradientFeatures(const cv::Mat& color, const cv:
 // The hashing grid: depth, normal bin and turn at each grid point inside the mask.
 std::vector<GridSample> SampleTemplateGrid(const cv::Mat& depth, const cv::Mat& mask,
                                            const cv::Mat& normals, const cv::Mat& nbins,
-                                           int grid_size) {
+                                           const std::vector<cv::Point>& points) {
+  const cv::Rect inside(0, 0, depth.cols, depth.rows);
   std::vector<GridSample> grid;
-  for (const cv::Point& p : GridPoints(depth.cols, grid_size)) {
+  for (const cv::Point& p : points) {
     GridSample s;
-    const uint8_t bin = nbins.at<uint8_t>(p);
-    if (mask.at<uint8_t>(p) && bin != kInvalidBin) {
+    const uint8_t bin = inside.contains(p) ? nbins.at<uint8_t>(p) : kInvalidBin;
+    if (bin != kInvalidBin && mask.at<uint8_t>(p)) {
       s.depth = depth.at<float>(p);
       s.normal_bin = bin;
       const cv::Vec3f& n = normals.at<cv::Vec3f>(p);
@@ -297,7 +314,15 @@ void ExtractTemplateFeatures(const TemplateImage& image, const Camera& crop_came
   out->normal_features =
       SelectNormalFeatures(depth, mask, edges, nbins, BgrToHsv(image.color), options);
   out->gradient_features = SelectGradientFeatures(image.color, mask, options);
-  out->grid = SampleTemplateGrid(depth, mask, normals, nbins, options.grid_size);
+  out->grid =
+      SampleTemplateGrid(depth, mask, normals, nbins, GridPoints(depth.cols, options.grid_size));
+  out->scaled_grids.clear();
+  if (options.entry_grid_scale > 1.0) {
+    for (const double k : {1.0 / options.entry_grid_scale, options.entry_grid_scale}) {
+      out->scaled_grids.push_back(SampleTemplateGrid(
+          depth, mask, normals, nbins, ScaledGridPoints(depth.cols, options.grid_size, k)));
+    }
+  }
 }
 
 bool LooksSymmetric(const ObjectModel& model, const Renderer& renderer, int render_model,

@@ -134,8 +134,14 @@ Eigen::Matrix3d LookAtRotation(double azimuth, double elevation, double inplane)
 
 struct TrainingOptions {
   ViewpointOptions viewpoints;
-  int template_size = 108;        // px, square
-  int grid_size = 12;             // grid points per side for hashing
+  int template_size = 108;  // px, square
+  int grid_size = 12;       // grid points per side for hashing
+  // Scale-tolerant hash entries (not in the paper): the grid is also sampled with its points'
+  // offsets from the template centre scaled by 1 / k and k (Template::scaled_grids), and the hash
+  // tables enter those grids' keys as well (HashingOptions::scaled_entry_bin_fraction). A window
+  // lies on the scale ladder up to sqrt f (scales.factor) off the object's scale; k = f^(1/3)
+  // leaves at most f^(1/6). 1 = off.
+  double entry_grid_scale = 1.063;
   int num_normal_features = 100;  // surface-normal feature points per template
   int num_gradient_features = 100;
   // Feature points keep a minimum distance from each other; it starts at
@@ -207,6 +213,9 @@ struct Template {
   SharedArray<NormalFeature> normal_features;
   SharedArray<FeaturePoint> gradient_features;
   SharedArray<GridSample> grid;  // grid_size^2, row-major
+  // Training only (never stored): the grid sampled at 1 / k and k times its offsets from the
+  // template centre (TrainingOptions::entry_grid_scale k); empty when k is 1.
+  std::vector<std::vector<GridSample>> scaled_grids;
   std::shared_ptr<const void> storage;
 
   // Identical content (for round-trip tests).
@@ -247,6 +256,9 @@ void ExtractTemplateFeatures(const TemplateImage& image, const Camera& crop_came
 // The grid of `grid_size`^2 sample points over a square window of `window_size` px at
 // (x0, y0): point (i, j) is at x0 + (i + 0.5) * window_size / grid_size - 0.5 (rounded).
 std::vector<cv::Point> GridPoints(int window_size, int grid_size);
+// The same points with their offsets from the window centre ((window_size - 1) / 2) scaled by
+// `scale` (rounded; points outside the window are returned as they are, for the caller to skip).
+std::vector<cv::Point> ScaledGridPoints(int window_size, int grid_size, double scale);
 
 // Camera of the template crop (principal point moved by the crop offset, which puts it
 // within half a pixel of the template centre (size - 1) / 2).

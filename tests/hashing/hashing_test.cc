@@ -35,6 +35,14 @@ class TrainedDb : public testing::TrainedDb {
 TEST(Hashing, OptionsCheck) {
   EXPECT_NO_THROW(HashingOptions().Check());
   HashingOptions o;
+  o.scaled_entry_bin_fraction = -0.1;
+  try {
+    o.Check();
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("hashing.scaled_entry_bin_fraction"), std::string::npos);
+  }
+  o = HashingOptions();
   o.num_candidates = 50;  // fewer than num_tables
   try {
     o.Check();
@@ -270,6 +278,64 @@ TEST(Hashing, MultiEntryMatchesValuesAcrossABoundary) {
   EXPECT_EQ(votes(normals_only, deeper), (std::vector<int>{1, 0}));  // by the depth probe
   EXPECT_EQ(votes(normals_only, turned), (std::vector<int>{0, 1}));  // by the normal entry
   EXPECT_EQ(votes(normals_only, templates[0].grid), (std::vector<int>{1, 0}));
+}
+
+// Scale-tolerant entries: the keys of a template's scaled grids enter the bins its own grid does
+// not, once per bin, and only while the bin stays within the cap; the template's own entries stay
+// whatever the cap.
+TEST(Hashing, ScaledGridKeysEnterBinsWithinTheCap) {
+  constexpr int kDepthBins = 5;
+  TableSpec spec;
+  spec.points = {0, 5, 77};
+  spec.bounds2 = spec.bounds3 = {-20, -5, 5, 20};
+  auto grid_with = [](uint8_t bin0) {
+    std::vector<GridSample> g(144);
+    for (GridSample& s : g) {
+      s.depth = 500;
+      s.normal_bin = 2;
+      s.normal_turn = 2 * 32 + 16;  // mid-bin
+      s.valid = true;
+    }
+    g[0].normal_bin = bin0;
+    g[0].normal_turn = bin0 * 32 + 16;
+    return g;
+  };
+  // Template 0: own key with point 0 in normal bin 2; its scaled grids see bin 4 and bin 2 (the
+  // latter its own key again). Template 1: own key with bin 4.
+  std::vector<Template> templates(2);
+  templates[0].grid = grid_with(2);
+  templates[0].scaled_grids = {grid_with(4), grid_with(2)};
+  templates[1].grid = grid_with(4);
+  const uint16_t own0 = HashKey(spec, kDepthBins, templates[0].grid.data());
+  const uint16_t own1 = HashKey(spec, kDepthBins, templates[1].grid.data());
+  ASSERT_NE(own0, own1);
+  auto bin = [](const HashTables& tables, uint16_t key) {
+    const HashTable& t = tables.tables().front();
+    return std::vector<uint32_t>(t.ids.data() + t.offsets[key], t.ids.data() + t.offsets[key + 1]);
+  };
+  const HashTables wide = FillHashTables({spec}, templates, 12, kDepthBins, 0, 0, 2);
+  EXPECT_EQ(bin(wide, own0), (std::vector<uint32_t>{0}));
+  EXPECT_EQ(bin(wide, own1), (std::vector<uint32_t>{0, 1}));
+  EXPECT_EQ(wide.tables_per_template(), (std::vector<uint16_t>{1, 1}));
+  // Bin own1 would hold 2 > 1 ids with template 0's scaled entry: it keeps template 1 only.
+  const HashTables tight = FillHashTables({spec}, templates, 12, kDepthBins, 0, 0, 1);
+  EXPECT_EQ(bin(tight, own0), (std::vector<uint32_t>{0}));
+  EXPECT_EQ(bin(tight, own1), (std::vector<uint32_t>{1}));
+  // Without scaled grids, or with a cap of 0, the tables are those of the own grids alone.
+  std::vector<Template> plain = templates;
+  plain[0].scaled_grids.clear();
+  const HashTables own = FillHashTables({spec}, plain, 12, kDepthBins);
+  EXPECT_TRUE(FillHashTables({spec}, templates, 12, kDepthBins) == own);
+  EXPECT_TRUE(tight == own);
+  // A window that sees template 0 at the scaled grid's scale votes for it.
+  VoteOptions vote;
+  vote.min_votes = 1;
+  vote.votes_per_table = 0;
+  vote.max_bin_fraction = 1.0;
+  vote.min_vote_ratio = 0;
+  std::vector<int> votes(2, 0);
+  for (const VoteCandidate& c : Vote(wide, grid_with(4), vote)) votes[c.template_id] = c.votes;
+  EXPECT_EQ(votes, (std::vector<int>{1, 1}));
 }
 
 TEST_F(TrainedDb, EqualFrequencyDepthBins) {

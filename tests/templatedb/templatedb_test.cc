@@ -223,12 +223,12 @@ TEST_F(DbFile, Version4IsRefused) {
   const fs::path path = Path("version4.tdb");
   SaveTemplateDb(path, *db_);
   std::string bytes = Read(path);
-  ASSERT_EQ(kTemplateDbVersion, 5u);
+  ASSERT_EQ(kTemplateDbVersion, 6u);
   const uint32_t four = 4;
   std::memcpy(&bytes[8], &four, 4);
   Write(path, bytes);
   const std::string e = LoadError(path);
-  EXPECT_NE(e.find(path.string() + ": template DB format version 4, this build reads version 5; "
+  EXPECT_NE(e.find(path.string() + ": template DB format version 4, this build reads version 6; "
                                    "retrain it with `cascade train`"),
             std::string::npos)
       << e;

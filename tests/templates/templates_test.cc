@@ -274,6 +274,16 @@ TEST(Templates, OptionsCheck) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("num_normal_features"), std::string::npos);
   }
+  for (const double k : {0.95, 1.6}) {
+    o = TrainingOptions();
+    o.entry_grid_scale = k;
+    try {
+      o.Check();
+      FAIL() << k;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("training.entry_grid_scale"), std::string::npos);
+    }
+  }
 }
 
 TEST(Templates, GridPoints) {
@@ -282,6 +292,23 @@ TEST(Templates, GridPoints) {
   EXPECT_EQ(points[0], cv::Point(4, 4));
   EXPECT_EQ(points[11], cv::Point(103, 4));
   EXPECT_EQ(points[143], cv::Point(103, 103));
+}
+
+// Scaled grid points: scale 1 is the grid itself; otherwise each point's offset from the centre
+// (53.5, 53.5) grows by the scale, to within rounding, so the outer points move outwards.
+TEST(Templates, ScaledGridPoints) {
+  EXPECT_EQ(ScaledGridPoints(108, 12, 1.0), GridPoints(108, 12));
+  const std::vector<cv::Point> grid = GridPoints(108, 12);
+  for (const double k : {1 / 1.063, 1.063, 1.2}) {
+    const std::vector<cv::Point> scaled = ScaledGridPoints(108, 12, k);
+    ASSERT_EQ(scaled.size(), grid.size());
+    for (size_t i = 0; i < grid.size(); ++i) {
+      EXPECT_NEAR(scaled[i].x - 53.5, (grid[i].x - 53.5) * k, 0.5 + 0.5 * k) << i;
+      EXPECT_NEAR(scaled[i].y - 53.5, (grid[i].y - 53.5) * k, 0.5 + 0.5 * k) << i;
+    }
+    EXPECT_EQ(scaled[0].x<grid[0].x, k> 1);
+  }
+  EXPECT_EQ(ScaledGridPoints(108, 12, 1.2)[0], cv::Point(-6, -6));  // off the template
 }
 
 class TrainedTemplates : public ::testing::Test {
@@ -426,6 +453,40 @@ TEST_F(TrainedTemplates, GridSamplesMatchTheMask) {
       }
     }
     EXPECT_GT(valid, 10);
+  }
+}
+
+// Every template carries its grid sampled at 1 / k and k (training only): the samples of points
+// that lie on the object as in the unscaled grid, and none of points off the template.
+TEST_F(TrainedTemplates, ScaledGridsSampleTheScaledPoints) {
+  const double k = options_.entry_grid_scale;
+  ASSERT_GT(k, 1.0);
+  int differing = 0;
+  for (const Template& t : *templates_) {
+    ASSERT_EQ(t.scaled_grids.size(), 2u);
+    for (int s = 0; s < 2; ++s) {
+      const std::vector<cv::Point> points = ScaledGridPoints(108, 12, s == 0 ? 1 / k : k);
+      const std::vector<GridSample>& g = t.scaled_grids[s];
+      ASSERT_EQ(g.size(), 144u);
+      for (size_t i = 0; i < g.size(); ++i) {
+        const bool inside = cv::Rect(0, 0, 108, 108).contains(points[i]);
+        EXPECT_EQ(g[i].valid, inside && t.mask.at<uint8_t>(points[i]) == 255 && g[i].normal_bin < 8)
+            << i;
+        differing += g[i].valid != t.grid[i].valid || g[i].normal_bin != t.grid[i].normal_bin;
+      }
+    }
+  }
+  EXPECT_GT(differing, 0);
+  // Off (k = 1): no scaled grids.
+  TrainingOptions off = options_;
+  off.entry_grid_scale = 1.0;
+  const int index = renderer_->AddModel(*model_);
+  const std::vector<Template> plain = TrainObjectTemplates(
+      *model_, *renderer_, index, Camera::KinectV1(), off, 0.3 * model_->diameter);
+  ASSERT_EQ(plain.size(), templates_->size());
+  for (size_t i = 0; i < plain.size(); ++i) {
+    EXPECT_TRUE(plain[i].scaled_grids.empty());
+    EXPECT_TRUE(plain[i] == (*templates_)[i]);
   }
 }
 
