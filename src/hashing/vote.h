@@ -143,8 +143,8 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSa
 
 // Why a template gets the votes it gets from a window: per table, the outcome of comparing the
 // window's probed keys with the template's key. Counts over the tables; `tables` >= window_valid
-// >= votes, and votes equals the votes Vote counts for the template (before the bin cap and the
-// threshold). A table where the window's key differs can miss in several parts at once.
+// >= votes, and votes equals the votes Vote counts for the template from its own grid's entries
+// (before the bin cap and the threshold). A table where the window's key differs can miss in several parts at once.
 struct VoteBreakdown {
   int tables = 0;         // tables the template is entered in
   int window_valid = 0;   // of those, tables whose three window points are valid
@@ -158,6 +158,8 @@ struct VoteBreakdown {
   VoteBreakdown& operator+=(const VoteBreakdown& o);
 };
 // `trained`: the tables' training settings (the entry margins say which bins hold the template).
+// It accounts for the entries of the template's own grid; the scaled grids' entries
+// (TrainingOptions::entry_grid_scale) are training-only, so a vote may count more.
 VoteBreakdown ExplainVote(const HashTables& tables, std::span<const GridSample> window,
                           std::span<const GridSample> templ, const HashingOptions& trained,
                           const VoteOptions& options);
