@@ -144,7 +144,8 @@ std::vector<VoteCandidate> Vote(const HashTables& tables, std::span<const GridSa
 // Why a template gets the votes it gets from a window: per table, the outcome of comparing the
 // window's probed keys with the template's key. Counts over the tables; `tables` >= window_valid
 // >= votes, and votes equals the votes Vote counts for the template from its own grid's entries
-// (before the bin cap and the threshold). A table where the window's key differs can miss in several parts at once.
+// (before the bin cap and the threshold). A table where the window's key differs can miss in
+// several parts at once.
 struct VoteBreakdown {
   int tables = 0;         // tables the template is entered in
   int window_valid = 0;   // of those, tables whose three window points are valid
