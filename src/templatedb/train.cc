@@ -78,6 +78,8 @@ TemplateDb TrainTemplateDb(const std::vector<ObjectModel>& models, const Camera&
   Timer hashing_timer;
   HashingStats stats;
   db.tables = BuildHashTables(db.templates, training.grid_size, hashing, &stats);
+  // The scaled grids have served the tables (2 x 144 samples per template).
+  for (Template& t : db.templates) std::vector<std::vector<GridSample>>().swap(t.scaled_grids);
   if (report) {
     report->render_ms = times.render_ms;
     report->features_ms = times.features_ms;

@@ -213,8 +213,9 @@ struct Template {
   SharedArray<NormalFeature> normal_features;
   SharedArray<FeaturePoint> gradient_features;
   SharedArray<GridSample> grid;  // grid_size^2, row-major
-  // Training only (never stored): the grid sampled at 1 / k and k times its offsets from the
-  // template centre (TrainingOptions::entry_grid_scale k); empty when k is 1.
+  // Training only (never stored; TrainTemplateDb drops them once the tables are filled): the grid
+  // sampled at 1 / k and k times its offsets from the template centre
+  // (TrainingOptions::entry_grid_scale k); empty when k is 1.
   std::vector<std::vector<GridSample>> scaled_grids;
   std::shared_ptr<const void> storage;
 
