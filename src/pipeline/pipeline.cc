@@ -310,6 +310,7 @@ std::shared_ptr<const Template> Detector::RenderVerifyTemplate(int obj_id, int v
   // template's features with a margin: the object at its distance is rendered at its true size.
   TrainingOptions training = db_->training;
   training.template_size = std::max(32, 2 * reach + 12);
+  training.entry_grid_scale = 1.0;  // verification reads no scaled grids
   cv::Point offset;
   const Camera crop = TemplateCamera(camera, training.template_size, &offset);
   RenderOptions render_options;
