@@ -34,22 +34,21 @@ class TrainedDb : public testing::TrainedDb {
 
 TEST(Hashing, OptionsCheck) {
   EXPECT_NO_THROW(HashingOptions().Check());
+  // Check() refuses `o` with a message naming `key`.
+  auto expect_refused = [](const HashingOptions& o, const std::string& key) {
+    try {
+      o.Check();
+      ADD_FAILURE() << key << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  };
   HashingOptions o;
   o.scaled_entry_bin_fraction = -0.1;
-  try {
-    o.Check();
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("hashing.scaled_entry_bin_fraction"), std::string::npos);
-  }
+  expect_refused(o, "hashing.scaled_entry_bin_fraction");
   o = HashingOptions();
   o.num_candidates = 50;  // fewer than num_tables
-  try {
-    o.Check();
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("num_candidates"), std::string::npos);
-  }
+  expect_refused(o, "num_candidates");
   // Every key of the largest allowed depth_bins fits the 16-bit keys; one more does not.
   o = HashingOptions();
   o.depth_bins = kMaxDepthBins;
