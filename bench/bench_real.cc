@@ -166,7 +166,7 @@ int main(int argc, char** argv) {
   int threads = 2;
   uint64_t seed = 1;
   bool quiet = false;
-  std::string refine_text = "pso";
+  std::string refine_text = "pso+ceres";
   CLI::App app{
       "Real-data benchmark: the detector on real RGB-D frames, 8 LM-O objects and the cat."};
   bench::ShowDefaults(&app);

@@ -186,6 +186,7 @@ final:                         # final/final.h FinalVerifyOptions: final verific
   penetration_depth_k: 0.2     # a vertex is behind a plane by more than this x the least box extent
   min_penetration_depth: 5.0   # mm, and at least twice the plane tolerance
   max_penetration: 0.3         # most share of the model behind a plane flush with its visible surface
+  max_violations: 0.15         # most share of the visible rendered pixels with the scene clearly behind, at polished poses (pso+ceres; 1 = off)
   min_score: 0.4               # final score = m/4 x (depth x normals x colour agreement) (detect --min-score)
   stride: 2                    # px grid of the rendered pixels scored
   iou_threshold: 0.5           # NMS on the final score, always across objects

@@ -95,8 +95,8 @@ void RunDemo(const DemoFlags& f) {
   BatchOptions batch;
   if (!f.common.config.empty())
     LoadOptionsFile(f.common.config, &training, &hashing, &options, &from_file, &batch.eval);
-  // The demo always refines: pso, or pso+ceres when the file asks for it.
-  if (options.refine == RefineMode::kNone) options.refine = RefineMode::kPso;
+  // The demo always refines: pso+ceres, or pso when the file asks for it.
+  if (options.refine == RefineMode::kNone) options.refine = RefineMode::kPsoCeres;
   options.pso.swarm.seed = f.common.seed;
   training.Check();
   options.Check();
@@ -241,9 +241,9 @@ void RunDemo(const DemoFlags& f) {
   const fs::path self = fs::read_symlink("/proc/self/exe", ec);
   const std::string binary = ec ? "cascade" : self.string();
   Say("demo: try it yourself:\n  %s detect --rgbd %s --templates %s --models %s "
-      "--refine pso --overlay detections.png\n",
+      "--refine pso+ceres --overlay detections.png\n",
       binary.c_str(), frame_dir.c_str(), db_path.c_str(), (dataset / "models").c_str());
-  Say("  %s eval --dataset %s --templates %s --refine pso --out eval_out\n", binary.c_str(),
+  Say("  %s eval --dataset %s --templates %s --refine pso+ceres --out eval_out\n", binary.c_str(),
       dataset.c_str(), db_path.c_str());
 }
 
@@ -254,14 +254,16 @@ CASCADE_REGISTER_COMMAND(demo, 50) {
   CLI::App* sub = app.add_subcommand(
       "demo",
       "The main job on the embedded parts: synthesise a BOP-style dataset, train templates, "
-      "evaluate detection with PSO refinement on every frame, print the recognition rate at "
+      "evaluate detection with PSO refinement and the Ceres polish on every frame, print the "
+      "recognition rate at "
       "k_m = 0.1 (paper Table I) and write a report, a plot and an overlay");
   sub->footer(
       "Outputs under --out: dataset/ (BOP format), templates.db, eval/ (report.md, "
       "recognition.md/.csv, recognition_vs_km.png, errors.csv, timing.csv, the BOP results CSV), "
       "frame/ (one frame folder for `cascade detect`) and overlay.png (ground truth white, "
       "detections green). --config FILE reads the training, hashing, scales, prefilter, verify, "
-      "nms, detect, pso, noise and eval sections (refine none becomes pso); the scene layout is "
+      "nms, detect, pso, noise and eval sections (refine none becomes pso+ceres); the scene layout "
+      "is "
       "fixed: upright parts, camera 550-850 mm away, at most 30 % occlusion. --seed sets the "
       "scenes and the PSO. The defaults take about 3 minutes on 2 cores.");
   sub->add_option("--out", flags->out, "output folder")->capture_default_str();

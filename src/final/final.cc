@@ -24,6 +24,8 @@ void FinalVerifyOptions::Check() const {
   CASCADE_INPUT_CHECK(
       min_visible_fraction >= 0 && min_visible_fraction <= 1,
       "final.min_visible_fraction must be in [0, 1] (got " << min_visible_fraction << ")");
+  CASCADE_INPUT_CHECK(max_violations >= 0 && max_violations <= 1,
+                      "final.max_violations must be in [0, 1] (got " << max_violations << ")");
   CASCADE_INPUT_CHECK(min_silhouette >= 0 && min_silhouette <= 1,
                       "final.min_silhouette must be in [0, 1] (got " << min_silhouette << ")");
   CASCADE_INPUT_CHECK(
@@ -278,6 +280,7 @@ FinalScores FinalVerify(const FinalScene& scene, const Renderer& renderer, int m
   Penetration(ren.depth, ren.roi, r, model, cam_from_model, agreeing, tolerance, options, &s);
   s.passed = s.known > 0 && s.visible >= options.min_visible_fraction &&
              s.silhouette >= options.min_silhouette && s.penetration <= options.max_penetration;
+  s.seen_through = s.violations > options.max_violations * visible;
   return s;
 }
 

@@ -68,6 +68,10 @@ struct FinalVerifyOptions {
   double penetration_depth_k = 0.2;
   double min_penetration_depth = 5.0;  // mm
   double max_penetration = 0.3;
+  // Polished hypotheses (refine pso+ceres) with a larger share of violations (scene clearly
+  // behind the rendered surface) among the visible rendered pixels than this are rejected: the
+  // model would be seen through the scene (FinalScores::seen_through; 1 = off).
+  double max_violations = 0.15;
   // Detections whose final score (the cascade's m / 4 times the agreement at the output pose)
   // is below this are dropped (detect --min-score with --refine).
   double min_score = 0.4;
@@ -91,21 +95,22 @@ struct FinalScene {
 
 // The parts of the final score of one hypothesis.
 struct FinalScores {
-  int rendered = 0;          // rendered pixels on the grid
-  int known = 0;             // of those, with a known scene depth
-  int occluded = 0;          // scene clearly in front
-  int violations = 0;        // scene clearly behind
-  int agreeing = 0;          // within the depth tolerance
-  double visible = 0.0;      // (known - occluded) / known
-  double depth = 0.0;        // agreeing / (known - occluded)
-  double silhouette = 0.0;   // standing-out / visible contour pixels with known scene beyond
-  double normals = 0.0;      // agreeing pixels with agreeing normals / agreeing
-  double color = 0.0;        // agreeing pixels whose colour matches / agreeing
-  double flush = 0.0;        // ring points on planes flush with the visible surface / ring points
-  double penetration = 0.0;  // model vertices behind a flush plane / vertices (the larger of two)
-  double agreement = 0.0;    // depth * normals * color
-  bool passed = false;       // visible and silhouette at least, penetration at most their limits
-  cv::Rect box;              // bounding box of the rendered silhouette, frame px
+  int rendered = 0;           // rendered pixels on the grid
+  int known = 0;              // of those, with a known scene depth
+  int occluded = 0;           // scene clearly in front
+  int violations = 0;         // scene clearly behind
+  int agreeing = 0;           // within the depth tolerance
+  double visible = 0.0;       // (known - occluded) / known
+  double depth = 0.0;         // agreeing / (known - occluded)
+  double silhouette = 0.0;    // standing-out / visible contour pixels with known scene beyond
+  double normals = 0.0;       // agreeing pixels with agreeing normals / agreeing
+  double color = 0.0;         // agreeing pixels whose colour matches / agreeing
+  double flush = 0.0;         // ring points on planes flush with the visible surface / ring points
+  double penetration = 0.0;   // model vertices behind a flush plane / vertices (the larger of two)
+  double agreement = 0.0;     // depth * normals * color
+  bool passed = false;        // visible and silhouette at least, penetration at most their limits
+  bool seen_through = false;  // violations over max_violations of the visible pixels
+  cv::Rect box;               // bounding box of the rendered silhouette, frame px
   std::vector<cv::Point> agreeing_pixels;  // the agreeing grid pixels, frame px
 
   std::string Summary() const;  // "agreement 0.71 (depth 0.93, normals 0.80, colour ...)"

@@ -208,6 +208,7 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   final_verify.GetDegrees("normal_angle_deg", &f.normal_angle);
   final_verify.Get("min_visible_fraction", &f.min_visible_fraction);
   final_verify.Get("min_silhouette", &f.min_silhouette);
+  final_verify.Get("max_violations", &f.max_violations);
   final_verify.Get("surround_ring_from", &f.surround_ring_from);
   final_verify.Get("surround_ring_to", &f.surround_ring_to);
   final_verify.Get("surround_plane_tolerance", &f.surround_plane_tolerance);

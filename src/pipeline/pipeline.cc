@@ -865,10 +865,13 @@ void Detector::RefinePlace(const FinalScene& final_scene, const RefineScene& sce
   const bool verify = options_.final_verify.enabled;
   const ObjectModel* model = Model(d.obj_id);
   const int index = RenderIndex(d.obj_id);
-  auto final_score = [&](const Rigid3d& pose, double verify_score, FinalScores* scores) {
+  // At a polished pose the hypothesis must not be seen through the scene either.
+  auto final_score = [&](const Rigid3d& pose, double verify_score, FinalScores* scores,
+                         bool polished = false) {
     *scores = FinalVerify(final_scene, *renderer_, index, *model, pose, options_.final_verify,
                           options_.verify);
-    return scores->passed ? verify_score * scores->agreement : 0.0;
+    return scores->passed && !(polished && scores->seen_through) ? verify_score * scores->agreement
+                                                                 : 0.0;
   };
   // The refinement budget: a hypothesis scoring below the screen at its initial pose is not
   // refined (its initial scores stand for it).
@@ -924,7 +927,7 @@ void Detector::RefinePlace(const FinalScene& final_scene, const RefineScene& sce
     d.refine = std::move(r);
     d.hypotheses_refined = 1;
     if (d.alternatives.empty() || !verify) return;
-    best = final_score(d.cam_from_model, d.verify_score, &best_scores);
+    best = final_score(d.cam_from_model, d.verify_score, &best_scores, d.refine->polished);
     d.final = best_scores;
   }
   for (size_t k = 0; k < d.alternatives.size() && best < options_.hypotheses.stop_score; ++k) {
@@ -935,7 +938,7 @@ void Detector::RefinePlace(const FinalScene& final_scene, const RefineScene& sce
                                   options_.pso, polish, coarse_check(h.verify_score));
     ++d.hypotheses_refined;
     d.hypotheses_abandoned += alt.termination == RefineTermination::kAbandoned;
-    const double score = final_score(alt.cam_from_model, h.verify_score, &scores);
+    const double score = final_score(alt.cam_from_model, h.verify_score, &scores, alt.polished);
     if (score <= best) continue;
     best = score;
     d.hypothesis = static_cast<int>(k) + 1;
@@ -960,7 +963,8 @@ void Detector::FinalVerification(const cv::Mat& hsv, const RefineScene& scene,
       d.final = FinalVerify(final_scene, *renderer_, RenderIndex(d.obj_id), *model,
                             d.cam_from_model, o, options_.verify);
     d.score = d.verify_score * d.final->agreement;
-    if (!d.final->passed || d.score < o.min_score) continue;
+    const bool polished = d.refine && d.refine->polished;
+    if (!d.final->passed || (polished && d.final->seen_through) || d.score < o.min_score) continue;
     d.bbox = d.final->box;
     kept.push_back(std::move(d));
   }

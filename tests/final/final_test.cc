@@ -3,7 +3,8 @@
 // error; the same shape pressed into a flat wall has no silhouette and is rejected; a box
 // resting on a table passes, and a box sunk into the table up to its top face (a patch of the
 // table that fits it) penetrates the table and is rejected; the NMS across objects removes a
-// hypothesis whose agreeing pixels a better one already explains.
+// hypothesis whose agreeing pixels a better one already explains; an object placed where the
+// scene lies clearly behind it is seen through.
 #include "final/final.h"
 
 #include <gtest/gtest.h>
@@ -97,6 +98,14 @@ TEST_F(FinalVerifyTest, OptionsCheckNamesTheKey) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("final.min_visible_fraction"), std::string::npos);
   }
+  FinalVerifyOptions v;
+  v.max_violations = 1.5;
+  try {
+    v.Check();
+    FAIL() << "max_violations 1.5 accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("final.max_violations"), std::string::npos);
+  }
 }
 
 TEST_F(FinalVerifyTest, ObjectAtItsOwnPoseScoresHighAndAMovedOneLower) {
@@ -109,6 +118,7 @@ TEST_F(FinalVerifyTest, ObjectAtItsOwnPoseScoresHighAndAMovedOneLower) {
   EXPECT_GT(at.silhouette, 0.9) << at.Summary();  // the wall is 300 mm behind
   EXPECT_GT(at.visible, 0.95) << at.Summary();
   EXPECT_LE(at.violations, 0.02 * at.known) << at.Summary();  // the median filter at edges
+  EXPECT_FALSE(at.seen_through) << at.Summary();
   // The box is the rendered silhouette's, about the projection of the model.
   EXPECT_GT((at.box & ProjectedBox(model_->mesh, pose, frame.camera)).area(), 0.8 * at.box.area());
   Rigid3d moved = pose;
@@ -116,6 +126,26 @@ TEST_F(FinalVerifyTest, ObjectAtItsOwnPoseScoresHighAndAMovedOneLower) {
   const FinalScores off = Score(frame, moved);
   EXPECT_LT(off.agreement, at.agreement - 0.2) << off.Summary();
   EXPECT_GT(off.violations, 0) << off.Summary();  // the wall seen through the moved object
+  EXPECT_TRUE(off.seen_through) << off.Summary();
+  FinalVerifyOptions loose;
+  loose.max_violations = 1.0;  // off
+  const RefineScene refine = PrepareRefineScene(frame, PsoOptions::Fast());
+  const FinalScene scene{&refine, BgrToHsv(frame.rgb)};
+  EXPECT_FALSE(
+      FinalVerify(scene, *renderer_, 0, *model_, moved, loose, VerifyOptions()).seen_through);
+}
+
+TEST_F(FinalVerifyTest, ObjectInFrontOfAWallItIsNotOnIsSeenThrough) {
+  // The object stands 60 mm in front of its true place: the wall behind shows through most of it
+  // while its silhouette still stands out.
+  const Rigid3d pose = Pose();
+  const RgbdFrame frame = Frame({{0, pose}, Wall(900)});
+  Rigid3d nearer = pose;
+  nearer.translation.z() -= 60;
+  const FinalScores s = Score(frame, nearer);
+  EXPECT_GT(s.violations, FinalVerifyOptions().max_violations * (s.known - s.occluded))
+      << s.Summary();
+  EXPECT_TRUE(s.seen_through) << s.Summary();
 }
 
 TEST_F(FinalVerifyTest, OccluderCutsTheVisibleFractionWithoutCountingAsError) {

@@ -263,6 +263,42 @@ TEST_F(PipelineTest, FinalVerificationScoresEveryDetectionAtItsPose) {
   EXPECT_GE(found, frames - 1) << found << " of " << frames;
 }
 
+// With the Ceres polish, no output detection is seen through the scene at its polished pose
+// (final.max_violations), the found bracket is among them, and with a limit of 0 no polished
+// detection keeps a single violation.
+TEST_F(PipelineTest, PolishedDetectionsAreNotSeenThroughTheScene) {
+  const std::shared_ptr<TemplateDb> db = BracketDb();
+  const ObjectModel& model = Model(kBracket);
+  DetectorOptions options;
+  options.refine = RefineMode::kPsoCeres;
+  const Detector polished(db, {model}, options);
+  options.final_verify.max_violations = 0.0;
+  const Detector strict(db, {model}, options);
+  Synthesizer synth(Scenes({kBracket}, 2, 11));
+  int found = 0, polished_count = 0, strict_count = 0;
+  for (int scene_id = 0; scene_id < 3; ++scene_id) {
+    const SynthFrame f = synth.RenderFrame(synth.MakeScene(scene_id), 0);
+    for (const Detection& d : polished.Detect(ToFrame(f)).detections) {
+      ASSERT_TRUE(d.final.has_value() && d.refine.has_value());
+      if (!d.refine->polished) continue;
+      ++polished_count;
+      EXPECT_FALSE(d.final->seen_through) << d.final->Summary();
+      EXPECT_LE(d.final->violations,
+                FinalVerifyOptions().max_violations * (d.final->known - d.final->occluded));
+      found += AddError(model, d.cam_from_model, f.gt[0].cam_from_model) < 0.1 * model.diameter;
+    }
+    for (const Detection& d : strict.Detect(ToFrame(f)).detections) {
+      if (!d.refine->polished) continue;
+      ++strict_count;
+      EXPECT_EQ(d.final->violations, 0) << d.final->Summary();
+    }
+  }
+  EXPECT_GE(found, 2) << found << " of 3 frames";
+  std::printf("%d polished detections, %d with no violation allowed\n", polished_count,
+              strict_count);
+  EXPECT_LT(strict_count, polished_count);
+}
+
 // The coarse screen (hypotheses.min_coarse_score 0.3): refinements whose coarse
 // PSO stage ends below it stop there, and the three parts are found as often as without it.
 TEST_F(PipelineTest, CoarseScreenAbandonsWeakRefinementsAndKeepsTheFoundObjects) {
