@@ -195,7 +195,17 @@ struct ScoredDetection {
   int obj_id = 0;
   double score = 0.0;
   bool true_positive = false;
+  // The parts of its score named in kScoredParts (from PoseEstimate::score_parts), NaN where the
+  // detector gave none; written after true_positive in detections.csv.
+  std::vector<double> parts;
 };
+// The score parts detections.csv has a column for, in order.
+inline const std::vector<std::string>& ScoredParts() {
+  static const std::vector<std::string> names = {
+      "verify",     "agreement", "depth",           "normals",     "colour",
+      "silhouette", "visible",   "violation_share", "penetration", "polished"};
+  return names;
+}
 
 struct ImageEvaluation {
   std::vector<TargetRecord> targets;

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 
@@ -278,14 +279,24 @@ void AppendMissesCsv(const fs::path& path, const std::vector<MissRecord>& rows) 
 }
 
 void AppendScoredCsv(const fs::path& path, const std::vector<ScoredDetection>& rows) {
+  std::string header = kScoredHeader;
+  for (const std::string& name : ScoredParts()) header += "," + name;
   std::string text;
-  char score[32];
+  char number[32];
   for (const ScoredDetection& r : rows) {
-    std::snprintf(score, sizeof(score), "%.6f", r.score);
+    std::snprintf(number, sizeof(number), "%.6f", r.score);
     text += std::to_string(r.scene_id) + "," + std::to_string(r.im_id) + "," +
-            std::to_string(r.obj_id) + "," + score + "," + (r.true_positive ? "1" : "0") + "\n";
+            std::to_string(r.obj_id) + "," + number + "," + (r.true_positive ? "1" : "0");
+    for (size_t k = 0; k < ScoredParts().size(); ++k) {
+      text += ",";
+      if (k < r.parts.size() && std::isfinite(r.parts[k])) {
+        std::snprintf(number, sizeof(number), "%.4f", r.parts[k]);
+        text += number;
+      }
+    }
+    text += "\n";
   }
-  AppendText(path, kScoredHeader, text);
+  AppendText(path, header, text);
 }
 
 std::vector<ScoredDetection> ReadScoredCsv(const fs::path& path) {
@@ -301,6 +312,11 @@ std::vector<ScoredDetection> ReadScoredCsv(const fs::path& path) {
     CASCADE_INPUT_CHECK(tp == 0 || tp == 1, t.Where(i, "true_positive")
                                                 << ": expected 0 or 1, got " << tp);
     r.true_positive = tp == 1;
+    // The parts' columns (absent in files of earlier releases; empty where the detector gave none).
+    for (const std::string& name : ScoredParts()) {
+      const bool present = t.columns.count(name) > 0 && !t.Text(i, name).empty();
+      r.parts.push_back(present ? t.Double(i, name) : std::numeric_limits<double>::quiet_NaN());
+    }
     out.push_back(r);
   }
   return out;

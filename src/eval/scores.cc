@@ -1,6 +1,7 @@
 // Matching of estimates to ground truth, per-image evaluation, recognition rates and BOP recalls.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include "core/errors.h"
@@ -66,7 +67,13 @@ ImageEvaluation EvaluateImage(const std::vector<Target>& targets, const std::vec
     for (size_t i : order) {
       const PoseEstimate& e = estimates[i];
       ++out.detections;
-      out.scored.push_back({e.scene_id, e.im_id, e.obj_id, e.score, false});
+      out.scored.push_back({e.scene_id, e.im_id, e.obj_id, e.score, false, {}});
+      for (const std::string& name : ScoredParts()) {
+        double v = std::numeric_limits<double>::quiet_NaN();
+        for (const auto& [part, value] : e.score_parts)
+          if (part == name) v = value;
+        out.scored.back().parts.push_back(v);
+      }
       const EvalModel* model = models.Find(e.obj_id);
       int best_g = -1;
       double best = kNoError;

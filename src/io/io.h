@@ -143,7 +143,8 @@ Camera ReadCameraJson(const fs::path& path);
 void WriteCameraJson(const fs::path& path, const Camera& camera);
 
 // A pose file (cascade inspect --reference): {"R": [9 values, row-major], "t": [3 values, mm]},
-// cam_from_model. R must be a rotation to 0.02 (Frobenius norm of R^T R - I; BOP files carry 8 digits, LM-O about 3e-3 off) (it is then projected onto the nearest one).
+// cam_from_model. R must be a rotation to 0.02 (Frobenius norm of R^T R - I; BOP files carry 8
+// digits, LM-O about 3e-3 off) (it is then projected onto the nearest one).
 Rigid3d ReadPoseJson(const fs::path& path);
 
 // ---------------------------------------------------------------------------------------
@@ -169,6 +170,8 @@ struct PoseEstimate {
   double score = 0.0;
   Rigid3d cam_from_model;
   double time_s = -1.0;
+  // The parts of the score (name, value), as the detections JSON's score_parts; not in the CSV.
+  std::vector<std::pair<std::string, double>> score_parts;
 };
 
 void WriteResultsCsv(const fs::path& path, const std::vector<PoseEstimate>& estimates);

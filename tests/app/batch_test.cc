@@ -110,7 +110,19 @@ TEST(EvalBatch, CommandWritesEveryOutputWithPlausibleRecall) {
     detections += im.detections;
   }
   EXPECT_EQ(static_cast<int>(results.size()), detections);
-  EXPECT_EQ(static_cast<int>(ReadScoredCsv(out / "detections.csv").size()), detections);
+  const std::vector<ScoredDetection> scored = ReadScoredCsv(out / "detections.csv");
+  EXPECT_EQ(static_cast<int>(scored.size()), detections);
+  // Each refined detection carries the parts of its final score: score = verify x agreement.
+  const auto part = [](const ScoredDetection& d, const std::string& name) {
+    const auto& names = ScoredParts();
+    return d.parts.at(std::find(names.begin(), names.end(), name) - names.begin());
+  };
+  for (const ScoredDetection& d : scored) {
+    ASSERT_EQ(d.parts.size(), ScoredParts().size());
+    EXPECT_NEAR(d.score, part(d, "verify") * part(d, "agreement"), 1e-3);
+    EXPECT_GE(part(d, "depth"), 0.0);
+    EXPECT_EQ(part(d, "polished"), 0.0);  // --refine pso
+  }
   for (const PoseEstimate& e : results) EXPECT_GT(e.time_s, 0);
 
   // 2 objects x 4 images; coarse templates find about half of them (measured 4-6 of 8).

@@ -4,8 +4,10 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <random>
 
@@ -308,14 +310,30 @@ TEST(Matching, ImageWithTwoInstancesAndFalseDetections) {
   const fs::path csv =
       fs::temp_directory_path() / ("cascade_scored_" + std::to_string(getpid()) + ".csv");
   fs::remove(csv);
-  AppendScoredCsv(csv, r.scored);
+  std::vector<ScoredDetection> with_parts = r.scored;
+  with_parts[1].parts.assign(ScoredParts().size(), std::numeric_limits<double>::quiet_NaN());
+  with_parts[1].parts[1] = 0.75;  // agreement
+  AppendScoredCsv(csv, with_parts);
   const std::vector<ScoredDetection> back = ReadScoredCsv(csv);
   ASSERT_EQ(back.size(), 4u);
   for (size_t i = 0; i < 4; ++i) {
     EXPECT_EQ(back[i].true_positive, r.scored[i].true_positive);
     EXPECT_NEAR(back[i].score, r.scored[i].score, 1e-6);
     EXPECT_EQ(back[i].obj_id, r.scored[i].obj_id);
+    ASSERT_EQ(back[i].parts.size(), ScoredParts().size());
+    for (size_t k = 0; k < ScoredParts().size(); ++k)
+      EXPECT_EQ(std::isnan(back[i].parts[k]), !(i == 1 && k == 1)) << i << " " << k;
   }
+  EXPECT_NEAR(back[1].parts[1], 0.75, 1e-6);
+  // A file of an earlier release, without the parts' columns, reads with no parts.
+  fs::remove(csv);
+  {
+    std::ofstream old_file(csv);
+    old_file << "scene_id,im_id,obj_id,score,true_positive\n1,0,5,0.9,1\n";
+  }
+  const std::vector<ScoredDetection> old_rows = ReadScoredCsv(csv);
+  ASSERT_EQ(old_rows.size(), 1u);
+  EXPECT_TRUE(std::isnan(old_rows[0].parts[0]));
   fs::remove(csv);
 }
 
