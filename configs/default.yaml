@@ -162,7 +162,7 @@ detect:
 hypotheses:                    # pipeline/pipeline.h HypothesisOptions (with refinement and final verification)
   per_place: 3                 # the NMS winner and up to 2 suppressed candidates of its place refined (1 where the winner was below detect.min_score and handed the place on)
   min_rotation_deg: 20         # each at least this far in rotation from the others
-  stop_score: 0.75             # no further hypothesis once one's final score reaches this
+  stop_score: 0.85             # no further hypothesis once one's final score reaches this
   min_initial_score: 0.2       # not refined when the final score at the template's pose is below (at most final.min_score)
   inherited_min_initial_score: 0.4  # the same where the NMS winner was below detect.min_score and handed the place on
   fallbacks: 3                 # when the first is screened out, up to this many other candidates of its place (best m first) are screened in turn, the first passing refined in its stead (0 = none)

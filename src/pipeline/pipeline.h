@@ -56,7 +56,7 @@ RefineMode ParseRefineMode(const std::string& text);
 struct HypothesisOptions {
   int per_place = 3;                      // 1 = the NMS winner only (the paper)
   double min_rotation = 20 * M_PI / 180;  // rad
-  double stop_score = 0.75;               // final score (m / 4 x agreement) that ends the search
+  double stop_score = 0.85;               // final score (m / 4 x agreement) that ends the search
   double min_initial_score = 0.2;  // final.min_score when lower; 0 = every hypothesis refined
   // The same at an inherited place (its NMS winner was below detect.min_score and handed it to
   // its best candidate above: verify.h SuppressToPlaces), weaker evidence.
