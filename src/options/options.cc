@@ -244,6 +244,8 @@ void BindDetector(const Config& config, DetectorOptions* o) {
   polish.Get("solver_iterations", &o->pso.polish.solver_iterations);
   polish.Get("loss_scale", &o->pso.polish.loss_scale);
   polish.Get("max_distance", &o->pso.polish.max_distance);
+  polish.Get("max_translation", &o->pso.polish.max_translation);
+  polish.GetDegrees("max_rotation_deg", &o->pso.polish.max_rotation);
 }
 
 // `synth` and `noise` (synth/synth.h SynthOptions, NoiseOptions).

@@ -88,9 +88,8 @@ Rigid3d PolishPose(const RefineScene& scene, const Renderer& renderer, int model
     ceres::Solve(solver, &problem, &summary);
     const Eigen::Vector3d w(x[0], x[1], x[2]);
     const double angle = w.norm();
-    const Eigen::Matrix3d r =
-        angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
-                  : Eigen::Matrix3d::Identity();
+    const Eigen::Matrix3d r = angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
+                                        : Eigen::Matrix3d::Identity();
     // x_new = r (x_cam - c) + c + tau.
     pose = Rigid3d(r * pose.rotation,
                    r * (pose.translation - c) + c + Eigen::Vector3d(x[3], x[4], x[5]));
@@ -98,7 +97,8 @@ Rigid3d PolishPose(const RefineScene& scene, const Renderer& renderer, int model
   if (used == 0) return cam_from_model;
   const double moved = (pose.translation - cam_from_model.translation).norm();
   const double turned = RotationAngleBetween(pose.rotation, cam_from_model.rotation);
-  if (!(moved <= options.max_translation && turned <= options.max_rotation)) {
+  if ((options.max_translation > 0 && !(moved <= options.max_translation)) ||
+      (options.max_rotation > 0 && !(turned <= options.max_rotation))) {
     return cam_from_model;
   }
   if (correspondences) *correspondences = used;

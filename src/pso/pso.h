@@ -96,9 +96,10 @@ struct PolishOptions {
   double loss_scale = 5.0;       // mm, Cauchy loss on the point-to-plane residual
   double max_distance = 20.0;    // mm, associations farther apart are dropped
   int min_correspondences = 30;  // fewer: the polish is skipped
-  // The polish is rejected when it moves the pose farther than this from the PSO result.
-  double max_translation = 20.0;  // mm
-  double max_rotation = 0.2;      // rad
+  // The polish is rejected when it moves the pose farther than this from the PSO result
+  // (0 = no limit: the final verification judges the polished pose).
+  double max_translation = 0.0;  // mm
+  double max_rotation = 0.0;     // rad
 
   void Check() const;
 };

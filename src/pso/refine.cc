@@ -22,10 +22,11 @@ void PolishOptions::Check() const {
                       "pso.polish.max_distance must be > 0 mm (got " << max_distance << ")");
   CASCADE_INPUT_CHECK(min_correspondences >= 6, "pso.polish.min_correspondences must be >= 6 (got "
                                                     << min_correspondences << ")");
-  CASCADE_INPUT_CHECK(std::isfinite(max_translation) && max_translation > 0,
-                      "pso.polish.max_translation must be > 0 mm (got " << max_translation << ")");
-  CASCADE_INPUT_CHECK(std::isfinite(max_rotation) && max_rotation > 0,
-                      "pso.polish.max_rotation must be > 0 rad (got " << max_rotation << ")");
+  CASCADE_INPUT_CHECK(std::isfinite(max_translation) && max_translation >= 0,
+                      "pso.polish.max_translation must be >= 0 mm (got " << max_translation << ")");
+  CASCADE_INPUT_CHECK(
+      std::isfinite(max_rotation) && max_rotation >= 0,
+      "pso.polish.max_rotation_deg must be >= 0 (got " << max_rotation * 180 / M_PI << ")");
 }
 
 SwarmOptions PsoOptions::Swarm() const {

@@ -181,6 +181,8 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_EQ(d.pso.swarm.stall_generations, d0.pso.swarm.stall_generations);
   EXPECT_DOUBLE_EQ(d.pso.swarm.stall_tolerance, d0.pso.swarm.stall_tolerance);
   EXPECT_DOUBLE_EQ(d.pso.polish.loss_scale, d0.pso.polish.loss_scale);
+  EXPECT_DOUBLE_EQ(d.pso.polish.max_translation, d0.pso.polish.max_translation);
+  EXPECT_NEAR(d.pso.polish.max_rotation, d0.pso.polish.max_rotation, 1e-12);
   const FinalVerifyOptions& f = d.final_verify;
   const FinalVerifyOptions& f0 = d0.final_verify;
   EXPECT_EQ(f.enabled, f0.enabled);
@@ -188,6 +190,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_DOUBLE_EQ(f.min_depth_tolerance, f0.min_depth_tolerance);
   EXPECT_EQ(f.edge_distance, f0.edge_distance);
   EXPECT_NEAR(f.normal_angle, f0.normal_angle, 1e-12);
+  EXPECT_DOUBLE_EQ(f.max_violations, f0.max_violations);
   EXPECT_DOUBLE_EQ(f.min_visible_fraction, f0.min_visible_fraction);
   EXPECT_DOUBLE_EQ(f.min_silhouette, f0.min_silhouette);
   EXPECT_DOUBLE_EQ(f.min_score, f0.min_score);

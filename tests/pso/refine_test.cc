@@ -230,6 +230,18 @@ TEST_F(RefineTest, CeresPolishReducesASmallError) {
   EXPECT_LT(after_sum, 0.6 * before_sum)
       << "mean ADD " << before_sum / trials << " -> " << after_sum / trials << " mm";
   EXPECT_GE(improved, trials - 2);
+  // With a limit on how far it may move the pose (the detection is 4 mm off), the polish is
+  // rejected: the pose comes back unchanged, with no correspondences.
+  const Detection det = Make(300, 4, 3);
+  PsoOptions limited = PsoOptions::Fast();
+  limited.polish.max_translation = 0.5;
+  const RefineScene scene = PrepareRefineScene(det.frame, limited);
+  const PoseObjective objective(scene, *renderer_, model_index_, *model_, det.initial, limited);
+  int used = 0;
+  const Rigid3d kept = PolishPose(scene, *renderer_, model_index_, *model_, det.initial,
+                                  objective.box(), limited.polish, &used);
+  EXPECT_EQ(used, 0);
+  EXPECT_EQ((kept.translation - det.initial.translation).norm(), 0.0);
 }
 
 TEST_F(RefineTest, PsoPlusCeresIsAtLeastAsGoodOnAverage) {
