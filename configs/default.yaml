@@ -216,8 +216,8 @@ pso:                           # pso/pso.h PsoOptions, the fast configuration (p
     solver_iterations: 5
     loss_scale: 5.0            # mm, Cauchy loss
     max_distance: 20.0         # mm
-    max_translation: 0         # mm, a polish moving the pose farther is rejected (0 = no limit)
-    max_rotation_deg: 0        # likewise for the rotation (0 = no limit)
+    max_translation: 20.0      # mm, a polish moving the pose farther is rejected (0 = no limit)
+    max_rotation_deg: 11.45915590261646  # likewise for the rotation (0.2 rad; 0 = no limit)
 
 edgelets:                      # edgelets/edgelets.h: RGB-only edgelet constellations (Appendix B); px at 320x240, x2 at VGA
   view_step_deg: 15            # view directions over the sphere, one in-plane rotation each

@@ -98,8 +98,8 @@ struct PolishOptions {
   int min_correspondences = 30;  // fewer: the polish is skipped
   // The polish is rejected when it moves the pose farther than this from the PSO result
   // (0 = no limit: the final verification judges the polished pose).
-  double max_translation = 0.0;  // mm
-  double max_rotation = 0.0;     // rad
+  double max_translation = 20.0;  // mm
+  double max_rotation = 0.2;      // rad
 
   void Check() const;
 };

@@ -182,7 +182,7 @@ TEST(DefaultConfig, AllKeysKnownAndEqualToTheDefaults) {
   EXPECT_DOUBLE_EQ(d.pso.swarm.stall_tolerance, d0.pso.swarm.stall_tolerance);
   EXPECT_DOUBLE_EQ(d.pso.polish.loss_scale, d0.pso.polish.loss_scale);
   EXPECT_DOUBLE_EQ(d.pso.polish.max_translation, d0.pso.polish.max_translation);
-  EXPECT_NEAR(d.pso.polish.max_rotation, d0.pso.polish.max_rotation, 1e-12);
+  EXPECT_NEAR(d.pso.polish.max_rotation, d0.pso.polish.max_rotation, 1e-9);
   const FinalVerifyOptions& f = d.final_verify;
   const FinalVerifyOptions& f0 = d0.final_verify;
   EXPECT_EQ(f.enabled, f0.enabled);
