@@ -195,7 +195,7 @@ struct ScoredDetection {
   int obj_id = 0;
   double score = 0.0;
   bool true_positive = false;
-  // The parts of its score named in kScoredParts (from PoseEstimate::score_parts), NaN where the
+  // The parts of its score named in ScoredParts() (from PoseEstimate::score_parts), NaN where the
   // detector gave none; written after true_positive in detections.csv.
   std::vector<double> parts;
 };

@@ -170,7 +170,7 @@ struct PoseEstimate {
   double score = 0.0;
   Rigid3d cam_from_model;
   double time_s = -1.0;
-  // The parts of the score (name, value), as the detections JSON's score_parts; not in the CSV.
+  // The parts of the score (name, value), for eval's detections.csv; not in the BOP results CSV.
   std::vector<std::pair<std::string, double>> score_parts;
 };
 
