@@ -69,19 +69,7 @@ FrameDetections ToRecords(const std::string& frame_name, const DetectionOutput& 
       refine.hypotheses_refined = d.hypotheses_refined;
       rec.refine = refine;
     }
-    rec.score_parts = {{"verify", d.verify_score}};
-    if (d.final) {
-      const FinalScores& p = *d.final;
-      rec.score_parts.insert(rec.score_parts.end(), {{"agreement", p.agreement},
-                                                     {"depth", p.depth},
-                                                     {"silhouette", p.silhouette},
-                                                     {"penetration", p.penetration},
-                                                     {"flush", p.flush},
-                                                     {"normals", p.normals},
-                                                     {"colour", p.color},
-                                                     {"visible", p.visible},
-                                                     {"violations", p.violations}});
-    }
+    rec.score_parts = ScoreParts(d);
     r.detections.push_back(rec);
   }
   return r;

@@ -102,22 +102,7 @@ PoseEstimate ToEstimate(int scene_id, int im_id, const Detection& d, double time
   e.score = d.score;
   e.cam_from_model = d.cam_from_model;
   e.time_s = time_s;
-  e.score_parts = {{"verify", d.verify_score}};
-  if (d.final) {
-    const FinalScores& p = *d.final;
-    const int visible = p.known - p.occluded;
-    e.score_parts.insert(
-        e.score_parts.end(),
-        {{"agreement", p.agreement},
-         {"depth", p.depth},
-         {"normals", p.normals},
-         {"colour", p.color},
-         {"silhouette", p.silhouette},
-         {"visible", p.visible},
-         {"violation_share", visible > 0 ? static_cast<double>(p.violations) / visible : 0.0},
-         {"penetration", p.penetration},
-         {"polished", d.refine && d.refine->polished ? 1.0 : 0.0}});
-  }
+  e.score_parts = ScoreParts(d);
   return e;
 }
 

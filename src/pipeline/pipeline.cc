@@ -697,6 +697,26 @@ std::vector<Candidate> Detector::VerifyVotes(const SceneFeatures& scene,
   return all;
 }
 
+std::vector<std::pair<std::string, double>> ScoreParts(const Detection& d) {
+  std::vector<std::pair<std::string, double>> parts = {{"verify", d.verify_score}};
+  if (!d.final) return parts;
+  const FinalScores& p = *d.final;
+  const int visible = p.known - p.occluded;
+  parts.insert(parts.end(), {{"agreement", p.agreement},
+                             {"depth", p.depth},
+                             {"silhouette", p.silhouette},
+                             {"penetration", p.penetration},
+                             {"flush", p.flush},
+                             {"normals", p.normals},
+                             {"colour", p.color},
+                             {"visible", p.visible},
+                             {"violations", p.violations},
+                             {"violation_share",
+                              visible > 0 ? static_cast<double>(p.violations) / visible : 0.0},
+                             {"polished", d.refine && d.refine->polished ? 1.0 : 0.0}});
+  return parts;
+}
+
 std::vector<int> ChooseAlternatives(const Eigen::Matrix3d& first,
                                     const std::vector<Eigen::Matrix3d>& rotations,
                                     const std::vector<double>& scores, bool inherited,

@@ -11,6 +11,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/frame.h"
@@ -184,6 +185,12 @@ struct Detection {
   int hypotheses_refined = 0;
   int hypotheses_abandoned = 0;  // of those, stopped after the coarse stage (min_coarse_score)
 };
+
+// The parts of a detection's score, named as in the detections JSON and eval's detections.csv:
+// verify (m / 4), and with the final verification agreement, depth, silhouette, penetration,
+// flush, normals, colour, visible, violations (a count), violation_share (of the visible
+// rendered pixels) and polished (1 when the Ceres polish ran and was kept).
+std::vector<std::pair<std::string, double>> ScoreParts(const Detection& d);
 
 struct StageStats {
   std::string source = "hashing";  // the candidate generator (ToString(CandidateSource))

@@ -90,22 +90,20 @@ int FinalVerifyTest::occluder_ = 0;
 
 TEST_F(FinalVerifyTest, OptionsCheckNamesTheKey) {
   EXPECT_NO_THROW(FinalVerifyOptions().Check());
+  auto expect_refused = [](const FinalVerifyOptions& o, const std::string& key) {
+    try {
+      o.Check();
+      ADD_FAILURE() << key << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  };
   FinalVerifyOptions o;
   o.min_visible_fraction = 2;
-  try {
-    o.Check();
-    FAIL() << "min_visible_fraction 2 accepted";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("final.min_visible_fraction"), std::string::npos);
-  }
+  expect_refused(o, "final.min_visible_fraction");
   FinalVerifyOptions v;
   v.max_violations = 1.5;
-  try {
-    v.Check();
-    FAIL() << "max_violations 1.5 accepted";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("final.max_violations"), std::string::npos);
-  }
+  expect_refused(v, "final.max_violations");
 }
 
 TEST_F(FinalVerifyTest, ObjectAtItsOwnPoseScoresHighAndAMovedOneLower) {

@@ -209,17 +209,21 @@ TEST_F(RefineTest, TooFewValidDepthPixelsIsInsufficientData) {
 TEST_F(RefineTest, CeresPolishReducesASmallError) {
   // Point-to-plane alignment cannot fix sliding along a single visible face of the bracket,
   // so the test asks for a clear reduction on average and on most trials, not on every one.
+  // The polish of a detection's initial pose with `options`, its correspondences in *used.
+  auto polish = [&](const Detection& det, const PsoOptions& options, int* used) {
+    const RefineScene scene = PrepareRefineScene(det.frame, options);
+    const PoseObjective objective(scene, *renderer_, model_index_, *model_, det.initial, options);
+    *used = 0;
+    return PolishPose(scene, *renderer_, model_index_, *model_, det.initial, objective.box(),
+                      options.polish, used);
+  };
   int improved = 0;
   const int trials = 6;
   double before_sum = 0, after_sum = 0;
   for (int trial = 0; trial < trials; ++trial) {
     const Detection det = Make(300 + trial, 4, 3);
-    PsoOptions options = PsoOptions::Fast();
-    const RefineScene scene = PrepareRefineScene(det.frame, options);
-    const PoseObjective objective(scene, *renderer_, model_index_, *model_, det.initial, options);
     int used = 0;
-    const Rigid3d polished = PolishPose(scene, *renderer_, model_index_, *model_, det.initial,
-                                        objective.box(), options.polish, &used);
+    const Rigid3d polished = polish(det, PsoOptions::Fast(), &used);
     EXPECT_GT(used, 100);
     const double before = Add(model_->mesh, det.initial, det.gt);
     const double after = Add(model_->mesh, polished, det.gt);
@@ -235,11 +239,8 @@ TEST_F(RefineTest, CeresPolishReducesASmallError) {
   const Detection det = Make(300, 4, 3);
   PsoOptions limited = PsoOptions::Fast();
   limited.polish.max_translation = 0.5;
-  const RefineScene scene = PrepareRefineScene(det.frame, limited);
-  const PoseObjective objective(scene, *renderer_, model_index_, *model_, det.initial, limited);
-  int used = 0;
-  const Rigid3d kept = PolishPose(scene, *renderer_, model_index_, *model_, det.initial,
-                                  objective.box(), limited.polish, &used);
+  int used = -1;
+  const Rigid3d kept = polish(det, limited, &used);
   EXPECT_EQ(used, 0);
   EXPECT_EQ((kept.translation - det.initial.translation).norm(), 0.0);
 }
